@@ -1,0 +1,142 @@
+"""``kind = "consolidation-fit"``: estimate c_v and E from a CSV of measured consolidation data.
+
+The CSV has a header row; the scenario names the time column and the pore pressure and/or
+settlement columns. Relative paths are taken from the scenario file's folder.
+
+Files written: ``fitted_curves.csv`` (``time_s``, ``pore_pressure_fit_Pa``, ``settlement_fit_m``
+as applicable), ``residuals.csv`` (at the measured times), ``figures/fit_pore_pressure.png`` and
+``figures/fit_settlement.png`` (seed 002 Fig. 4B-C).
+
+Key figures in summary.json: ``consolidation_coefficient_m2_per_s`` and
+``consolidation_coefficient_std_m2_per_s``, ``constrained_modulus_Pa`` and
+``constrained_modulus_std_Pa`` (when settlements are given), residual RMS of each series, and the
+number of data points.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, ValidationInfo, field_validator, model_validator
+
+from ..calibration.consolidation import fit_consolidation
+from ..io.results import ResultWriter, read_csv
+from ..progress import Progress
+from .base import StrictModel
+from .terzaghi import ColumnSpec, LoadSpec
+
+
+class MeasuredDataSpec(StrictModel):
+    file: Path = Field(description="CSV file with a header row (relative to the scenario file)")
+    time_column: str = Field("time_s", description="column holding time [s]")
+    pore_pressure_column: str | None = Field(None, description="column holding pore pressure [Pa]")
+    settlement_column: str | None = Field(None, description="column holding settlement, positive downward [m]")
+    sensor_height: float | None = Field(None, ge=0, description="height y of the pressure sensor above the drained face [m]")
+
+    @field_validator("file")
+    @classmethod
+    def _resolve(cls, value: Path, info: ValidationInfo) -> Path:
+        base = (info.context or {}).get("base_dir")
+        if not value.is_absolute() and base is not None:
+            value = Path(base) / value
+        value = value.resolve()
+        if not value.is_file():
+            raise ValueError(f"data file not found: {value}")
+        return value
+
+    @model_validator(mode="after")
+    def _something_to_fit(self) -> "MeasuredDataSpec":
+        if self.pore_pressure_column is None and self.settlement_column is None:
+            raise ValueError("name pore_pressure_column and/or settlement_column")
+        if self.pore_pressure_column is not None and self.sensor_height is None:
+            raise ValueError("pore_pressure_column needs sensor_height [m]")
+        return self
+
+
+class InitialGuessSpec(StrictModel):
+    consolidation_coefficient: float | None = Field(None, gt=0, description="starting c_v [m^2/s]")
+    constrained_modulus: float | None = Field(None, gt=0, description="starting E [Pa]")
+
+
+class ConsolidationFitScenario(StrictModel):
+    kind: Literal["consolidation-fit"]
+    title: str = Field("Consolidation fit", description="free text shown in figures")
+    data: MeasuredDataSpec
+    column: ColumnSpec
+    load: LoadSpec
+    initial: InitialGuessSpec = InitialGuessSpec()
+    curve_points: int = Field(300, ge=10, description="points of the fitted curves")
+
+    @model_validator(mode="after")
+    def _sensor_inside(self) -> "ConsolidationFitScenario":
+        if self.data.sensor_height is not None and self.data.sensor_height > self.column.height:
+            raise ValueError(
+                f"data.sensor_height = {self.data.sensor_height} m lies above column.height = {self.column.height} m"
+            )
+        return self
+
+
+def _column(table: dict[str, np.ndarray], name: str, path: Path) -> np.ndarray:
+    if name not in table:
+        raise ValueError(f"{path}: no column {name!r}; columns are {', '.join(table)}")
+    return table[name]
+
+
+def run(scenario: ConsolidationFitScenario, writer: ResultWriter, progress: Progress) -> dict:
+    from ..plots import consolidation as plots
+
+    data = scenario.data
+    table = read_csv(data.file)
+    time = _column(table, data.time_column, data.file)
+    pressure = _column(table, data.pore_pressure_column, data.file) if data.pore_pressure_column else None
+    settlement = _column(table, data.settlement_column, data.file) if data.settlement_column else None
+
+    with progress.task("least-squares fit", total=None):
+        fit = fit_consolidation(
+            scenario.column.height,
+            scenario.load.stress,
+            time,
+            drainage=scenario.column.drainage,
+            pore_pressure=pressure,
+            sensor_height=data.sensor_height,
+            settlement=settlement,
+            initial_consolidation_coefficient=scenario.initial.consolidation_coefficient,
+            initial_constrained_modulus=scenario.initial.constrained_modulus,
+        )
+    sol = fit.solution
+    t_curve = np.linspace(0.0, float(np.max(time)), scenario.curve_points)
+    curves: dict[str, np.ndarray] = {"time_s": t_curve}
+    residuals: dict[str, np.ndarray] = {"time_s": time}
+    if pressure is not None:
+        p_curve = np.array([sol.pore_pressure(data.sensor_height, t)[0] for t in t_curve])
+        curves["pore_pressure_fit_Pa"] = p_curve
+        residuals["pore_pressure_residual_Pa"] = np.array([sol.pore_pressure(data.sensor_height, t)[0] for t in time]) - pressure
+        writer.figure(
+            "figures/fit_pore_pressure.png",
+            plots.data_against_fit(
+                time, pressure, t_curve, p_curve, "pore pressure $p$ [kPa]",
+                f"{scenario.title}: pore pressure at y = {data.sensor_height:g} m", scale=1e-3,
+            ),
+        )
+    if settlement is not None:
+        s_curve = sol.settlement(t_curve)
+        curves["settlement_fit_m"] = s_curve
+        residuals["settlement_residual_m"] = sol.settlement(time) - settlement
+        writer.figure(
+            "figures/fit_settlement.png",
+            plots.data_against_fit(time, settlement, t_curve, s_curve, "settlement $s$ [mm]", f"{scenario.title}: settlement", scale=1e3),
+        )
+    writer.csv("fitted_curves.csv", curves)
+    writer.csv("residuals.csv", residuals)
+    return {
+        "consolidation_coefficient_m2_per_s": fit.consolidation_coefficient,
+        "consolidation_coefficient_std_m2_per_s": fit.consolidation_coefficient_std,
+        "constrained_modulus_Pa": fit.constrained_modulus,
+        "constrained_modulus_std_Pa": fit.constrained_modulus_std,
+        "pore_pressure_residual_rms_Pa": fit.pore_pressure_rms,
+        "settlement_residual_rms_m": fit.settlement_rms,
+        "data_points": fit.points,
+        "data_file": str(data.file),
+    }

@@ -1,0 +1,235 @@
+"""Read, override, validate and write scenarios.
+
+A scenario is a TOML file (or the name of a built-in example) whose ``kind`` selects the schema and
+the solver. Errors are raised as :class:`ScenarioError` with one line per problem, naming the
+dotted key, the value found and what was expected, so the CLI can print them without a traceback.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable
+
+import tomlkit
+from pydantic import BaseModel, ValidationError
+
+EXAMPLES_DIR = Path(__file__).resolve().parent.parent / "examples"
+
+# kind -> (module, model class, function that runs it); modules are imported on demand so that
+# `poromech examples` and `check` of a light scenario do not pay for compiling kernels.
+KINDS: dict[str, tuple[str, str]] = {
+    "terzaghi": ("poromech.scenarios.terzaghi", "TerzaghiScenario"),
+    "consolidation-fit": ("poromech.scenarios.consolidation_fit", "ConsolidationFitScenario"),
+    "material-point": ("poromech.scenarios.material_point", "MaterialPointScenario"),
+}
+
+
+class ScenarioError(ValueError):
+    """A scenario cannot be used as given; the message is meant for the user as it is."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    model: BaseModel
+    origin: str  # file path or example name, for messages
+    base_dir: Path  # folder that relative paths in the file refer to
+
+    @property
+    def kind(self) -> str:
+        return self.model.kind  # type: ignore[attr-defined]
+
+    def runner(self):
+        module, _ = KINDS[self.kind]
+        return importlib.import_module(module).run
+
+
+def example_path(name: str) -> Path | None:
+    candidate = EXAMPLES_DIR / f"{name}.toml"
+    return candidate if candidate.is_file() else None
+
+
+def list_examples() -> list[tuple[str, str, str, Path]]:
+    """(name, kind, title, path) of every built-in example."""
+    rows = []
+    for path in sorted(EXAMPLES_DIR.glob("*.toml")):
+        with path.open("rb") as handle:
+            data = tomllib.load(handle)
+        rows.append((path.stem, str(data.get("kind", "?")), str(data.get("title", "")), path))
+    return rows
+
+
+def resolve_source(source: str) -> Path:
+    """A path to a TOML file, or the name of a built-in example."""
+    path = Path(source)
+    if path.is_file():
+        return path
+    example = example_path(source)
+    if example is not None:
+        return example
+    names = ", ".join(name for name, *_ in list_examples())
+    raise ScenarioError(f"{source}: no such file, nor a built-in example (examples: {names})")
+
+
+def read_toml(path: Path) -> dict[str, Any]:
+    try:
+        with path.open("rb") as handle:
+            return tomllib.load(handle)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot be read: {exc.strerror}") from None
+
+
+def _parse_value(text: str) -> Any:
+    """A --set value is read as a TOML value (number, bool, string, list, inline table); anything
+    that is not valid TOML is taken as a bare string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_overrides(data: dict[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
+    """Apply ``dotted.key=value`` assignments (validated later with the rest of the file)."""
+    for item in overrides:
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ScenarioError(f"--set {item!r}: expected dotted.key=value")
+        parts = key.split(".")
+        node = data
+        for depth, part in enumerate(parts[:-1]):
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ScenarioError(f"--set {key}: '{'.'.join(parts[: depth + 1])}' is a value, not a table")
+            node = child
+        node[parts[-1]] = _parse_value(raw.strip())
+    return data
+
+
+def _model_class(kind: Any, origin: str) -> type[BaseModel]:
+    if kind is None:
+        raise ScenarioError(f"{origin}: kind: missing required key; expected one of {', '.join(KINDS)}")
+    if kind not in KINDS:
+        raise ScenarioError(f"{origin}: kind = {kind!r}: unknown kind; expected one of {', '.join(KINDS)}")
+    module, cls = KINDS[kind]
+    return getattr(importlib.import_module(module), cls)
+
+
+def _allowed_keys(model: type[BaseModel], loc: tuple) -> list[str]:
+    """Field names of the table at ``loc`` (the parent of an unknown key)."""
+    current: Any = model
+    for part in loc:
+        if isinstance(part, int):
+            continue
+        fields = getattr(current, "model_fields", None)
+        if not fields or part not in fields:
+            return []
+        current = _inner_model(fields[part].annotation)
+        if current is None:
+            return []
+    fields = getattr(current, "model_fields", None)
+    return sorted(fields) if fields else []
+
+
+def _inner_model(annotation: Any) -> type[BaseModel] | None:
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in getattr(annotation, "__args__", ()) or ():
+        found = _inner_model(arg)
+        if found is not None:
+            return found
+    return None
+
+
+def _describe(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def format_validation_error(exc: ValidationError, model: type[BaseModel], origin: str) -> str:
+    lines = []
+    for err in exc.errors():
+        loc = tuple(err["loc"])
+        key = ".".join(str(p) if not isinstance(p, int) else f"[{p}]" for p in loc).replace(".[", "[") or "(top level)"
+        kind = err["type"]
+        if kind == "extra_forbidden":
+            allowed = _allowed_keys(model, loc[:-1])
+            hint = f"; expected one of: {', '.join(allowed)}" if allowed else ""
+            lines.append(f"{origin}: {key}: unknown key{hint}")
+        elif kind == "missing":
+            lines.append(f"{origin}: {key}: missing required key")
+        else:
+            msg = err["msg"]
+            if msg.startswith("Value error, "):
+                msg = msg[len("Value error, "):]
+            if kind in ("value_error", "assertion_error") and isinstance(err.get("input"), dict):
+                lines.append(f"{origin}: {key}: {msg}")
+            else:
+                lines.append(f"{origin}: {key} = {_describe(err.get('input'))}: {msg}")
+    return "\n".join(lines)
+
+
+def validate(data: dict[str, Any], origin: str, base_dir: Path) -> Scenario:
+    model_cls = _model_class(data.get("kind"), origin)
+    try:
+        model = model_cls.model_validate(data, context={"base_dir": base_dir})
+    except ValidationError as exc:
+        raise ScenarioError(format_validation_error(exc, model_cls, origin)) from None
+    return Scenario(model=model, origin=origin, base_dir=base_dir)
+
+
+def load(source: str, overrides: Iterable[str] = ()) -> Scenario:
+    """Load a scenario file or built-in example, apply ``--set`` overrides and validate it."""
+    path = resolve_source(source)
+    data = apply_overrides(read_toml(path), overrides)
+    return validate(data, str(path) if Path(source).is_file() else source, path.resolve().parent)
+
+
+# -- writing the resolved scenario -------------------------------------------------------------
+def _toml_value(value: Any) -> Any:
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, float) and math.isinf(value):
+        return value
+    if isinstance(value, (list, tuple)):
+        return [_toml_value(v) for v in value]
+    return value
+
+
+def _fill_table(table: Any, model: BaseModel) -> None:
+    for name, info in type(model).model_fields.items():
+        value = getattr(model, name)
+        if value is None:
+            continue  # TOML has no null; absent means "not given"
+        if isinstance(value, BaseModel):
+            sub = tomlkit.table()
+            if info.description:
+                sub.comment(info.description)
+            _fill_table(sub, value)
+            table.add(name, sub)
+        elif isinstance(value, list) and value and isinstance(value[0], BaseModel):
+            array = tomlkit.aot()
+            for entry in value:
+                sub = tomlkit.table()
+                _fill_table(sub, entry)
+                array.append(sub)
+            table.add(name, array)
+        else:
+            item = tomlkit.item(_toml_value(value))
+            if info.description:
+                item.comment(info.description)
+            table.add(name, item)
+
+
+def dump_toml(model: BaseModel) -> str:
+    """The fully resolved scenario (defaults filled in) as TOML, each key commented with its
+    description and unit."""
+    doc = tomlkit.document()
+    doc.add(tomlkit.comment("Resolved poromech scenario: every default filled in; units in the comments."))
+    _fill_table(doc, model)
+    return tomlkit.dumps(doc)

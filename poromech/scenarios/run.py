@@ -1,0 +1,40 @@
+"""Run a validated scenario into a result directory (see ``poromech.io.results``)."""
+
+from __future__ import annotations
+
+import platform
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+from .. import __version__
+from ..io.results import ResultWriter, prepare_directory, sha256_of_file
+from ..progress import Progress
+from .loader import Scenario, dump_toml
+
+
+def run_scenario(scenario: Scenario, out: str | Path, overwrite: bool = False, quiet: bool = False) -> dict:
+    """Write ``scenario.toml``, run the solver of the scenario's kind, then ``summary.json``.
+
+    ``summary.json`` is written last: its presence marks a complete run. Returns the summary."""
+    root = prepare_directory(out, overwrite)
+    writer = ResultWriter(root)
+    scenario_file = writer.text("scenario.toml", dump_toml(scenario.model))
+    progress = Progress(quiet=quiet)
+    started = datetime.now(timezone.utc)
+    tic = time.perf_counter()
+    figures = scenario.runner()(scenario.model, writer, progress)
+    wall = time.perf_counter() - tic
+    summary = {
+        "poromech_version": __version__,
+        "kind": scenario.kind,
+        "title": getattr(scenario.model, "title", ""),
+        "source": scenario.origin,
+        "started_utc": started.isoformat(timespec="seconds"),
+        "wall_time_s": wall,
+        "python": platform.python_version(),
+        "scenario_sha256": sha256_of_file(scenario_file),
+        **figures,
+    }
+    writer.json("summary.json", summary)
+    return summary
