@@ -1,0 +1,263 @@
+"""Single material point driver: any law of ``poromech.materials`` along mixed stress/strain paths.
+
+Each stage of a path moves every one of the six components (Mandel order xx, yy, zz, yz, xz, xy;
+z is the axial direction of triaxial tests) linearly to a target, either as a strain or as a net
+stress (``sigma_net = sigma + p_a 1``), over a number of steps; suction may change too (wetting or
+drying). At each step the strain components under stress control are found by Newton's method
+with the law's consistent tangent; a step that fails is cut in halves, down to 1/1024 of a step.
+
+Unsaturated points (passive air, p_a = 0): the law sees the effective stress
+``sigma_bar = sigma_net - B S_r s 1`` (seed 000 Eq. 156) and holds ``s`` and ``S_r`` in its
+state (Cam-Clay indices 7 and 8), both set from the retention curve before each step.
+
+Conventions: stress positive in tension inside; the recorded curves use the soil-mechanics
+presentation (compression positive) and say so in their names' documentation
+(``poromech.scenarios.material_point``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..errors import SolverError
+from ..materials.law import Law
+from ..materials.tensors import IDENTITY, SQRT2
+
+@dataclass(frozen=True)
+class Retention:
+    """Van Genuchten retention (``poromech.hydraulics.retention``) and the Biot coefficient."""
+
+    s_a: float
+    n: float
+    m: float
+    residual: float = 0.0
+    biot: float = 1.0
+
+    def saturation(self, suction: float) -> float:
+        from ..hydraulics.retention import degree_of_saturation
+
+        return float(degree_of_saturation(suction, self.s_a, self.n, self.m, self.residual))
+
+
+@dataclass(frozen=True)
+class Stage:
+    """Move to ``target`` over ``steps`` steps; ``stress_controlled[k]`` says whether component k
+    of ``target`` is a net stress [Pa] or a strain [-] (absolute values, tension positive)."""
+
+    steps: int
+    target: np.ndarray
+    stress_controlled: np.ndarray
+    suction: float | None = None  # suction at the end of the stage [Pa]; None keeps it
+    label: str = ""
+
+
+@dataclass
+class PointState:
+    strain: np.ndarray
+    net_stress: np.ndarray
+    effective_stress: np.ndarray
+    state: np.ndarray
+    suction: float
+    saturation: float
+
+
+@dataclass
+class PathResult:
+    """Histories, one row per converged step (row 0 the initial state)."""
+
+    strain: list[np.ndarray] = field(default_factory=list)
+    net_stress: list[np.ndarray] = field(default_factory=list)
+    effective_stress: list[np.ndarray] = field(default_factory=list)
+    state: list[np.ndarray] = field(default_factory=list)
+    suction: list[float] = field(default_factory=list)
+    saturation: list[float] = field(default_factory=list)
+    stage: list[int] = field(default_factory=list)
+    status: list[int] = field(default_factory=list)
+
+    def record(self, point: PointState, stage: int, status: int) -> None:
+        self.strain.append(point.strain.copy())
+        self.net_stress.append(point.net_stress.copy())
+        self.effective_stress.append(point.effective_stress.copy())
+        self.state.append(point.state.copy())
+        self.suction.append(point.suction)
+        self.saturation.append(point.saturation)
+        self.stage.append(stage)
+        self.status.append(status)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(getattr(self, k)) for k in (
+            "strain", "net_stress", "effective_stress", "state", "suction", "saturation", "stage", "status")}
+
+
+class MaterialPointDriver:
+    def __init__(self, law: Law, retention: Retention | None = None, tolerance: float = 1e-10, max_iterations: int = 40):
+        self.law = law
+        self.retention = retention
+        self.tolerance = tolerance
+        self.max_iterations = max_iterations
+
+    # -- helpers -----------------------------------------------------------------------------
+    def _suction_shift(self, suction: float, saturation: float) -> float:
+        """B S_r s: what the suction adds to the effective stress's compression."""
+        if self.retention is None:
+            return 0.0
+        return self.retention.biot * saturation * suction
+
+    def _with_suction(self, state: np.ndarray, suction: float, saturation: float) -> np.ndarray:
+        state = state.copy()
+        if self.law.suction_index is not None:
+            state[self.law.suction_index] = suction
+        if self.law.saturation_index is not None:
+            state[self.law.saturation_index] = saturation
+        return state
+
+    def _evaluate(self, strain, state_old):
+        stress = np.zeros(6)
+        state_new = np.zeros_like(state_old)
+        tangent = np.zeros((6, 6))
+        status = self.law.update(self.law.params, strain, state_old, stress, state_new, tangent)
+        return status, stress, state_new, tangent
+
+    def initial_point(self, effective_stress: np.ndarray, state: np.ndarray, suction: float = 0.0) -> PointState:
+        """Point at the given effective stress, reached elastically from zero strain."""
+        saturation = self.retention.saturation(suction) if self.retention else 1.0
+        state = self._with_suction(state, suction, saturation)
+        strain = np.zeros(6)
+        target = np.asarray(effective_stress, dtype=float)
+        for _ in range(self.max_iterations):
+            status, stress, state_new, tangent = self._evaluate(strain, state)
+            if status != 0:
+                raise SolverError(
+                    "the initial stress lies outside the yield surface of the material "
+                    f"(law '{self.law.name}', status {status}); raise the preconsolidation pressure or cohesion"
+                )
+            residual = stress - target
+            if np.max(np.abs(residual)) <= self.tolerance * max(np.max(np.abs(target)), 1.0):
+                break
+            strain = strain - np.linalg.solve(tangent, residual)
+        else:
+            raise SolverError("could not find the strain of the initial stress state")
+        net = stress + self._suction_shift(suction, saturation) * IDENTITY
+        return PointState(strain, net, stress, state_new, suction, saturation)
+
+    def _step(self, point: PointState, target_strain, target_net, control, suction):
+        """Solve one increment; returns (new point, status) or None when it fails."""
+        saturation = self.retention.saturation(suction) if self.retention else 1.0
+        state_old = self._with_suction(point.state, suction, saturation)
+        shift = self._suction_shift(suction, saturation)
+        strain = point.strain.copy()
+        strain[~control] = target_strain[~control]
+        scale = max(np.max(np.abs(point.net_stress)), np.max(np.abs(target_net)), 1.0)
+        for _ in range(self.max_iterations):
+            status, stress, state_new, tangent = self._evaluate(strain, state_old)
+            if status < 0:
+                return None
+            net = stress + shift * IDENTITY
+            residual = (net - target_net)[control]
+            if residual.size == 0 or np.max(np.abs(residual)) <= self.tolerance * scale:
+                return PointState(strain, net, stress, state_new, suction, saturation), status
+            sub = tangent[np.ix_(control, control)]
+            try:
+                delta = np.linalg.solve(sub, residual)
+            except np.linalg.LinAlgError:
+                return None
+            strain = strain.copy()
+            strain[control] -= delta
+            if not np.all(np.isfinite(strain)):
+                return None
+        return None
+
+    def run(
+        self,
+        point: PointState,
+        stages: list[Stage | Callable[[PointState], Stage]],
+        progress: Callable[[int], None] | None = None,
+    ) -> PathResult:
+        """Run the stages in turn; a stage may be given as a function of the point where it
+        starts (targets relative to that point)."""
+        result = PathResult()
+        result.record(point, -1, 0)
+        for index, spec in enumerate(stages):
+            start = point
+            stage = spec(start) if callable(spec) else spec
+            control = np.asarray(stage.stress_controlled, dtype=bool)
+            end_suction = start.suction if stage.suction is None else stage.suction
+            for step in range(1, stage.steps + 1):
+                done = step - 1
+                fraction = 1.0
+                while done < step:
+                    trial = min(done + fraction, step)
+                    t = trial / stage.steps
+                    tgt_strain = start.strain + t * (stage.target - start.strain)
+                    tgt_net = start.net_stress + t * (stage.target - start.net_stress)
+                    suction = start.suction + t * (end_suction - start.suction)
+                    outcome = self._step(point, tgt_strain, tgt_net, control, suction)
+                    if outcome is None:
+                        fraction *= 0.5
+                        if fraction < 1.0 / 1024.0:
+                            raise SolverError(
+                                f"material point did not converge in stage {index + 1} ({stage.label or 'table'}), "
+                                f"step {step} of {stage.steps}: the path may ask for a stress beyond the "
+                                "material's strength (use strain control there)"
+                            )
+                        continue
+                    point, status = outcome
+                    done = trial
+                result.record(point, index, status)
+                if progress is not None:
+                    progress(1)
+        return result
+
+
+# -- standard paths --------------------------------------------------------------------------
+def _mask(stress_components: str) -> np.ndarray:
+    """Control mask from a string of 'e' (strain) and 's' (stress), one per Mandel component."""
+    return np.array([c == "s" for c in stress_components])
+
+
+def isotropic_stage(pressure: float, steps: int) -> Stage:
+    """Isotropic net stress to ``-pressure`` (pressure [Pa] positive in compression); no shear strain."""
+    target = np.array([-pressure, -pressure, -pressure, 0.0, 0.0, 0.0])
+    return Stage(steps, target, _mask("ssseee"), label="isotropic")
+
+
+def oedometric_stage(start_strain: np.ndarray, axial_strain: float, steps: int) -> Stage:
+    """1-D compression: axial strain (compression positive) added along z, lateral strains fixed."""
+    target = start_strain.copy()
+    target[2] -= axial_strain
+    return Stage(steps, target, _mask("eeeeee"), label="oedometric")
+
+
+def drained_triaxial_stage(start: PointState, axial_strain: float, steps: int) -> Stage:
+    """Axial strain (compression positive) added along z at constant lateral net stress."""
+    target = start.net_stress.copy()
+    target[2] = start.strain[2] - axial_strain
+    target[3:] = start.strain[3:]
+    return Stage(steps, target, _mask("sseeee"), label="drained triaxial")
+
+
+def undrained_triaxial_stage(start_strain: np.ndarray, axial_strain: float, steps: int) -> Stage:
+    """Isochoric axial compression (incompressible constituents): the lateral strains take half
+    of the axial strain each, so the volume stays constant."""
+    target = start_strain.copy()
+    target[2] -= axial_strain
+    target[0] += 0.5 * axial_strain
+    target[1] += 0.5 * axial_strain
+    return Stage(steps, target, _mask("eeeeee"), label="undrained triaxial")
+
+
+def suction_stage(start: PointState, suction: float, steps: int) -> Stage:
+    """Wetting or drying to ``suction`` [Pa] at constant net stress."""
+    target = start.net_stress.copy()
+    target[3:] = start.strain[3:]
+    return Stage(steps, target, _mask("ssseee"), suction=suction, label="wetting" if suction < start.suction else "drying")
+
+
+def tensor_shear_to_mandel(values: np.ndarray) -> np.ndarray:
+    """[xx, yy, zz, yz, xz, xy] tensor components -> Mandel vector."""
+    out = np.asarray(values, dtype=float).copy()
+    out[3:] *= SQRT2
+    return out

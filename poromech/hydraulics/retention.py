@@ -1,0 +1,81 @@
+"""Van Genuchten retention and Mualem relative permeability.
+
+Suction ``s = p_a - p_w`` [Pa], positive when the pore water is in tension relative to the air.
+Effective saturation (seed 000 Eq. 132; van Genuchten 1980)::
+
+    S_e = [1 + (s / s_a)^n]^(-m)        (s > 0),   S_e = 1 for s <= 0
+    S_r = S_res + (1 - S_res) S_e       (degree of saturation)
+    s   = s_a (S_e^(-1/m) - 1)^(1/n)    (inverse)
+
+Here ``s_a`` is a pressure [Pa] (the inverse of van Genuchten's alpha in 1/Pa; an alpha in 1/m of
+water head converts by ``alpha_Pa = alpha_m / (rho_w g)``). Seed 000 uses s_a = 10 kPa, n = 2,
+m = 0.5 (= 1 - 1/n).
+
+Mualem (1976) relative permeability of the water phase::
+
+    k_r = S_e^(1/2) [1 - (1 - S_e^(1/m))^m]^2
+
+Its slope dk_r/dS_e is unbounded as S_e -> 1 (for m < 1), which stalls Newton solvers of the flow
+equations. Regularisation used here: above ``S_e = 1 - delta`` the curve is replaced by the straight
+line joining ``(1 - delta, k_r(1 - delta))`` to ``(1, 1)``; continuous, monotone, with a bounded
+slope; ``delta = 1e-3`` by default (0 switches it off).
+
+All functions are Numba ufuncs: they broadcast over arrays from Python and can be called from
+``@njit`` kernels.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import float64, vectorize
+
+_SIG3 = [float64(float64, float64, float64, float64)]
+_SIG4 = [float64(float64, float64, float64, float64, float64)]
+
+
+@vectorize(_SIG3, cache=True)
+def effective_saturation(suction, s_a, n, m):
+    """S_e(s) [-]."""
+    if suction <= 0.0:
+        return 1.0
+    return (1.0 + (suction / s_a) ** n) ** (-m)
+
+
+@vectorize(_SIG3, cache=True)
+def effective_saturation_derivative(suction, s_a, n, m):
+    """dS_e/ds [1/Pa] (<= 0)."""
+    if suction <= 0.0:
+        return 0.0
+    x = (suction / s_a) ** n
+    return -m * n * x / suction * (1.0 + x) ** (-m - 1.0)
+
+
+@vectorize(_SIG3, cache=True)
+def suction_from_effective_saturation(saturation, s_a, n, m):
+    """s(S_e) [Pa]; S_e in (0, 1]."""
+    if saturation >= 1.0:
+        return 0.0
+    return s_a * (saturation ** (-1.0 / m) - 1.0) ** (1.0 / n)
+
+
+@vectorize(_SIG4, cache=True)
+def degree_of_saturation(suction, s_a, n, m, residual):
+    """S_r(s) = S_res + (1 - S_res) S_e [-]."""
+    if suction <= 0.0:
+        return 1.0
+    return residual + (1.0 - residual) * (1.0 + (suction / s_a) ** n) ** (-m)
+
+
+@vectorize([float64(float64, float64, float64)], cache=True)
+def relative_permeability(se, m, delta):
+    """Mualem k_r(S_e) [-] with the linear regularisation above S_e = 1 - delta."""
+    if se <= 0.0:
+        return 0.0
+    if se >= 1.0:
+        return 1.0
+    if delta > 0.0 and se > 1.0 - delta:
+        s_c = 1.0 - delta
+        k_c = math.sqrt(s_c) * (1.0 - (1.0 - s_c ** (1.0 / m)) ** m) ** 2
+        return k_c + (1.0 - k_c) * (se - s_c) / delta
+    return math.sqrt(se) * (1.0 - (1.0 - se ** (1.0 / m)) ** m) ** 2

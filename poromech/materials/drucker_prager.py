@@ -1,0 +1,316 @@
+"""Drucker-Prager elastoplasticity with cohesion softening and an optional tension cut-off.
+
+Formulation after de Souza Neto, Peric & Owen (2008), *Computational Methods for Plasticity*,
+Sec. 8.3.3 (implicit return to the smooth cone or to the apex) and the matching of the cone to
+Mohr-Coulomb (their Eqs. 6.121-6.124). Small strain; stress positive in tension; here ``p`` is the
+mean stress ``tr(sigma)/3`` (positive in tension, as in de Souza Neto), so
+
+    yield   Phi = sqrt(J2) + eta p - xi c(ebar_p) <= 0
+    flow    Psi = sqrt(J2) + eta_bar p    (eta_bar from the dilatancy angle; eta_bar = eta is associative)
+    ebar_p  accumulated plastic strain, d(ebar_p) = xi d(gamma) on the cone
+
+Cohesion ``c(ebar_p)``: constant, linear (slope H, floored at the residual cohesion when H < 0) or
+exponential ``c_res + (c0 - c_res) exp(-ebar_p / eps_ref)``. With ``softening_trigger = 1`` the
+cohesion stays at ``c0`` until the caller sets the point's decohesion flag (state index 7, e.g.
+when :func:`poromech.materials.localization.localization_direction` detects bifurcation, the
+"strong decohesion" of seed 001); softening then counts plastic strain from that moment.
+
+Tension cut-off (optional): the mean stress is limited by ``p <= p_t``; returns to the plane
+``p = p_t`` or to its corner with the cone.
+
+Status codes: 0 elastic, 1 cone, 2 apex, 3 cut-off plane, 4 cut-off corner, -1 no convergence.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from numba import njit
+
+from .tensors import SQRT2, fill_isotropic_tangent
+
+PARAM_NAMES = (
+    "bulk_modulus", "shear_modulus", "eta", "xi", "eta_bar", "cohesion", "residual_cohesion",
+    "softening_kind", "softening_parameter", "tension_cutoff", "softening_trigger",
+)
+STATE_NAMES = (
+    "plastic_strain_xx", "plastic_strain_yy", "plastic_strain_zz",
+    "plastic_strain_yz_mandel", "plastic_strain_xz_mandel", "plastic_strain_xy_mandel",
+    "accumulated_plastic_strain", "decohesion_active", "plastic_strain_at_decohesion",
+)
+SOFTENING_KINDS = {"none": 0, "linear": 1, "exponential": 2}
+Matching = Literal["plane-strain", "compression", "extension"]
+
+_TOL = 1e-13
+_MAX_IT = 60
+
+
+def cone_coefficients(angle_deg: float, matching: Matching) -> tuple[float, float]:
+    """(eta, xi) matching the Mohr-Coulomb angle (friction or dilatancy) [degrees].
+
+    ``compression``: outer cone through the triaxial-compression corners;
+    ``extension``: inner cone through the triaxial-extension corners;
+    ``plane-strain``: same plane-strain collapse load as Mohr-Coulomb
+    (eta = 3 tan(phi) / sqrt(9 + 12 tan^2 phi), xi = 3 / sqrt(9 + 12 tan^2 phi))."""
+    phi = math.radians(angle_deg)
+    if matching == "plane-strain":
+        t = math.tan(phi)
+        root = math.sqrt(9.0 + 12.0 * t * t)
+        return 3.0 * t / root, 3.0 / root
+    sign = {"compression": -1.0, "extension": 1.0}.get(matching)
+    if sign is None:
+        raise ValueError(f"matching must be 'plane-strain', 'compression' or 'extension', got {matching!r}")
+    denom = math.sqrt(3.0) * (3.0 + sign * math.sin(phi))
+    return 6.0 * math.sin(phi) / denom, 6.0 * math.cos(phi) / denom
+
+
+def params(
+    bulk_modulus: float,
+    shear_modulus: float,
+    friction_angle: float,
+    cohesion: float,
+    dilatancy_angle: float | None = None,
+    matching: Matching = "plane-strain",
+    softening: Literal["none", "linear", "exponential"] = "none",
+    softening_modulus: float = 0.0,
+    softening_strain: float = 1.0,
+    residual_cohesion: float | None = None,
+    tension_cutoff: float | None = None,
+    softening_on_localization: bool = False,
+) -> np.ndarray:
+    """Parameter vector. Angles in degrees, cohesion and moduli in Pa; ``softening_modulus`` H
+    [Pa] is dc/d(ebar_p) of the linear law; ``softening_strain`` eps_ref [-] of the exponential
+    law; ``tension_cutoff`` p_t [Pa] is the largest admissible mean stress (tension positive)."""
+    if not 0.0 <= friction_angle < 90.0:
+        raise ValueError("friction_angle must lie in [0, 90) degrees")
+    dilatancy = friction_angle if dilatancy_angle is None else dilatancy_angle
+    if not 0.0 <= dilatancy <= friction_angle:
+        raise ValueError("dilatancy_angle must lie in [0, friction_angle]")
+    if cohesion < 0:
+        raise ValueError("cohesion must be non-negative")
+    residual = cohesion if residual_cohesion is None else residual_cohesion
+    if not 0.0 <= residual <= cohesion:
+        raise ValueError("residual_cohesion must lie in [0, cohesion]")
+    if softening == "exponential" and not softening_strain > 0:
+        raise ValueError("softening_strain must be positive")
+    eta, xi = cone_coefficients(friction_angle, matching)
+    eta_bar, _ = cone_coefficients(dilatancy, matching)
+    cutoff = np.inf if tension_cutoff is None else float(tension_cutoff)
+    if eta > 0 and cutoff < np.inf and cutoff > xi * cohesion / eta:
+        raise ValueError("tension_cutoff lies beyond the apex of the cone; it would never act")
+    kind = SOFTENING_KINDS[softening]
+    parameter = softening_modulus if softening == "linear" else softening_strain
+    return np.array(
+        [bulk_modulus, shear_modulus, eta, xi, eta_bar, cohesion, residual, kind, parameter, cutoff,
+         1.0 if softening_on_localization else 0.0],
+        dtype=float,
+    )
+
+
+@njit(cache=True)
+def cohesion(params, ebar, flag, ebar_onset):
+    """Cohesion c [Pa] and its slope H = dc/d(ebar_p) [Pa]."""
+    c0 = params[5]
+    c_res = params[6]
+    kind = int(params[7])
+    if kind == 0 or (params[10] > 0.5 and flag < 0.5):
+        return c0, 0.0
+    e = ebar - ebar_onset if params[10] > 0.5 else ebar
+    if kind == 1:
+        slope = params[8]
+        c = c0 + slope * e
+        if slope < 0.0 and c <= c_res:
+            return c_res, 0.0
+        return c, slope
+    decay = math.exp(-e / params[8])
+    return c_res + (c0 - c_res) * decay, -(c0 - c_res) * decay / params[8]
+
+
+@njit(cache=True)
+def update(params, strain, state_old, stress, state_new, tangent):
+    bulk = params[0]
+    shear = params[1]
+    eta = params[2]
+    xi = params[3]
+    eta_bar = params[4]
+    p_cut = params[9]
+
+    for k in range(state_old.shape[0]):
+        state_new[k] = state_old[k]
+    ebar_n = state_old[6]
+    flag = state_old[7]
+    onset = state_old[8]
+
+    # elastic trial
+    ee = np.empty(6)
+    for k in range(6):
+        ee[k] = strain[k] - state_old[k]
+    ev = ee[0] + ee[1] + ee[2]
+    p_tr = bulk * ev
+    s_tr = np.empty(6)
+    for k in range(6):
+        s_tr[k] = 2.0 * shear * (ee[k] - (ev / 3.0 if k < 3 else 0.0))
+    s_norm = 0.0
+    for k in range(6):
+        s_norm += s_tr[k] * s_tr[k]
+    s_norm = math.sqrt(s_norm)
+    j2_tr = s_norm / SQRT2  # sqrt(J2)
+    c_n, h_n = cohesion(params, ebar_n, flag, onset)
+    phi_tr = j2_tr + eta * p_tr - xi * c_n
+
+    if phi_tr <= _TOL * max(abs(xi * c_n), shear * 1e-12) and p_tr <= p_cut:
+        for k in range(6):
+            stress[k] = s_tr[k] + (p_tr if k < 3 else 0.0)
+        fill_isotropic_tangent(bulk, shear, tangent)
+        return 0
+
+    status = 0
+    p = p_tr
+    scale = 1.0  # s = scale * s_tr
+    dgamma = 0.0
+    dev_p = 0.0  # plastic volumetric strain increment
+    ebar = ebar_n
+    h = h_n
+    if phi_tr > 0.0:
+        # return to the smooth cone: Newton on dgamma
+        ok = False
+        for _ in range(_MAX_IT):
+            ebar = ebar_n + xi * dgamma
+            c, h = cohesion(params, ebar, flag, onset)
+            res = j2_tr - shear * dgamma + eta * (p_tr - bulk * eta_bar * dgamma) - xi * c
+            deriv = -shear - bulk * eta * eta_bar - xi * xi * h
+            step = -res / deriv
+            dgamma += step
+            if abs(step) <= _TOL * max(dgamma, 1e-300) or abs(res) <= 1e-15 * max(xi * params[5], 1.0):
+                ok = True
+                break
+        ebar = ebar_n + xi * dgamma
+        c, h = cohesion(params, ebar, flag, onset)
+        if not ok:
+            return -1
+        status = 1
+        if j2_tr - shear * dgamma >= 0.0:
+            p = p_tr - bulk * eta_bar * dgamma
+            scale = 1.0 - shear * dgamma / j2_tr if j2_tr > 0.0 else 0.0
+            dev_p = eta_bar * dgamma
+        else:
+            # return to the apex: Newton on the plastic volumetric strain increment
+            status = 2
+            scale = 0.0
+            dgamma = 0.0
+            if eta_bar > 0.0:
+                alpha = xi / eta_bar  # d(ebar_p) / d(eps_v^p) of the flow rule
+                beta = xi / eta  # apex of the yield cone: p = beta c
+                dev_p = 0.0
+                ok = False
+                for _ in range(_MAX_IT):
+                    ebar = ebar_n + alpha * dev_p
+                    c, h = cohesion(params, ebar, flag, onset)
+                    res = beta * c - (p_tr - bulk * dev_p)
+                    deriv = alpha * beta * h + bulk
+                    step = -res / deriv
+                    dev_p += step
+                    if abs(res) <= 1e-15 * max(abs(p_tr), 1.0) or abs(step) <= _TOL * abs(dev_p):
+                        ok = True
+                        break
+                if not ok:
+                    return -1
+                ebar = ebar_n + alpha * dev_p
+                c, h = cohesion(params, ebar, flag, onset)
+                p = p_tr - bulk * dev_p
+            else:
+                # no dilatancy: the apex is reached by volumetric plastic flow at frozen cohesion
+                ebar = ebar_n
+                c, h = c_n, 0.0
+                p = xi * c / eta
+                dev_p = (p_tr - p) / bulk
+
+    if p > p_cut:
+        # tension cut-off: plane p = p_cut with the trial deviator, else its corner with the cone
+        p = p_cut
+        dev_p = (p_tr - p_cut) / bulk
+        if j2_tr + eta * p_cut - xi * c_n <= 0.0:
+            status = 3
+            scale = 1.0
+            dgamma = 0.0
+            ebar = ebar_n
+            h = 0.0
+        else:
+            status = 4
+            dgamma = 0.0
+            ok = False
+            for _ in range(_MAX_IT):
+                ebar = ebar_n + xi * dgamma
+                c, h = cohesion(params, ebar, flag, onset)
+                res = j2_tr - shear * dgamma - (xi * c - eta * p_cut)
+                deriv = -shear - xi * xi * h
+                step = -res / deriv
+                dgamma += step
+                if abs(step) <= _TOL * max(dgamma, 1e-300) or abs(res) <= 1e-15 * max(xi * params[5], 1.0):
+                    ok = True
+                    break
+            if not ok:
+                return -1
+            ebar = ebar_n + xi * dgamma
+            c, h = cohesion(params, ebar, flag, onset)
+            scale = max(1.0 - shear * dgamma / j2_tr, 0.0)
+
+    # stress and state
+    for k in range(6):
+        stress[k] = scale * s_tr[k] + (p if k < 3 else 0.0)
+    for k in range(6):
+        # plastic strain = total - elastic; elastic deviator = scale * trial deviator
+        e_el = scale * s_tr[k] / (2.0 * shear)
+        if k < 3:
+            e_el += p / (3.0 * bulk)
+        state_new[k] = strain[k] - e_el
+    state_new[6] = ebar
+
+    # consistent tangent
+    for i in range(6):
+        for j in range(6):
+            tangent[i, j] = 0.0
+    n = np.zeros(6)
+    if s_norm > 0.0:
+        for k in range(6):
+            n[k] = s_tr[k] / s_norm
+    if status == 1:
+        a = 1.0 / (shear + bulk * eta * eta_bar + xi * xi * h)
+        # cone tangent of de Souza Neto et al. (2008) Sec. 8.3.3, written with sqrt(J2_tr)
+        ratio = shear * dgamma / j2_tr  # = 1 - scale
+        for i in range(6):
+            for j in range(6):
+                idev = (1.0 if i == j else 0.0) - (1.0 / 3.0 if (i < 3 and j < 3) else 0.0)
+                one_i = 1.0 if i < 3 else 0.0
+                one_j = 1.0 if j < 3 else 0.0
+                tangent[i, j] = (
+                    2.0 * shear * (1.0 - ratio) * idev
+                    + 2.0 * shear * (ratio - shear * a) * n[i] * n[j]
+                    - SQRT2 * shear * a * bulk * (eta * n[i] * one_j + eta_bar * one_i * n[j])
+                    + bulk * (1.0 - bulk * eta * eta_bar * a) * one_i * one_j
+                )
+    elif status == 2:
+        if eta_bar > 0.0:
+            alpha = xi / eta_bar
+            beta = xi / eta
+            kv = bulk * (1.0 - bulk / (bulk + alpha * beta * h))
+        else:
+            kv = 0.0
+        for i in range(3):
+            for j in range(3):
+                tangent[i, j] = kv
+    elif status == 3:
+        for i in range(6):
+            for j in range(6):
+                idev = (1.0 if i == j else 0.0) - (1.0 / 3.0 if (i < 3 and j < 3) else 0.0)
+                tangent[i, j] = 2.0 * shear * idev
+    elif status == 4:
+        hx = xi * xi * h
+        radial = 2.0 * shear * hx / (hx + shear) if hx != 0.0 else 0.0
+        for i in range(6):
+            for j in range(6):
+                idev = (1.0 if i == j else 0.0) - (1.0 / 3.0 if (i < 3 and j < 3) else 0.0)
+                tangent[i, j] = 2.0 * shear * scale * (idev - n[i] * n[j]) + radial * n[i] * n[j]
+    return status

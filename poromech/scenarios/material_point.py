@@ -1,0 +1,325 @@
+"""``kind = "material-point"``: one material point along a laboratory path.
+
+Paths are lists of stages (``[[path]]``): ``isotropic``, ``oedometric``, ``drained-triaxial``,
+``undrained-triaxial`` (isochoric, incompressible constituents), ``suction`` (wetting/drying at
+constant net stress) and ``table`` (any mixed stress/strain-controlled target). The axial
+direction is z. An optional ``[sweep]`` repeats the run for several values of one key (e.g. three
+suctions) and draws all cases in the same figures.
+
+``material_point.csv`` columns (soil-mechanics presentation: **compression positive** for strains
+and pressures, unlike the tension-positive kernels): ``case``, ``stage``, ``axial_strain``,
+``volumetric_strain``, ``p_eff_Pa`` (mean effective stress), ``q_Pa``, ``p_net_Pa`` (mean net
+stress), ``axial_stress_Pa`` and ``lateral_stress_Pa`` (net zz and xx), ``pore_pressure_Pa`` (excess pore water pressure of undrained stages, else 0),
+``suction_Pa``, ``degree_of_saturation``, ``void_ratio``, ``specific_volume``, then the law's
+internal variables: ``plastic_volumetric_strain``, ``plastic_shear_strain`` and for Cam-Clay
+``preconsolidation_pressure_Pa`` and ``apparent_preconsolidation_pressure_Pa``; for
+Drucker-Prager ``accumulated_plastic_strain`` and ``cohesion_Pa``.
+
+Figures: ``q_axial_strain.png``, ``e_lnp.png``, ``stress_path.png`` (with the critical state or
+failure line and the initial and final yield surfaces), and ``suction_path.png`` when suction
+changes.
+
+Key figures in summary.json, per case: ``peak_q_Pa``, ``axial_strain_at_peak``, ``final_q_Pa``,
+``final_p_eff_Pa``, ``final_void_ratio``, ``final_volumetric_strain``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal, Union
+
+import numpy as np
+from pydantic import Field, field_validator, model_validator
+
+from ..drivers.material_point import (
+    MaterialPointDriver,
+    PathResult,
+    Retention,
+    Stage,
+    drained_triaxial_stage,
+    isotropic_stage,
+    oedometric_stage,
+    suction_stage,
+    tensor_shear_to_mandel,
+    undrained_triaxial_stage,
+)
+from ..errors import SolverError
+from ..io.results import ResultWriter
+from ..materials import drucker_prager
+from ..materials.tensors import IDENTITY
+from ..progress import Progress
+from .base import StrictModel, SweepSpec
+from .materials import CamClaySpec, MaterialSpec, build_law
+
+
+class IsotropicStage(StrictModel):
+    type: Literal["isotropic"]
+    pressure: float = Field(gt=0, description="final isotropic net stress, compression positive [Pa]")
+    steps: int = Field(100, ge=1, description="load steps")
+
+
+class OedometricStage(StrictModel):
+    type: Literal["oedometric"]
+    axial_strain: float = Field(description="axial strain added, compression positive [-]")
+    steps: int = Field(200, ge=1, description="load steps")
+
+
+class DrainedTriaxialStage(StrictModel):
+    type: Literal["drained-triaxial"]
+    axial_strain: float = Field(gt=0, description="axial strain added at constant cell pressure, compression positive [-]")
+    steps: int = Field(300, ge=1, description="load steps")
+
+
+class UndrainedTriaxialStage(StrictModel):
+    type: Literal["undrained-triaxial"]
+    axial_strain: float = Field(gt=0, description="axial strain added at constant volume, compression positive [-]")
+    steps: int = Field(300, ge=1, description="load steps")
+
+
+class SuctionStage(StrictModel):
+    type: Literal["suction"]
+    suction: float = Field(ge=0, description="final matric suction s = p_a - p_w [Pa]")
+    steps: int = Field(100, ge=1, description="steps")
+
+
+class TableStage(StrictModel):
+    """Targets per Mandel-ordered component [xx, yy, zz, yz, xz, xy] (tensor shear), tension
+    positive: each component is given in exactly one of ``strain`` or ``stress``, the other holding
+    nan."""
+
+    type: Literal["table"]
+    strain: list[float] = Field(min_length=6, max_length=6, description="target strains, nan where stress-controlled [-]")
+    stress: list[float] = Field(min_length=6, max_length=6, description="target net stresses, nan where strain-controlled, tension positive [Pa]")
+    suction: float | None = Field(None, ge=0, description="suction at the end of the stage [Pa]")
+    steps: int = Field(100, ge=1, description="steps")
+
+    @model_validator(mode="after")
+    def _one_each(self) -> "TableStage":
+        for k, (e, s) in enumerate(zip(self.strain, self.stress)):
+            if math.isnan(e) == math.isnan(s):
+                raise ValueError(f"component {k}: give exactly one of strain[{k}] or stress[{k}] (the other nan)")
+        return self
+
+
+PathStage = Annotated[
+    Union[IsotropicStage, OedometricStage, DrainedTriaxialStage, UndrainedTriaxialStage, SuctionStage, TableStage],
+    Field(discriminator="type"),
+]
+
+
+class RetentionSpec(StrictModel):
+    air_entry_pressure: float = Field(gt=0, description="van Genuchten s_a [Pa]")
+    n: float = Field(gt=1, description="van Genuchten n [-]")
+    m: float = Field(gt=0, lt=1, description="van Genuchten m [-]")
+    residual_saturation: float = Field(0.0, ge=0, lt=1, description="residual degree of saturation [-]")
+    biot: float = Field(1.0, gt=0, le=1, description="B = 1 - K/K_s [-]")
+
+
+class InitialSpec(StrictModel):
+    confining_pressure: float = Field(gt=0, description="initial isotropic net stress, compression positive [Pa]")
+    porosity: float = Field(gt=0, lt=1, description="initial porosity [-]")
+    suction: float = Field(0.0, ge=0, description="initial matric suction s = p_a - p_w [Pa]")
+    preconsolidation_pressure: float | None = Field(None, gt=0, description="Cam-Clay p_c (saturated), compression positive [Pa]")
+    overconsolidation_ratio: float | None = Field(None, ge=1, description="Cam-Clay p_c / p'_0 (alternative to preconsolidation_pressure) [-]")
+
+    @model_validator(mode="after")
+    def _one_pc(self) -> "InitialSpec":
+        if self.preconsolidation_pressure is not None and self.overconsolidation_ratio is not None:
+            raise ValueError("give preconsolidation_pressure or overconsolidation_ratio, not both")
+        return self
+
+
+class MaterialPointScenario(StrictModel):
+    kind: Literal["material-point"]
+    title: str = Field("Material point", description="free text shown in figures")
+    material: MaterialSpec
+    initial: InitialSpec
+    hydraulics: RetentionSpec | None = Field(None, description="retention curve; needed when suction is non-zero")
+    path: list[PathStage] = Field(min_length=1, description="stages run in order")
+    sweep: SweepSpec | None = Field(None, description="repeat the run for each value of one key")
+
+    @field_validator("sweep")
+    @classmethod
+    def _sweep_key(cls, value: SweepSpec | None) -> SweepSpec | None:
+        if value is not None and value.key.split(".")[0] in ("kind", "sweep"):
+            raise ValueError("sweep.key cannot be 'kind' or 'sweep'")
+        return value
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "MaterialPointScenario":
+        uses_suction = self.initial.suction > 0 or any(getattr(s, "suction", None) for s in self.path)
+        if uses_suction and self.hydraulics is None:
+            raise ValueError("a non-zero suction needs a [hydraulics] retention curve")
+        if isinstance(self.material, CamClaySpec):
+            if self.initial.preconsolidation_pressure is None and self.initial.overconsolidation_ratio is None:
+                raise ValueError("cam-clay needs initial.preconsolidation_pressure or initial.overconsolidation_ratio")
+        return self
+
+
+# -- building and running ------------------------------------------------------------------
+def _expand_sweep(scenario: MaterialPointScenario) -> list[tuple[str, MaterialPointScenario]]:
+    if scenario.sweep is None:
+        return [("", scenario)]
+    cases = []
+    for value in scenario.sweep.values:
+        data = scenario.model_dump(exclude={"sweep"})
+        node = data
+        parts = scenario.sweep.key.split(".")
+        for part in parts[:-1]:
+            if not isinstance(node.get(part), dict):
+                raise ValueError(f"sweep.key = {scenario.sweep.key!r}: no table {part!r} in the scenario")
+            node = node[part]
+        if parts[-1] not in node:
+            raise ValueError(f"sweep.key = {scenario.sweep.key!r}: no key {parts[-1]!r} in the scenario")
+        node[parts[-1]] = value
+        cases.append((f"{parts[-1]}={value:g}" if isinstance(value, (int, float)) else f"{parts[-1]}={value}",
+                      MaterialPointScenario.model_validate(data)))
+    return cases
+
+
+def _stage_builder(spec, index: int):
+    if isinstance(spec, IsotropicStage):
+        return lambda pt: isotropic_stage(spec.pressure, spec.steps)
+    if isinstance(spec, OedometricStage):
+        return lambda pt: oedometric_stage(pt.strain, spec.axial_strain, spec.steps)
+    if isinstance(spec, DrainedTriaxialStage):
+        return lambda pt: drained_triaxial_stage(pt, spec.axial_strain, spec.steps)
+    if isinstance(spec, UndrainedTriaxialStage):
+        return lambda pt: undrained_triaxial_stage(pt.strain, spec.axial_strain, spec.steps)
+    if isinstance(spec, SuctionStage):
+        return lambda pt: suction_stage(pt, spec.suction, spec.steps)
+    strain = np.array(spec.strain, dtype=float)
+    stress = np.array(spec.stress, dtype=float)
+    control = ~np.isnan(stress)
+    target = np.where(control, tensor_shear_to_mandel(np.nan_to_num(stress)), tensor_shear_to_mandel(np.nan_to_num(strain)))
+    return Stage(spec.steps, target, control, suction=spec.suction, label=f"table {index + 1}")
+
+
+def _setup(scenario: MaterialPointScenario):
+    init = scenario.initial
+    hyd = scenario.hydraulics
+    retention = None
+    saturation = 1.0
+    if hyd is not None:
+        retention = Retention(hyd.air_entry_pressure, hyd.n, hyd.m, hyd.residual_saturation, hyd.biot)
+        saturation = retention.saturation(init.suction)
+    biot = hyd.biot if hyd else 1.0
+    p_eff0 = -(init.confining_pressure + biot * saturation * init.suction)
+    if init.preconsolidation_pressure is not None:
+        p_c0 = -init.preconsolidation_pressure
+    else:
+        p_c0 = (init.overconsolidation_ratio or 1.0) * p_eff0
+    v0 = 1.0 / (1.0 - init.porosity)
+    law = build_law(
+        scenario.material, initial_specific_volume=v0, initial_mean_stress=p_eff0,
+        preconsolidation_pressure=p_c0, suction=init.suction, saturation=saturation,
+    )
+    driver = MaterialPointDriver(law, retention)
+    start = driver.initial_point(p_eff0 * IDENTITY, law.initial_state, init.suction)
+    return law, driver, start, v0
+
+
+def _columns(scenario: MaterialPointScenario, law, result: dict[str, np.ndarray], v0: float, case: str) -> dict[str, np.ndarray]:
+    strain = result["strain"] - result["strain"][0]
+    eff = result["effective_stress"]
+    net = result["net_stress"]
+    state = result["state"]
+    p_eff = eff[:, :3].mean(axis=1)
+    dev = eff - p_eff[:, None] * IDENTITY
+    q = np.sqrt(1.5 * np.sum(dev**2, axis=1))
+    ev = strain[:, :3].sum(axis=1)
+    v = v0 * (1.0 + ev)
+    stage = result["stage"]
+    pore = np.zeros_like(p_eff)
+    for index, spec in enumerate(scenario.path):
+        if isinstance(spec, UndrainedTriaxialStage):
+            rows = stage == index
+            start_row = np.nonzero(rows)[0][0] - 1
+            # excess pore pressure: lateral effective stress minus the constant lateral total stress
+            pore[rows] = eff[rows, 0] - net[start_row, 0]
+    plastic = state[:, :6] if law.name != "elastic" else np.zeros((len(p_eff), 6))
+    plastic_dev = plastic - plastic[:, :3].mean(axis=1)[:, None] * IDENTITY
+    cols = {
+        "case": np.array([case] * len(p_eff)),
+        "stage": stage + 1,
+        "axial_strain": -strain[:, 2],
+        "volumetric_strain": -ev,
+        "p_eff_Pa": -p_eff,
+        "q_Pa": q,
+        "p_net_Pa": -net[:, :3].mean(axis=1),
+        "axial_stress_Pa": -net[:, 2],
+        "lateral_stress_Pa": -net[:, 0],
+        "pore_pressure_Pa": pore,
+        "suction_Pa": result["suction"],
+        "degree_of_saturation": result["saturation"],
+        "void_ratio": v - 1.0,
+        "specific_volume": v,
+        "plastic_volumetric_strain": -plastic[:, :3].sum(axis=1),
+    }
+    if law.name == "cam-clay":
+        cols["plastic_shear_strain"] = state[:, law.state_index("plastic_shear_strain")]
+        cols["preconsolidation_pressure_Pa"] = -state[:, law.state_index("preconsolidation_pressure")]
+        cols["apparent_preconsolidation_pressure_Pa"] = -state[:, law.state_index("apparent_preconsolidation_pressure")]
+    else:
+        cols["plastic_shear_strain"] = np.sqrt(2.0 / 3.0) * np.linalg.norm(plastic_dev, axis=1)
+    if law.name == "drucker-prager":
+        ebar = state[:, law.state_index("accumulated_plastic_strain")]
+        cols["accumulated_plastic_strain"] = ebar
+        cols["cohesion_Pa"] = np.array([
+            drucker_prager.cohesion(law.params, e, s[7], s[8])[0] for e, s in zip(ebar, state)
+        ])
+    return cols
+
+
+def run_case(scenario: MaterialPointScenario, progress: Progress, case: str = ""):
+    law, driver, start, v0 = _setup(scenario)
+    stages = [_stage_builder(spec, i) for i, spec in enumerate(scenario.path)]
+    total = sum(spec.steps for spec in scenario.path)
+    with progress.task(f"material point {case}".strip(), total=total) as advance:
+        result: PathResult = driver.run(start, stages, progress=advance)
+    return law, _columns(scenario, law, result.arrays(), v0, case)
+
+
+def run(scenario: MaterialPointScenario, writer: ResultWriter, progress: Progress) -> dict:
+    from ..plots import material_point as plots
+
+    cases = []
+    for label, variant in _expand_sweep(scenario):
+        try:
+            law, cols = run_case(variant, progress, label)
+        except SolverError as exc:
+            raise SolverError(f"{label + ': ' if label else ''}{exc}") from None
+        cases.append((label, variant, law, cols))
+
+    merged = {key: np.concatenate([c[3][key] for c in cases]) for key in cases[0][3]}
+    if not any(label for label, *_ in cases):
+        merged.pop("case")
+    writer.csv("material_point.csv", merged)
+
+    yield_curves = [plots.yield_curve(variant.material, law, cols) for _, variant, law, cols in cases]
+    curves = [(label, cols) for label, _, _, cols in cases]
+    writer.figure("figures/q_axial_strain.png", plots.q_axial_strain(curves, scenario.title))
+    writer.figure("figures/e_lnp.png", plots.e_lnp(curves, scenario.title))
+    writer.figure("figures/stress_path.png", plots.stress_path(curves, yield_curves, scenario.title))
+    if any(np.ptp(cols["suction_Pa"]) > 0 for _, cols in curves):
+        writer.figure("figures/suction_path.png", plots.suction_path(curves, scenario.title))
+
+    summary_cases = []
+    for label, _, _, cols in cases:
+        peak = int(np.argmax(cols["q_Pa"]))
+        summary_cases.append({
+            "case": label or "single",
+            "peak_q_Pa": float(cols["q_Pa"][peak]),
+            "axial_strain_at_peak": float(cols["axial_strain"][peak]),
+            "final_q_Pa": float(cols["q_Pa"][-1]),
+            "final_p_eff_Pa": float(cols["p_eff_Pa"][-1]),
+            "final_void_ratio": float(cols["void_ratio"][-1]),
+            "final_volumetric_strain": float(cols["volumetric_strain"][-1]),
+        })
+    figures: dict = {"material_model": scenario.material.model, "steps": int(len(merged["q_Pa"]))}
+    if len(summary_cases) == 1:
+        figures.update({k: v for k, v in summary_cases[0].items() if k != "case"})
+    else:
+        figures["cases"] = summary_cases
+    return figures
+

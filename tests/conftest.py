@@ -1,0 +1,30 @@
+import numpy as np
+import pytest
+
+
+def central_difference_tangent(update, params, strain, state, h):
+    """d(stress)/d(strain) by central differences of the stress update (Mandel components)."""
+    n_state = state.shape[0]
+    num = np.zeros((6, 6))
+    for j in range(6):
+        plus, minus = strain.copy(), strain.copy()
+        plus[j] += h
+        minus[j] -= h
+        s_plus, s_minus = np.zeros(6), np.zeros(6)
+        update(params, plus, state, s_plus, np.zeros(n_state), np.zeros((6, 6)))
+        update(params, minus, state, s_minus, np.zeros(n_state), np.zeros((6, 6)))
+        num[:, j] = (s_plus - s_minus) / (2 * h)
+    return num
+
+
+def evaluate(update, params, strain, state):
+    stress = np.zeros(6)
+    state_new = np.zeros_like(state)
+    tangent = np.zeros((6, 6))
+    status = update(params, strain, state, stress, state_new, tangent)
+    return status, stress, state_new, tangent
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(20261213)
