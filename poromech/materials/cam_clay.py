@@ -164,14 +164,19 @@ def apparent_coefficients(params, suction, saturation):
 
 
 @njit(cache=True)
-def apparent_preconsolidation(params, p_c, suction, saturation):
-    """pbar_c [Pa, negative] and d(pbar_c)/d(p_c) (Eq. 129)."""
-    c1, c2 = apparent_coefficients(params, suction, saturation)
-    unit = params[14]
+def _apparent(p_c, c1, c2, unit):
+    """pbar_c and d(pbar_c)/d(p_c) for given closure coefficients (Eq. 129)."""
     if c1 == 0.0 and c2 == 1.0:
         return p_c, 1.0
     pbar = -unit * math.exp(c1) * (-p_c / unit) ** c2
     return pbar, c2 * pbar / p_c
+
+
+@njit(cache=True)
+def apparent_preconsolidation(params, p_c, suction, saturation):
+    """pbar_c [Pa, negative] and d(pbar_c)/d(p_c) (Eq. 129)."""
+    c1, c2 = apparent_coefficients(params, suction, saturation)
+    return _apparent(p_c, c1, c2, params[14])
 
 
 @njit(cache=True)
@@ -191,37 +196,39 @@ def _elastic(params, ev, es):
 
 
 @njit(cache=True)
-def _local_system(params, x, ev_tr, es_tr, pc_n, suction, saturation, scale_f, jac, dr_dtr):
-    """Residuals of the return map at x = (eps_v^e, eps_s^e, dLambda); fills the Jacobian
-    d r / d x and d r / d(eps_v^tr, eps_s^tr). Row 3 is scaled by 1/pbar_c,n^2."""
+def _local(params, ev, es, dlam, ev_tr, es_tr, pc_n, c1, c2, scale_f):
+    """Residuals of the return map at (eps_v^e, eps_s^e, dLambda) and the non-trivial entries of
+    the Jacobian d r / d x (j12 = j33 = 0). Row 3 is scaled by 1/pbar_c,n^2. Also returns p', q,
+    p_c, pbar_c and h_c = d pbar_c / d eps_v^e (= -d pbar_c / d eps_v^tr)."""
     m2 = params[5] * params[5]
     chi = params[6]
-    ev, es, dlam = x[0], x[1], x[2]
     p, q, kt, dq_dev, dq_des = _elastic(params, ev, es)
     pc = pc_n * math.exp(-(ev_tr - ev) / chi)
-    pbar, dpbar_dpc = apparent_preconsolidation(params, pc, suction, saturation)
-    hc = dpbar_dpc * pc / chi  # d pbar / d eps_v^e (and -d pbar / d eps_v^tr)
+    pbar, dpbar_dpc = _apparent(pc, c1, c2, params[14])
+    hc = dpbar_dpc * pc / chi
     dfdp = 2.0 * p - pbar
     dfdq = 2.0 * q / m2
     r1 = ev - ev_tr + dlam * dfdp
     r2 = es - es_tr + dlam * dfdq
     r3 = (q * q / m2 + (p - pbar) * p) / scale_f
-    jac[0, 0] = 1.0 + dlam * (2.0 * kt - hc)
-    jac[0, 1] = 0.0
-    jac[0, 2] = dfdp
-    jac[1, 0] = dlam * 2.0 * dq_dev / m2
-    jac[1, 1] = 1.0 + dlam * 2.0 * dq_des / m2
-    jac[1, 2] = dfdq
-    jac[2, 0] = (dfdp * kt - p * hc + dfdq * dq_dev) / scale_f
-    jac[2, 1] = dfdq * dq_des / scale_f
-    jac[2, 2] = 0.0
-    dr_dtr[0, 0] = -1.0 + dlam * hc
-    dr_dtr[0, 1] = 0.0
-    dr_dtr[1, 0] = 0.0
-    dr_dtr[1, 1] = -1.0
-    dr_dtr[2, 0] = p * hc / scale_f
-    dr_dtr[2, 1] = 0.0
-    return r1, r2, r3, p, q, pc, pbar
+    j11 = 1.0 + dlam * (2.0 * kt - hc)
+    j13 = dfdp
+    j21 = dlam * 2.0 * dq_dev / m2
+    j22 = 1.0 + dlam * 2.0 * dq_des / m2
+    j23 = dfdq
+    j31 = (dfdp * kt - p * hc + dfdq * dq_dev) / scale_f
+    j32 = dfdq * dq_des / scale_f
+    return r1, r2, r3, j11, j13, j21, j22, j23, j31, j32, p, q, pc, pbar, hc
+
+
+@njit(cache=True)
+def _solve3(j11, j13, j21, j22, j23, j31, j32, b1, b2, b3):
+    """Solve [[j11, 0, j13], [j21, j22, j23], [j31, j32, 0]] x = b by Cramer's rule."""
+    det = -j11 * j23 * j32 + j13 * (j21 * j32 - j22 * j31)
+    x1 = (-b1 * j23 * j32 + j13 * (b2 * j32 - j22 * b3)) / det
+    x2 = (-j11 * j23 * b3 + b1 * j23 * j31 + j13 * (j21 * b3 - b2 * j31)) / det
+    x3 = (j11 * (j22 * b3 - b2 * j32) + b1 * (j21 * j32 - j22 * j31)) / det
+    return x1, x2, x3, det
 
 
 @njit(cache=True)
@@ -229,80 +236,76 @@ def update(params, strain, state_old, stress, state_new, tangent):
     for k in range(state_old.shape[0]):
         state_new[k] = state_old[k]
     pc_n = state_old[6]
-    suction = state_old[7]
-    saturation = state_old[8]
+    c1, c2 = apparent_coefficients(params, state_old[7], state_old[8])
 
-    # elastic trial in invariants
-    e_tr = np.empty(6)
+    # elastic trial in invariants; ``stress`` holds the unit trial deviator n until the end
+    n = stress
     for k in range(6):
-        e_tr[k] = strain[k] - state_old[k]
-    ev_tr = e_tr[0] + e_tr[1] + e_tr[2]
+        n[k] = strain[k] - state_old[k]
+    ev_tr = n[0] + n[1] + n[2]
     for k in range(3):
-        e_tr[k] -= ev_tr / 3.0
+        n[k] -= ev_tr / 3.0
     dev_norm = 0.0
     for k in range(6):
-        dev_norm += e_tr[k] * e_tr[k]
+        dev_norm += n[k] * n[k]
     dev_norm = math.sqrt(dev_norm)
     es_tr = SQRT2_3 * dev_norm
-    n = np.zeros(6)
-    if dev_norm > 0.0:
-        for k in range(6):
-            n[k] = e_tr[k] / dev_norm
+    for k in range(6):
+        n[k] = n[k] / dev_norm if dev_norm > 0.0 else 0.0
 
     m2 = params[5] * params[5]
-    p_tr, q_tr, _, _, _ = _elastic(params, ev_tr, es_tr)
-    pbar_n, _ = apparent_preconsolidation(params, pc_n, suction, saturation)
-    f_tr = q_tr * q_tr / m2 + (p_tr - pbar_n) * p_tr
+    p, q, _, _, _ = _elastic(params, ev_tr, es_tr)
+    pbar_n, _ = _apparent(pc_n, c1, c2, params[14])
+    f_tr = q * q / m2 + (p - pbar_n) * p
     scale_f = pbar_n * pbar_n
 
-    x = np.array([ev_tr, es_tr, 0.0])
-    jac = np.zeros((3, 3))
-    dr_dtr = np.zeros((3, 2))
-    p, q, pc, pbar = p_tr, q_tr, pc_n, pbar_n
+    ev, es, dlam = ev_tr, es_tr, 0.0
+    pc, pbar = pc_n, pbar_n
     status = 0
     if f_tr > 1e-12 * scale_f:
         status = 1
         converged = False
-        trial_x = np.empty(3)
+        r1, r2, r3, j11, j13, j21, j22, j23, j31, j32, p, q, pc, pbar, hc = _local(
+            params, ev, es, dlam, ev_tr, es_tr, pc_n, c1, c2, scale_f)
+        norm0 = math.sqrt(r1 * r1 + r2 * r2 + r3 * r3)
         for _ in range(_MAX_IT):
-            r1, r2, r3, p, q, pc, pbar = _local_system(params, x, ev_tr, es_tr, pc_n, suction, saturation, scale_f, jac, dr_dtr)
-            norm0 = math.sqrt(r1 * r1 + r2 * r2 + r3 * r3)
             if norm0 < 1e-14:
                 converged = True
                 break
-            delta = np.linalg.solve(jac, -np.array([r1, r2, r3]))
-            # backtracking line search on the residual norm
+            d1, d2, d3, det = _solve3(j11, j13, j21, j22, j23, j31, j32, -r1, -r2, -r3)
+            if det == 0.0 or not math.isfinite(det):
+                break
+            # backtracking line search on the residual norm; the accepted evaluation is reused
             step = 1.0
             for _ls in range(30):
-                for k in range(3):
-                    trial_x[k] = x[k] + step * delta[k]
-                s1, s2, s3, _, _, _, _ = _local_system(params, trial_x, ev_tr, es_tr, pc_n, suction, saturation, scale_f, jac, dr_dtr)
-                if math.sqrt(s1 * s1 + s2 * s2 + s3 * s3) < norm0 or step < 1e-6:
+                out = _local(params, ev + step * d1, es + step * d2, dlam + step * d3, ev_tr, es_tr, pc_n, c1, c2, scale_f)
+                norm1 = math.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2])
+                if norm1 < norm0 or step < 1e-6:
                     break
                 step *= 0.5
-            for k in range(3):
-                x[k] += step * delta[k]
-        if not converged or x[1] < 0.0 or x[2] < 0.0:
+            ev += step * d1
+            es += step * d2
+            dlam += step * d3
+            r1, r2, r3, j11, j13, j21, j22, j23, j31, j32, p, q, pc, pbar, hc = out
+            norm0 = norm1
+        if not converged or es < 0.0 or dlam < 0.0:
             return -1
 
-    ev, es, dlam = x[0], x[1], x[2]
+    # plastic strain = total - elastic; stress from the invariants
     for k in range(6):
-        stress[k] = SQRT2_3 * q * n[k] + (p if k < 3 else 0.0)
-    for k in range(6):  # plastic strain = total - elastic
-        e_el = SQRT3_2 * es * n[k] + (ev / 3.0 if k < 3 else 0.0)
-        state_new[k] = strain[k] - e_el
+        state_new[k] = strain[k] - (SQRT3_2 * es * n[k] + (ev / 3.0 if k < 3 else 0.0))
     state_new[6] = pc
     state_new[9] = state_old[9] + (es_tr - es)
     state_new[10] = pbar
 
-    # consistent tangent: d(eps_v^e, eps_s^e)/d(eps_v^tr, eps_s^tr) from the local Jacobian
+    # consistent tangent: d(eps_v^e, eps_s^e)/d(eps_v^tr, eps_s^tr) from the local Jacobian,
+    # with d r / d eps_v^tr = (-1 + dLambda h_c, 0, p' h_c / scale) and d r / d eps_s^tr = (0, -1, 0)
     _, _, kt, dq_dev, dq_des = _elastic(params, ev, es)
     if status == 0:
         a11, a12, a21, a22 = 1.0, 0.0, 0.0, 1.0
     else:
-        _local_system(params, x, ev_tr, es_tr, pc_n, suction, saturation, scale_f, jac, dr_dtr)
-        dx = np.linalg.solve(jac, -dr_dtr)
-        a11, a12, a21, a22 = dx[0, 0], dx[0, 1], dx[1, 0], dx[1, 1]
+        a11, a21, _, _ = _solve3(j11, j13, j21, j22, j23, j31, j32, 1.0 - dlam * hc, 0.0, -p * hc / scale_f)
+        a12, a22, _, _ = _solve3(j11, j13, j21, j22, j23, j31, j32, 0.0, 1.0, 0.0)
     if dev_norm > 0.0:
         radial = SQRT2_3 * q / dev_norm
     else:  # q/|e_tr| -> dq/d eps_s^e * eps_s^e/eps_s^tr at an isotropic state
@@ -319,4 +322,6 @@ def update(params, strain, state_old, stress, state_new, tangent):
                 + SQRT2_3 * n[i] * (dq_dev * d_ev + dq_des * d_es)
                 + radial * (idev - n[i] * n[j])
             )
+    for k in range(6):  # n is no longer needed: overwrite it with the stress
+        stress[k] = SQRT2_3 * q * n[k] + (p if k < 3 else 0.0)
     return status

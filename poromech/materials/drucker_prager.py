@@ -44,7 +44,7 @@ SOFTENING_KINDS = {"none": 0, "linear": 1, "exponential": 2}
 Matching = Literal["plane-strain", "compression", "extension"]
 
 _TOL = 1e-13
-_MAX_IT = 60
+_MAX_IT = 100
 
 
 def cone_coefficients(angle_deg: float, matching: Matching) -> tuple[float, float]:
@@ -128,6 +128,71 @@ def cohesion(params, ebar, flag, ebar_onset):
     return c_res + (c0 - c_res) * decay, -(c0 - c_res) * decay / params[8]
 
 
+_CONE = 1
+_APEX = 2
+_CORNER = 4
+
+
+@njit(cache=True)
+def _branch_residual(mode, x, params, j2_tr, p_tr, ebar_n, flag, onset):
+    """Consistency residual r(x) of a return branch and dr/dx, with the accumulated plastic strain
+    and the cohesion and its slope at x. Unknown x: dgamma (cone, corner) or the plastic
+    volumetric strain increment (apex)."""
+    bulk = params[0]
+    shear = params[1]
+    eta = params[2]
+    xi = params[3]
+    eta_bar = params[4]
+    if mode == _CONE:
+        ebar = ebar_n + xi * x
+        c, h = cohesion(params, ebar, flag, onset)
+        r = j2_tr - shear * x + eta * (p_tr - bulk * eta_bar * x) - xi * c
+        dr = -shear - bulk * eta * eta_bar - xi * xi * h
+    elif mode == _APEX:
+        alpha = xi / eta_bar  # d(ebar_p) / d(eps_v^p) of the flow rule
+        beta = xi / eta  # apex of the yield cone: p = beta c
+        ebar = ebar_n + alpha * x
+        c, h = cohesion(params, ebar, flag, onset)
+        r = beta * c - p_tr + bulk * x
+        dr = alpha * beta * h + bulk
+    else:
+        ebar = ebar_n + xi * x
+        c, h = cohesion(params, ebar, flag, onset)
+        r = j2_tr - shear * x - xi * c + eta * params[9]
+        dr = -shear - xi * xi * h
+    return r, dr, ebar, c, h
+
+
+@njit(cache=True)
+def _solve_branch(mode, lo, hi, params, j2_tr, p_tr, ebar_n, flag, onset):
+    """Root of the branch residual on [lo, hi] by Newton's method safeguarded with bisection
+    (the cohesion law may have kinks, e.g. where linear softening reaches the residual value)."""
+    r_lo = _branch_residual(mode, lo, params, j2_tr, p_tr, ebar_n, flag, onset)[0]
+    r_hi = _branch_residual(mode, hi, params, j2_tr, p_tr, ebar_n, flag, onset)[0]
+    scale = abs(r_lo) + abs(r_hi)
+    if abs(r_lo) <= 1e-14 * scale:
+        return lo, True
+    if abs(r_hi) <= 1e-14 * scale:  # e.g. the root sits where the cohesion reaches its residual
+        return hi, True
+    if r_lo * r_hi > 0.0:
+        return lo, False
+    x = lo
+    r, dr = r_lo, _branch_residual(mode, lo, params, j2_tr, p_tr, ebar_n, flag, onset)[1]
+    for _ in range(_MAX_IT):
+        x_new = x - r / dr if dr != 0.0 else 0.5 * (lo + hi)
+        if not (min(lo, hi) < x_new < max(lo, hi)):
+            x_new = 0.5 * (lo + hi)
+        r, dr, _, _, _ = _branch_residual(mode, x_new, params, j2_tr, p_tr, ebar_n, flag, onset)
+        if (r < 0.0) == (r_lo < 0.0):
+            lo, r_lo = x_new, r
+        else:
+            hi = x_new
+        if abs(r) <= 1e-15 * scale or abs(x_new - x) <= _TOL * abs(x_new):
+            return x_new, True
+        x = x_new
+    return x, False
+
+
 @njit(cache=True)
 def update(params, strain, state_old, stress, state_new, tangent):
     bulk = params[0]
@@ -173,52 +238,31 @@ def update(params, strain, state_old, stress, state_new, tangent):
     dev_p = 0.0  # plastic volumetric strain increment
     ebar = ebar_n
     h = h_n
+    c = c_n
+    c_lower = min(c_n, params[6])  # the cohesion never falls below this on any branch
     if phi_tr > 0.0:
-        # return to the smooth cone: Newton on dgamma
-        ok = False
-        for _ in range(_MAX_IT):
-            ebar = ebar_n + xi * dgamma
-            c, h = cohesion(params, ebar, flag, onset)
-            res = j2_tr - shear * dgamma + eta * (p_tr - bulk * eta_bar * dgamma) - xi * c
-            deriv = -shear - bulk * eta * eta_bar - xi * xi * h
-            step = -res / deriv
-            dgamma += step
-            if abs(step) <= _TOL * max(dgamma, 1e-300) or abs(res) <= 1e-15 * max(xi * params[5], 1.0):
-                ok = True
-                break
-        ebar = ebar_n + xi * dgamma
-        c, h = cohesion(params, ebar, flag, onset)
+        # return to the smooth cone
+        hi = (j2_tr + eta * p_tr - xi * c_lower) / (shear + bulk * eta * eta_bar)
+        dgamma, ok = _solve_branch(_CONE, 0.0, hi, params, j2_tr, p_tr, ebar_n, flag, onset)
         if not ok:
             return -1
+        _, _, ebar, c, h = _branch_residual(_CONE, dgamma, params, j2_tr, p_tr, ebar_n, flag, onset)
         status = 1
         if j2_tr - shear * dgamma >= 0.0:
             p = p_tr - bulk * eta_bar * dgamma
             scale = 1.0 - shear * dgamma / j2_tr if j2_tr > 0.0 else 0.0
             dev_p = eta_bar * dgamma
         else:
-            # return to the apex: Newton on the plastic volumetric strain increment
+            # return to the apex: the unknown is the plastic volumetric strain increment
             status = 2
             scale = 0.0
             dgamma = 0.0
             if eta_bar > 0.0:
-                alpha = xi / eta_bar  # d(ebar_p) / d(eps_v^p) of the flow rule
-                beta = xi / eta  # apex of the yield cone: p = beta c
-                dev_p = 0.0
-                ok = False
-                for _ in range(_MAX_IT):
-                    ebar = ebar_n + alpha * dev_p
-                    c, h = cohesion(params, ebar, flag, onset)
-                    res = beta * c - (p_tr - bulk * dev_p)
-                    deriv = alpha * beta * h + bulk
-                    step = -res / deriv
-                    dev_p += step
-                    if abs(res) <= 1e-15 * max(abs(p_tr), 1.0) or abs(step) <= _TOL * abs(dev_p):
-                        ok = True
-                        break
+                hi = (p_tr - xi / eta * c_lower) / bulk
+                dev_p, ok = _solve_branch(_APEX, 0.0, hi, params, j2_tr, p_tr, ebar_n, flag, onset)
                 if not ok:
                     return -1
-                ebar = ebar_n + alpha * dev_p
-                c, h = cohesion(params, ebar, flag, onset)
+                _, _, ebar, c, h = _branch_residual(_APEX, dev_p, params, j2_tr, p_tr, ebar_n, flag, onset)
                 p = p_tr - bulk * dev_p
             else:
                 # no dilatancy: the apex is reached by volumetric plastic flow at frozen cohesion
@@ -239,22 +283,11 @@ def update(params, strain, state_old, stress, state_new, tangent):
             h = 0.0
         else:
             status = 4
-            dgamma = 0.0
-            ok = False
-            for _ in range(_MAX_IT):
-                ebar = ebar_n + xi * dgamma
-                c, h = cohesion(params, ebar, flag, onset)
-                res = j2_tr - shear * dgamma - (xi * c - eta * p_cut)
-                deriv = -shear - xi * xi * h
-                step = -res / deriv
-                dgamma += step
-                if abs(step) <= _TOL * max(dgamma, 1e-300) or abs(res) <= 1e-15 * max(xi * params[5], 1.0):
-                    ok = True
-                    break
+            hi = (j2_tr - xi * c_lower + eta * p_cut) / shear
+            dgamma, ok = _solve_branch(_CORNER, 0.0, hi, params, j2_tr, p_tr, ebar_n, flag, onset)
             if not ok:
                 return -1
-            ebar = ebar_n + xi * dgamma
-            c, h = cohesion(params, ebar, flag, onset)
+            _, _, ebar, c, h = _branch_residual(_CORNER, dgamma, params, j2_tr, p_tr, ebar_n, flag, onset)
             scale = max(1.0 - shear * dgamma / j2_tr, 0.0)
 
     # stress and state

@@ -12,7 +12,7 @@ import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Iterable, Literal, get_args, get_origin
 
 import tomlkit
 from pydantic import BaseModel, ValidationError
@@ -120,30 +120,35 @@ def _model_class(kind: Any, origin: str) -> type[BaseModel]:
     return getattr(importlib.import_module(module), cls)
 
 
-def _allowed_keys(model: type[BaseModel], loc: tuple) -> list[str]:
-    """Field names of the table at ``loc`` (the parent of an unknown key)."""
-    current: Any = model
+def _models_in(annotation: Any) -> list[type[BaseModel]]:
+    """The pydantic models an annotation can hold (through Optional, Union, list, Annotated)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    found: list[type[BaseModel]] = []
+    for arg in getattr(annotation, "__args__", ()) or ():
+        found.extend(_models_in(arg))
+    return found
+
+
+def _walk(model: type[BaseModel], loc: tuple) -> tuple[list[str], list[type[BaseModel]]]:
+    """Follow an error location through the schema: the user-facing key parts (without the tags
+    pydantic adds for discriminated unions) and the candidate models at its end."""
+    candidates: list[type[BaseModel]] = [model]
+    parts: list[str] = []
     for part in loc:
         if isinstance(part, int):
+            parts.append(f"[{part}]")
             continue
-        fields = getattr(current, "model_fields", None)
-        if not fields or part not in fields:
-            return []
-        current = _inner_model(fields[part].annotation)
-        if current is None:
-            return []
-    fields = getattr(current, "model_fields", None)
-    return sorted(fields) if fields else []
-
-
-def _inner_model(annotation: Any) -> type[BaseModel] | None:
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return annotation
-    for arg in getattr(annotation, "__args__", ()) or ():
-        found = _inner_model(arg)
-        if found is not None:
-            return found
-    return None
+        owners = [c for c in candidates if part in c.model_fields]
+        if not owners:
+            # a discriminated-union tag such as 'cam-clay': keep the member it names
+            tagged = [c for c in candidates if any(part in get_args(f.annotation) for f in c.model_fields.values()
+                                                   if get_origin(f.annotation) is Literal)]
+            candidates = tagged or candidates
+            continue
+        parts.append(part)
+        candidates = [m for owner in owners for m in _models_in(owner.model_fields[part].annotation)]
+    return parts, candidates
 
 
 def _describe(value: Any) -> str:
@@ -155,22 +160,27 @@ def format_validation_error(exc: ValidationError, model: type[BaseModel], origin
     lines = []
     for err in exc.errors():
         loc = tuple(err["loc"])
-        key = ".".join(str(p) if not isinstance(p, int) else f"[{p}]" for p in loc).replace(".[", "[") or "(top level)"
         kind = err["type"]
+        target = loc[:-1] if kind == "extra_forbidden" else loc
+        parts, candidates = _walk(model, target)
         if kind == "extra_forbidden":
-            allowed = _allowed_keys(model, loc[:-1])
+            parts.append(str(loc[-1]))
+        key = ".".join(parts).replace(".[", "[")
+        prefix = f"{origin}: {key}" if key else origin
+        if kind == "extra_forbidden":
+            allowed = sorted({name for c in candidates for name in c.model_fields})
             hint = f"; expected one of: {', '.join(allowed)}" if allowed else ""
-            lines.append(f"{origin}: {key}: unknown key{hint}")
+            lines.append(f"{prefix}: unknown key{hint}")
         elif kind == "missing":
-            lines.append(f"{origin}: {key}: missing required key")
+            lines.append(f"{prefix}: missing required key")
         else:
             msg = err["msg"]
             if msg.startswith("Value error, "):
                 msg = msg[len("Value error, "):]
-            if kind in ("value_error", "assertion_error") and isinstance(err.get("input"), dict):
-                lines.append(f"{origin}: {key}: {msg}")
+            if isinstance(err.get("input"), dict) or not key:
+                lines.append(f"{prefix}: {msg}")
             else:
-                lines.append(f"{origin}: {key} = {_describe(err.get('input'))}: {msg}")
+                lines.append(f"{prefix} = {_describe(err.get('input'))}: {msg}")
     return "\n".join(lines)
 
 

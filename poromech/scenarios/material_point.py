@@ -29,7 +29,7 @@ import math
 from typing import Annotated, Literal, Union
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 
 from ..drivers.material_point import (
     MaterialPointDriver,
@@ -153,6 +153,8 @@ class MaterialPointScenario(StrictModel):
         if isinstance(self.material, CamClaySpec):
             if self.initial.preconsolidation_pressure is None and self.initial.overconsolidation_ratio is None:
                 raise ValueError("cam-clay needs initial.preconsolidation_pressure or initial.overconsolidation_ratio")
+        if self.sweep is not None:
+            _expand_sweep(self)  # every case must be a valid scenario before anything runs
         return self
 
 
@@ -172,8 +174,13 @@ def _expand_sweep(scenario: MaterialPointScenario) -> list[tuple[str, MaterialPo
         if parts[-1] not in node:
             raise ValueError(f"sweep.key = {scenario.sweep.key!r}: no key {parts[-1]!r} in the scenario")
         node[parts[-1]] = value
-        cases.append((f"{parts[-1]}={value:g}" if isinstance(value, (int, float)) else f"{parts[-1]}={value}",
-                      MaterialPointScenario.model_validate(data)))
+        label = f"{parts[-1]}={value:g}" if isinstance(value, (int, float)) else f"{parts[-1]}={value}"
+        try:
+            variant = MaterialPointScenario.model_validate(data)
+        except ValidationError as exc:
+            problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors())
+            raise ValueError(f"sweep case {label}: {problems}") from None
+        cases.append((label, variant))
     return cases
 
 
