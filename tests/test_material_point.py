@@ -147,10 +147,10 @@ def test_drucker_prager_plane_strain_limit_load_is_mohr_coulomb():
 
 def test_unsaturated_peak_grows_with_suction_and_softening_is_stronger():
     scenario = loader.load("unsaturated-triaxial").model
-    from poromech.scenarios.material_point import _expand_sweep
+    from poromech.scenarios.sweep import expand_sweep
 
     peaks, drops = [], []
-    for _, variant in _expand_sweep(scenario):
+    for _, variant in expand_sweep(scenario):
         cols = run_case(variant, QUIET)[1]
         peaks.append(cols["q_Pa"].max())
         drops.append(cols["q_Pa"].max() - cols["q_Pa"][-1])

@@ -70,7 +70,7 @@ class ResultWriter:
     """Writes the files of one run into ``root`` (created by :func:`prepare_directory`)."""
 
     root: Path
-    _frames: list[tuple[float, str]] = field(default_factory=list)
+    _frames: dict[str, list[tuple[float, str]]] = field(default_factory=dict)
 
     def path(self, relative: str) -> Path:
         return self.root / relative
@@ -114,24 +114,35 @@ class ResultWriter:
         point_data: Mapping[str, np.ndarray],
         cell_data: Mapping[str, list[np.ndarray]] | None = None,
         name: str | None = None,
+        series: str = "",
     ) -> Path:
-        """Write one VTU frame under ``fields/`` and rewrite ``fields/series.pvd`` to include it."""
+        """Write one VTU frame under ``fields/`` (``fields/SERIES/`` when ``series`` is given)
+        and rewrite that folder's ``series.pvd`` to include it."""
         import meshio
 
-        index = len(self._frames)
+        frames = self._frames.setdefault(series, [])
+        folder = f"fields/{series}/" if series else "fields/"
+        index = len(frames)
         filename = name or f"frame_{index:05d}.vtu"
         pts = np.asarray(points, dtype=float)
         if pts.shape[1] == 2:
             pts = np.column_stack([pts, np.zeros(len(pts))])
         mesh = meshio.Mesh(pts, cells, point_data={k: np.asarray(v) for k, v in point_data.items()}, cell_data=cell_data)
-        written = write_with(self.path(f"fields/{filename}"), lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))
-        self._frames.append((float(time), filename))
-        self._write_pvd()
+        written = write_with(self.path(folder + filename), lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))
+        frames.append((float(time), filename))
+        self._write_pvd(series)
         return written
 
-    def _write_pvd(self) -> None:
+    def frames(self, series: str = "") -> list[tuple[float, str]]:
+        return list(self._frames.get(series, []))
+
+    def restore_frames(self, series: str, frames: list[tuple[float, str]]) -> None:
+        """Continue a series after a restart (its files are already on disk)."""
+        self._frames[series] = [(float(t), str(f)) for t, f in frames]
+
+    def _write_pvd(self, series: str) -> None:
         entries = "\n".join(
-            f'    <DataSet timestep="{t:.17g}" group="" part="0" file={quoteattr(f)}/>' for t, f in self._frames
+            f'    <DataSet timestep="{t:.17g}" group="" part="0" file={quoteattr(f)}/>' for t, f in self._frames[series]
         )
         pvd = (
             '<?xml version="1.0"?>\n'
@@ -141,7 +152,7 @@ class ResultWriter:
             "  </Collection>\n"
             "</VTKFile>\n"
         )
-        self.text("fields/series.pvd", pvd)
+        self.text(f"fields/{series}/series.pvd" if series else "fields/series.pvd", pvd)
 
 
 def _format_cell(value: Any) -> str:

@@ -142,7 +142,7 @@ def initial_state(preconsolidation_pressure: float, suction: float = 0.0, degree
     return state
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def apparent_coefficients(params, suction, saturation):
     """(c1, c2) of Eq. 129 from the bonding variable.
 
@@ -163,7 +163,7 @@ def apparent_coefficients(params, suction, saturation):
     return params[10] * (c - 1.0) / denom, (lam - kap) / denom
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _apparent(p_c, c1, c2, unit):
     """pbar_c and d(pbar_c)/d(p_c) for given closure coefficients (Eq. 129)."""
     if c1 == 0.0 and c2 == 1.0:
@@ -172,14 +172,14 @@ def _apparent(p_c, c1, c2, unit):
     return pbar, c2 * pbar / p_c
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def apparent_preconsolidation(params, p_c, suction, saturation):
     """pbar_c [Pa, negative] and d(pbar_c)/d(p_c) (Eq. 129)."""
     c1, c2 = apparent_coefficients(params, suction, saturation)
     return _apparent(p_c, c1, c2, params[14])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _elastic(params, ev, es):
     """Elastic invariants: p'(eps_v^e), q(eps_v^e, eps_s^e) and the partial derivatives
     (K_t = dp'/d eps_v^e, dq/d eps_v^e, dq/d eps_s^e)."""
@@ -195,7 +195,7 @@ def _elastic(params, ev, es):
     return p, 3.0 * params[2] * es, kt, 0.0, 3.0 * params[2]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _local(params, ev, es, dlam, ev_tr, es_tr, pc_n, c1, c2, scale_f):
     """Residuals of the return map at (eps_v^e, eps_s^e, dLambda) and the non-trivial entries of
     the Jacobian d r / d x (j12 = j33 = 0). Row 3 is scaled by 1/pbar_c,n^2. Also returns p', q,
@@ -221,7 +221,7 @@ def _local(params, ev, es, dlam, ev_tr, es_tr, pc_n, c1, c2, scale_f):
     return r1, r2, r3, j11, j13, j21, j22, j23, j31, j32, p, q, pc, pbar, hc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _solve3(j11, j13, j21, j22, j23, j31, j32, b1, b2, b3):
     """Solve [[j11, 0, j13], [j21, j22, j23], [j31, j32, 0]] x = b by Cramer's rule."""
     det = -j11 * j23 * j32 + j13 * (j21 * j32 - j22 * j31)
@@ -231,7 +231,7 @@ def _solve3(j11, j13, j21, j22, j23, j31, j32, b1, b2, b3):
     return x1, x2, x3, det
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def update(params, strain, state_old, stress, state_new, tangent):
     for k in range(state_old.shape[0]):
         state_new[k] = state_old[k]

@@ -109,7 +109,7 @@ def params(
     )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cohesion(params, ebar, flag, ebar_onset):
     """Cohesion c [Pa] and its slope H = dc/d(ebar_p) [Pa]."""
     c0 = params[5]
@@ -133,7 +133,7 @@ _APEX = 2
 _CORNER = 4
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _branch_residual(mode, x, params, j2_tr, p_tr, ebar_n, flag, onset):
     """Consistency residual r(x) of a return branch and dr/dx, with the accumulated plastic strain
     and the cohesion and its slope at x. Unknown x: dgamma (cone, corner) or the plastic
@@ -163,7 +163,7 @@ def _branch_residual(mode, x, params, j2_tr, p_tr, ebar_n, flag, onset):
     return r, dr, ebar, c, h
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _solve_branch(mode, lo, hi, params, j2_tr, p_tr, ebar_n, flag, onset):
     """Root of the branch residual on [lo, hi] by Newton's method safeguarded with bisection
     (the cohesion law may have kinks, e.g. where linear softening reaches the residual value)."""
@@ -193,7 +193,7 @@ def _solve_branch(mode, lo, hi, params, j2_tr, p_tr, ebar_n, flag, onset):
     return x, False
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def update(params, strain, state_old, stress, state_new, tangent):
     bulk = params[0]
     shear = params[1]

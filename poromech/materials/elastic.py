@@ -36,7 +36,7 @@ def params(bulk_modulus: float, shear_modulus: float) -> np.ndarray:
     return np.array([bulk_modulus, shear_modulus], dtype=float)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def update(params, strain, state_old, stress, state_new, tangent):
     bulk = params[0]
     shear = params[1]

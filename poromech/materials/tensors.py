@@ -55,12 +55,12 @@ def isotropic_elastic_matrix(bulk: float, shear: float) -> np.ndarray:
     return bulk * np.outer(one, one) + 2.0 * shear * (np.eye(6) - np.outer(one, one) / 3.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def trace(v):
     return v[0] + v[1] + v[2]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mean_and_deviator(v, dev_out):
     """Return tr(v)/3 and write the deviator of ``v`` into ``dev_out``."""
     m = (v[0] + v[1] + v[2]) / 3.0
@@ -72,7 +72,7 @@ def mean_and_deviator(v, dev_out):
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def norm(v):
     s = 0.0
     for k in range(6):
@@ -80,7 +80,7 @@ def norm(v):
     return np.sqrt(s)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def p_q(stress):
     """Mean stress p (tension positive) and deviatoric invariant q = sqrt(3/2)|s|."""
     m = (stress[0] + stress[1] + stress[2]) / 3.0
@@ -91,7 +91,7 @@ def p_q(stress):
     return m, np.sqrt(1.5 * s)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fill_isotropic_tangent(bulk, shear, out):
     """out <- K 1 (x) 1 + 2 G I_dev."""
     for i in range(6):

@@ -25,6 +25,7 @@ KINDS: dict[str, tuple[str, str]] = {
     "terzaghi": ("poromech.scenarios.terzaghi", "TerzaghiScenario"),
     "consolidation-fit": ("poromech.scenarios.consolidation_fit", "ConsolidationFitScenario"),
     "material-point": ("poromech.scenarios.material_point", "MaterialPointScenario"),
+    "pd-compression": ("poromech.scenarios.pd_compression", "PDCompressionScenario"),
 }
 
 

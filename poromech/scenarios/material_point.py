@@ -29,7 +29,7 @@ import math
 from typing import Annotated, Literal, Union
 
 import numpy as np
-from pydantic import Field, ValidationError, field_validator, model_validator
+from pydantic import Field, model_validator
 
 from ..drivers.material_point import (
     MaterialPointDriver,
@@ -50,6 +50,7 @@ from ..materials.tensors import IDENTITY
 from ..progress import Progress
 from .base import StrictModel, SweepSpec
 from .materials import CamClaySpec, MaterialSpec, build_law
+from .sweep import expand_sweep
 
 
 class IsotropicStage(StrictModel):
@@ -138,13 +139,6 @@ class MaterialPointScenario(StrictModel):
     path: list[PathStage] = Field(min_length=1, description="stages run in order")
     sweep: SweepSpec | None = Field(None, description="repeat the run for each value of one key")
 
-    @field_validator("sweep")
-    @classmethod
-    def _sweep_key(cls, value: SweepSpec | None) -> SweepSpec | None:
-        if value is not None and value.key.split(".")[0] in ("kind", "sweep"):
-            raise ValueError("sweep.key cannot be 'kind' or 'sweep'")
-        return value
-
     @model_validator(mode="after")
     def _consistent(self) -> "MaterialPointScenario":
         uses_suction = self.initial.suction > 0 or any(getattr(s, "suction", None) for s in self.path)
@@ -154,36 +148,11 @@ class MaterialPointScenario(StrictModel):
             if self.initial.preconsolidation_pressure is None and self.initial.overconsolidation_ratio is None:
                 raise ValueError("cam-clay needs initial.preconsolidation_pressure or initial.overconsolidation_ratio")
         if self.sweep is not None:
-            _expand_sweep(self)  # every case must be a valid scenario before anything runs
+            expand_sweep(self)  # every case must be a valid scenario before anything runs
         return self
 
 
 # -- building and running ------------------------------------------------------------------
-def _expand_sweep(scenario: MaterialPointScenario) -> list[tuple[str, MaterialPointScenario]]:
-    if scenario.sweep is None:
-        return [("", scenario)]
-    cases = []
-    for value in scenario.sweep.values:
-        data = scenario.model_dump(exclude={"sweep"})
-        node = data
-        parts = scenario.sweep.key.split(".")
-        for part in parts[:-1]:
-            if not isinstance(node.get(part), dict):
-                raise ValueError(f"sweep.key = {scenario.sweep.key!r}: no table {part!r} in the scenario")
-            node = node[part]
-        if parts[-1] not in node:
-            raise ValueError(f"sweep.key = {scenario.sweep.key!r}: no key {parts[-1]!r} in the scenario")
-        node[parts[-1]] = value
-        label = f"{parts[-1]}={value:g}" if isinstance(value, (int, float)) else f"{parts[-1]}={value}"
-        try:
-            variant = MaterialPointScenario.model_validate(data)
-        except ValidationError as exc:
-            problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors())
-            raise ValueError(f"sweep case {label}: {problems}") from None
-        cases.append((label, variant))
-    return cases
-
-
 def _stage_builder(spec, index: int):
     if isinstance(spec, IsotropicStage):
         return lambda pt: isotropic_stage(spec.pressure, spec.steps)
@@ -291,7 +260,7 @@ def run(scenario: MaterialPointScenario, writer: ResultWriter, progress: Progres
     from ..plots import material_point as plots
 
     cases = []
-    for label, variant in _expand_sweep(scenario):
+    for label, variant in expand_sweep(scenario):
         try:
             law, cols = run_case(variant, progress, label)
         except SolverError as exc:

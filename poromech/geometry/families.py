@@ -1,0 +1,58 @@
+"""Peridynamic families: every point's neighbours within the horizon, as CSR lists.
+
+Built with SciPy's KD-tree. Bonds cut by the horizon sphere get a partial-volume factor (the
+common linear correction, e.g. Seleson 2014): ``beta = 1`` for ``|xi| <= delta - dx/2``,
+``beta = (delta + dx/2 - |xi|) / dx`` up to ``delta + dx/2``, 0 beyond; ``exact_horizon=True``
+keeps only ``|xi| <= delta`` with ``beta = 1`` (the convention of LAMMPS' peri styles).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .cloud import PointCloud
+
+
+@dataclass(frozen=True)
+class Families:
+    offsets: np.ndarray  # (N + 1,) int64: bonds of point i are offsets[i]:offsets[i+1]
+    neighbors: np.ndarray  # (B,) int64
+    bonds: np.ndarray  # (B, d) reference bond vectors xi = x_j - x_i [m]
+    lengths: np.ndarray  # (B,) |xi| [m]
+    volume_fraction: np.ndarray  # (B,) partial-volume factor beta [-]
+    horizon: float
+
+    @property
+    def size(self) -> int:
+        return int(self.neighbors.shape[0])
+
+    def counts(self) -> np.ndarray:
+        return np.diff(self.offsets)
+
+
+def build_families(cloud: PointCloud, horizon: float, exact_horizon: bool = False) -> Families:
+    dx = cloud.spacing
+    if not horizon > dx:
+        raise ValueError(f"the horizon ({horizon:g} m) must exceed the grid spacing ({dx:g} m); usually about 3 spacings")
+    reach = horizon if exact_horizon else horizon + 0.5 * dx
+    tree = cKDTree(cloud.positions)
+    pairs = tree.query_pairs(reach * (1.0 + 1e-12), output_type="ndarray")
+    i = np.concatenate([pairs[:, 0], pairs[:, 1]])
+    j = np.concatenate([pairs[:, 1], pairs[:, 0]])
+    order = np.lexsort((j, i))
+    i, j = i[order], j[order]
+    bonds = cloud.positions[j] - cloud.positions[i]
+    lengths = np.linalg.norm(bonds, axis=1)
+    if exact_horizon:
+        beta = np.ones_like(lengths)
+    else:
+        beta = np.clip((horizon + 0.5 * dx - lengths) / dx, 0.0, 1.0)
+    keep = beta > 0.0
+    i, j, bonds, lengths, beta = i[keep], j[keep], bonds[keep], lengths[keep], beta[keep]
+    offsets = np.zeros(cloud.size + 1, dtype=np.int64)
+    np.add.at(offsets, i + 1, 1)
+    offsets = np.cumsum(offsets)
+    return Families(offsets, j.astype(np.int64), bonds, lengths, beta, float(horizon))

@@ -1,0 +1,203 @@
+"""Numba kernels of state-based correspondence peridynamics (seed 000 Eqs. 100-112).
+
+Notation: bond ``b`` joins point ``i`` to neighbour ``j``, ``xi = x_j - x_i``, deformed bond
+``Y = xi + u_j - u_i``; ``w_b = omega(|xi|) beta_b V_j`` folds the influence function, the
+partial-volume factor and the neighbour's volume into one per-bond weight. Then
+
+    K_i   = sum_b w_b xi (x) xi                       shape tensor            (101)
+    F_i   = (sum_b w_b Y (x) xi) K_i^-1               deformation gradient    (102)
+    T_ij  = omega P_i K_i^-1 xi                       force state             (110)
+    f_i   = sum_j (T_ij - T_ji) V_j = sum_b w_b (A_i + A_j) xi,   A = P K^-1
+
+so each point gathers from its own bonds: no atomics, and the pairwise form conserves linear
+momentum exactly. Zero-energy modes are controlled by a penalty on the non-affine part of the
+deformed bond, ``z = Y - F_i xi`` (after Silling 2017): ``T_s,ij = c_i omega z_ij`` with
+``c_i = G_s M d / m_i``, ``M`` the P-wave modulus K + 4G/3, ``d`` the dimension and
+``m_i = sum_b w_b |xi|^2 = tr K_i`` the weighted volume; the normalisation makes ``G_s``
+dimensionless and independent of spacing, horizon and influence function. Folding it in,
+
+    f_i = sum_b w_b [ (B_i + B_j) xi + (c_i + c_j) Y ],   B = A - c F
+
+Stress positive in tension. Every kernel loops over points with ``prange``; a CUDA variant maps
+that loop onto threads unchanged.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from numba import njit, prange
+
+from ..materials.tensors import SQRT2
+
+
+@njit(cache=True, error_model="numpy")
+def invert_small(m, out):
+    """Inverse of a 2x2 or 3x3 matrix into ``out``; returns the determinant."""
+    d = m.shape[0]
+    if d == 2:
+        det = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
+        out[0, 0] = m[1, 1] / det
+        out[0, 1] = -m[0, 1] / det
+        out[1, 0] = -m[1, 0] / det
+        out[1, 1] = m[0, 0] / det
+        return det
+    c00 = m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1]
+    c01 = m[1, 2] * m[2, 0] - m[1, 0] * m[2, 2]
+    c02 = m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]
+    det = m[0, 0] * c00 + m[0, 1] * c01 + m[0, 2] * c02
+    out[0, 0] = c00 / det
+    out[1, 0] = c01 / det
+    out[2, 0] = c02 / det
+    out[0, 1] = (m[0, 2] * m[2, 1] - m[0, 1] * m[2, 2]) / det
+    out[1, 1] = (m[0, 0] * m[2, 2] - m[0, 2] * m[2, 0]) / det
+    out[2, 1] = (m[0, 1] * m[2, 0] - m[0, 0] * m[2, 1]) / det
+    out[0, 2] = (m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]) / det
+    out[1, 2] = (m[0, 2] * m[1, 0] - m[0, 0] * m[1, 2]) / det
+    out[2, 2] = (m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]) / det
+    return det
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def shape_tensors(offsets, neighbors, bonds, weights, k_out, kinv_out, det_out):
+    n = offsets.shape[0] - 1
+    d = bonds.shape[1]
+    for i in prange(n):
+        for a in range(d):
+            for c in range(d):
+                k_out[i, a, c] = 0.0
+        for b in range(offsets[i], offsets[i + 1]):
+            w = weights[b]
+            for a in range(d):
+                for c in range(d):
+                    k_out[i, a, c] += w * bonds[b, a] * bonds[b, c]
+        det_out[i] = invert_small(k_out[i], kinv_out[i])
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def deformation_gradients(offsets, neighbors, bonds, weights, kinv, u, f_out):
+    n = offsets.shape[0] - 1
+    d = bonds.shape[1]
+    for i in prange(n):
+        acc = np.zeros((d, d))
+        for b in range(offsets[i], offsets[i + 1]):
+            j = neighbors[b]
+            w = weights[b]
+            for a in range(d):
+                y = bonds[b, a] + u[j, a] - u[i, a]
+                for c in range(d):
+                    acc[a, c] += w * y * bonds[b, c]
+        for a in range(d):
+            for c in range(d):
+                s = 0.0
+                for e in range(d):
+                    s += acc[a, e] * kinv[i, e, c]
+                f_out[i, a, c] = s
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def force_density(offsets, neighbors, bonds, weights, b_mat, stab, u, f_out):
+    """f_i = sum_b w_b [(B_i + B_j) xi + (c_i + c_j) Y]  [N/m^3]."""
+    n = offsets.shape[0] - 1
+    d = bonds.shape[1]
+    for i in prange(n):
+        f0 = 0.0
+        f1 = 0.0
+        f2 = 0.0
+        ci = stab[i]
+        for b in range(offsets[i], offsets[i + 1]):
+            j = neighbors[b]
+            w = weights[b]
+            cij = ci + stab[j]
+            if d == 2:
+                x0 = bonds[b, 0]
+                x1 = bonds[b, 1]
+                f0 += w * ((b_mat[i, 0, 0] + b_mat[j, 0, 0]) * x0 + (b_mat[i, 0, 1] + b_mat[j, 0, 1]) * x1
+                           + cij * (x0 + u[j, 0] - u[i, 0]))
+                f1 += w * ((b_mat[i, 1, 0] + b_mat[j, 1, 0]) * x0 + (b_mat[i, 1, 1] + b_mat[j, 1, 1]) * x1
+                           + cij * (x1 + u[j, 1] - u[i, 1]))
+            else:
+                x0 = bonds[b, 0]
+                x1 = bonds[b, 1]
+                x2 = bonds[b, 2]
+                f0 += w * ((b_mat[i, 0, 0] + b_mat[j, 0, 0]) * x0 + (b_mat[i, 0, 1] + b_mat[j, 0, 1]) * x1
+                           + (b_mat[i, 0, 2] + b_mat[j, 0, 2]) * x2 + cij * (x0 + u[j, 0] - u[i, 0]))
+                f1 += w * ((b_mat[i, 1, 0] + b_mat[j, 1, 0]) * x0 + (b_mat[i, 1, 1] + b_mat[j, 1, 1]) * x1
+                           + (b_mat[i, 1, 2] + b_mat[j, 1, 2]) * x2 + cij * (x1 + u[j, 1] - u[i, 1]))
+                f2 += w * ((b_mat[i, 2, 0] + b_mat[j, 2, 0]) * x0 + (b_mat[i, 2, 1] + b_mat[j, 2, 1]) * x1
+                           + (b_mat[i, 2, 2] + b_mat[j, 2, 2]) * x2 + cij * (x2 + u[j, 2] - u[i, 2]))
+        f_out[i, 0] = f0
+        f_out[i, 1] = f1
+        if d == 3:
+            f_out[i, 2] = f2
+
+
+@njit(cache=True, error_model="numpy")
+def small_strain(f, out):
+    """Mandel small strain sym(F) - I; a 2x2 F is plane strain (eps_zz = eps_xz = eps_yz = 0)."""
+    d = f.shape[0]
+    if d == 2:
+        out[0] = f[0, 0] - 1.0
+        out[1] = f[1, 1] - 1.0
+        out[2] = 0.0
+        out[3] = 0.0
+        out[4] = 0.0
+        out[5] = SQRT2 * 0.5 * (f[0, 1] + f[1, 0])
+        return
+    out[0] = f[0, 0] - 1.0
+    out[1] = f[1, 1] - 1.0
+    out[2] = f[2, 2] - 1.0
+    out[3] = SQRT2 * 0.5 * (f[1, 2] + f[2, 1])
+    out[4] = SQRT2 * 0.5 * (f[0, 2] + f[2, 0])
+    out[5] = SQRT2 * 0.5 * (f[0, 1] + f[1, 0])
+
+
+@njit(cache=True, error_model="numpy")
+def _mandel_component(v, a, c):
+    if a == c:
+        return v[a]
+    if a + c == 3:  # (1, 2)
+        return v[3] / SQRT2
+    if a + c == 2:  # (0, 2)
+        return v[4] / SQRT2
+    return v[5] / SQRT2  # (0, 1)
+
+
+@lru_cache(maxsize=None)
+def stress_kernel(update):
+    """Compile, for one law, the point loop: strain from F (plus the initial strain that carries
+    the initial stress of the reference configuration), the law's update, total stress
+    sigma = sigma_bar - (B p) 1, first Piola-Kirchhoff P = J sigma F^-T (seed 000 Eq. 111), and
+    B = P K^-1 - c F for the force assembly."""
+
+    @njit(parallel=True, error_model="numpy")
+    def kernel(params, f_grad, kinv, stab, initial_strain, state_old, pore_shift, stress_out, state_new, tangent, status, b_out):
+        n = f_grad.shape[0]
+        d = f_grad.shape[1]
+        for i in prange(n):
+            strain = np.empty(6)
+            small_strain(f_grad[i], strain)
+            for k in range(6):
+                strain[k] += initial_strain[i, k]
+            status[i] = update(params, strain, state_old[i], stress_out[i], state_new[i], tangent[i])
+            finv = np.empty((d, d))
+            jac = invert_small(f_grad[i], finv)
+            p_mat = np.empty((d, d))
+            for a in range(d):
+                for c in range(d):
+                    s = 0.0
+                    for e in range(d):
+                        sig = _mandel_component(stress_out[i], a, e)
+                        if a == e:
+                            sig -= pore_shift[i]
+                        s += sig * finv[c, e]  # sigma F^-T
+                    p_mat[a, c] = jac * s
+            for a in range(d):
+                for c in range(d):
+                    s = 0.0
+                    for e in range(d):
+                        s += p_mat[a, e] * kinv[i, e, c]
+                    b_out[i, a, c] = s - stab[i] * f_grad[i, a, c]
+
+    return kernel

@@ -1,0 +1,137 @@
+"""The correspondence peridynamic body: point cloud, families, a constitutive law, and the fluid
+pressures that turn the effective force state into the total one.
+
+Effective force state and its split (seed 000 Eqs. 73-78, 111-115): the total force state is
+``T = T_bar + B T_a + B psi_w T_suct``; through the correspondence principle this is the force
+state of the total stress ``sigma = sigma_bar - B (psi_w p_w + psi_a p_a) 1``. With passive air
+(p_a = 0) at a constant suction s (seed 000 Eq. 124, Section 5), ``sigma = sigma_bar + B S_r s 1``;
+saturated (Eq. 82), ``sigma = sigma_bar - B p 1``. :meth:`CorrespondenceModel.evaluate` takes the
+per-point shift ``B (psi_w p_w + psi_a p_a)`` [Pa, compression positive] so the coupled flow
+solver can supply current pore pressures.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from ..geometry.cloud import PointCloud
+from ..geometry.families import Families
+from ..materials.law import Law
+from . import kernels
+
+Influence = Literal["constant", "inverse", "gaussian"]
+
+
+def influence_function(lengths: np.ndarray, horizon: float, kind: Influence) -> np.ndarray:
+    """omega(|xi|): ``constant`` 1; ``inverse`` delta/|xi|; ``gaussian`` exp(-(|xi| / (delta/2))^2)."""
+    if kind == "constant":
+        return np.ones_like(lengths)
+    if kind == "inverse":
+        return horizon / lengths
+    if kind == "gaussian":
+        return np.exp(-((2.0 * lengths / horizon) ** 2))
+    raise ValueError(f"influence must be 'constant', 'inverse' or 'gaussian', got {kind!r}")
+
+
+@dataclass
+class Evaluation:
+    force: np.ndarray  # (N, d) internal force density [N/m^3]
+    deformation_gradient: np.ndarray  # (N, d, d)
+    stress: np.ndarray  # (N, 6) effective stress (Mandel, tension positive) [Pa]
+    state: np.ndarray  # (N, n_state) trial material state
+    status: np.ndarray  # (N,) law status codes
+
+
+class CorrespondenceModel:
+    """Correspondence peridynamics with stabilisation; see ``poromech.peridynamics.kernels``."""
+
+    def __init__(
+        self,
+        cloud: PointCloud,
+        families: Families,
+        law: Law,
+        p_wave_modulus: float,
+        stabilization: float = 0.1,
+        influence: Influence = "constant",
+        initial_strain: np.ndarray | None = None,
+    ) -> None:
+        """``initial_strain`` (N, 6) Mandel [-] is added to sym(F) - I before the law is called,
+        so that the reference configuration can carry an initial stress (e.g. the confining
+        pressure) without a displacement."""
+        if stabilization < 0:
+            raise ValueError("stabilization must be non-negative")
+        self.cloud = cloud
+        self.families = families
+        self.law = law
+        self.dim = cloud.dim
+        omega = influence_function(families.lengths, families.horizon, influence)
+        self.weights = omega * families.volume_fraction * cloud.volumes[families.neighbors]
+        n, d = cloud.size, cloud.dim
+        self.shape_tensor = np.zeros((n, d, d))
+        self.shape_tensor_inverse = np.zeros((n, d, d))
+        det = np.zeros(n)
+        kernels.shape_tensors(families.offsets, families.neighbors, families.bonds, self.weights,
+                              self.shape_tensor, self.shape_tensor_inverse, det)
+        bad = np.nonzero(~(det > 0))[0]
+        if bad.size:
+            raise ValueError(
+                f"{bad.size} points have a singular shape tensor (first at {cloud.positions[bad[0]]}); "
+                "their families are too small or flat: increase the horizon"
+            )
+        weighted_volume = np.trace(self.shape_tensor, axis1=1, axis2=2)
+        self.stabilization = stabilization
+        self.stab = stabilization * p_wave_modulus * d / weighted_volume
+        self._stress_kernel = kernels.stress_kernel(law.update)
+        self.initial_strain = np.zeros((n, 6)) if initial_strain is None else np.ascontiguousarray(initial_strain, dtype=float)
+        if self.initial_strain.shape != (n, 6):
+            raise ValueError("initial_strain must have shape (N, 6)")
+        n_state = len(law.state_names)
+        self._buffers = dict(
+            f_grad=np.zeros((n, d, d)), stress=np.zeros((n, 6)), state=np.zeros((n, n_state)),
+            tangent=np.zeros((n, 6, 6)), status=np.zeros(n, dtype=np.int64), b_mat=np.zeros((n, d, d)),
+            force=np.zeros((n, d)),
+        )
+
+    @property
+    def size(self) -> int:
+        return self.cloud.size
+
+    def deformation_gradient(self, u: np.ndarray) -> np.ndarray:
+        out = np.zeros((self.size, self.dim, self.dim))
+        fam = self.families
+        kernels.deformation_gradients(fam.offsets, fam.neighbors, fam.bonds, self.weights, self.shape_tensor_inverse, u, out)
+        return out
+
+    def evaluate(self, u: np.ndarray, state_old: np.ndarray, pore_shift: np.ndarray | None = None) -> Evaluation:
+        """Internal force density of displacement ``u`` from the committed state ``state_old``.
+
+        ``pore_shift`` = B (psi_w p_w + psi_a p_a) per point [Pa, compression positive]. The
+        returned arrays are buffers reused by the next call: copy what must be kept."""
+        fam = self.families
+        buf = self._buffers
+        u = np.ascontiguousarray(u, dtype=float)
+        kernels.deformation_gradients(fam.offsets, fam.neighbors, fam.bonds, self.weights, self.shape_tensor_inverse, u, buf["f_grad"])
+        shift = np.zeros(self.size) if pore_shift is None else np.broadcast_to(np.asarray(pore_shift, dtype=float), (self.size,)).copy()
+        self._stress_kernel(self.law.params, buf["f_grad"], self.shape_tensor_inverse, self.stab, self.initial_strain, state_old, shift,
+                            buf["stress"], buf["state"], buf["tangent"], buf["status"], buf["b_mat"])
+        kernels.force_density(fam.offsets, fam.neighbors, fam.bonds, self.weights, buf["b_mat"], self.stab, u, buf["force"])
+        return Evaluation(buf["force"], buf["f_grad"], buf["stress"], buf["state"], buf["status"])
+
+    def force_of_uniform_stress(self, total_stress: np.ndarray) -> np.ndarray:
+        """Internal force density of a uniform total stress (Mandel 6-vector) in the undeformed
+        body: zero in the interior, non-zero within a horizon of free surfaces. Its negative,
+        applied as a body force there, is the peridynamic equivalent of the traction sigma . n."""
+        d = self.dim
+        sigma = np.zeros((d, d))
+        from ..materials.tensors import from_mandel
+
+        sigma[:, :] = from_mandel(np.asarray(total_stress, dtype=float))[:d, :d]
+        a_mat = np.einsum("ab,ibc->iac", sigma, self.shape_tensor_inverse)
+        out = np.zeros((self.size, d))
+        fam = self.families
+        kernels.force_density(fam.offsets, fam.neighbors, fam.bonds, self.weights, np.ascontiguousarray(a_mat),
+                              np.zeros(self.size), np.zeros((self.size, d)), out)
+        return out

@@ -1,0 +1,210 @@
+"""Solvers for correspondence peridynamics: explicit dynamics and quasi-static load stepping.
+
+* :class:`ExplicitSolver`: velocity Verlet with a stable step from the largest eigenvalue of the
+  linearised force operator (power iteration), times a safety factor.
+* :class:`QuasiStaticSolver`: adaptive dynamic relaxation (ADR, Kilic & Madenci 2010) for each
+  load step, with a fictitious density from the same eigenvalue bound
+  (``Lambda >= dt^2 lambda_max / 4``, dt = 1) and the damping
+  ``c = 2 sqrt(u^T K_1 u / u^T u)`` from the local diagonal stiffness
+  ``K_1,ii = -(f_i^n - f_i^(n-1)) / (Lambda u_dot_i^(n-1/2))``.
+
+ADR was chosen over a Newton-Krylov solver because it needs nothing but the force evaluation that
+explicit dynamics uses, keeps the per-point material update local and history-safe (every
+iteration restarts the return map from the committed state), and parallelises like the explicit
+kernel; the benchmark reports what it costs.
+
+A load step that does not reach the residual tolerance is reported to the caller, which cuts it;
+NaN or runaway displacements raise :class:`poromech.errors.SolverError` naming the worst point.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import SolverError
+from .model import CorrespondenceModel
+
+
+@dataclass
+class Problem:
+    """Boundary-value problem: constrained DOFs follow ``u = base + load * rate``; body forces
+    (force density [N/m^3]) act on the free DOFs; ``pore_shift`` = B (psi_w p_w + psi_a p_a) [Pa]."""
+
+    model: CorrespondenceModel
+    constrained: np.ndarray  # (N, d) bool
+    base: np.ndarray  # (N, d) prescribed displacement at load 0 [m]
+    rate: np.ndarray  # (N, d) prescribed displacement per unit load [m]
+    body_force: np.ndarray  # (N, d) [N/m^3]
+    pore_shift: np.ndarray | None = None
+
+    def prescribed(self, load: float) -> np.ndarray:
+        return self.base + load * self.rate
+
+    def apply(self, u: np.ndarray, load: float) -> np.ndarray:
+        u = u.copy()
+        u[self.constrained] = self.prescribed(load)[self.constrained]
+        return u
+
+    def residual(self, u: np.ndarray, state: np.ndarray):
+        ev = self.model.evaluate(u, state, self.pore_shift)
+        r = ev.force + self.body_force
+        r[self.constrained] = 0.0
+        return r, ev
+
+    def reaction(self, force: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """Force [N] that the supports exert on the points of ``mask``: minus their internal
+        force (the body force there is zero)."""
+        vol = self.model.cloud.volumes[mask][:, None]
+        return -np.sum(force[mask] * vol, axis=0)
+
+
+def largest_stiffness_eigenvalue(problem: Problem, state: np.ndarray, u0: np.ndarray, iterations: int = 30, seed: int = 0) -> float:
+    """Largest eigenvalue of d(force density)/du on the free DOFs [N/m^4], by power iteration
+    with finite-difference directional derivatives about ``u0``."""
+    rng = np.random.default_rng(seed)
+    free = ~problem.constrained
+    v = rng.standard_normal(u0.shape) * free
+    base_r, _ = problem.residual(u0, state)
+    base_r = base_r.copy()
+    scale = max(problem.model.cloud.spacing * 1e-7, 1e-12)
+    lam = 0.0
+    for _ in range(iterations):
+        v /= np.linalg.norm(v)
+        r, _ = problem.residual(u0 + scale * v, state)
+        w = -(r - base_r) / scale
+        w[~free] = 0.0
+        lam_new = float(np.vdot(v, w))
+        v = w
+        if lam > 0 and abs(lam_new - lam) <= 1e-3 * lam:
+            lam = lam_new
+            break
+        lam = lam_new
+    return abs(lam) * 1.05  # the Rayleigh quotient approaches from below
+
+
+def _check_finite(u: np.ndarray, r: np.ndarray, where: str, model: CorrespondenceModel) -> None:
+    if np.all(np.isfinite(u)) and np.all(np.isfinite(r)):
+        return
+    bad = np.nonzero(~np.all(np.isfinite(u), axis=1) | ~np.all(np.isfinite(r), axis=1))[0]
+    raise SolverError(f"{where}: NaN or infinite displacement or force at {bad.size} points, first at x = {model.cloud.positions[bad[0]]}")
+
+
+@dataclass
+class StepResult:
+    u: np.ndarray
+    state: np.ndarray
+    stress: np.ndarray
+    force: np.ndarray
+    deformation_gradient: np.ndarray
+    iterations: int
+    residual: float
+    converged: bool
+    worst_point: int = -1
+
+
+@dataclass
+class QuasiStaticSolver:
+    problem: Problem
+    tolerance: float = 1e-4  # residual norm relative to the reaction and body-force norms
+    max_iterations: int = 20_000
+    density_safety: float = 1.5
+    fictitious_density: float = field(default=0.0)
+
+    def prepare(self, state: np.ndarray, u0: np.ndarray) -> None:
+        lam = largest_stiffness_eigenvalue(self.problem, state, u0)
+        self.fictitious_density = 0.25 * lam * self.density_safety
+
+    def _force_scale(self, force: np.ndarray, vol: np.ndarray) -> float:
+        """Reference force [N]: the larger of the support reactions and the body forces."""
+        prob = self.problem
+        reactions = np.linalg.norm((force * vol)[prob.constrained])
+        return max(reactions, np.linalg.norm(prob.body_force * vol), 1e-30)
+
+    def solve(self, u_guess: np.ndarray, state: np.ndarray, load: float, where: str = "") -> StepResult:
+        """Equilibrium at ``load`` from the committed material ``state`` (not modified)."""
+        prob = self.problem
+        if self.fictitious_density <= 0.0:
+            self.prepare(state, prob.apply(u_guess, load))
+        lam = self.fictitious_density
+        u = prob.apply(u_guess, load)
+        u_start = u.copy()
+        r, ev = prob.residual(u, state)
+        vol = prob.model.cloud.volumes[:, None]
+        scale = self._force_scale(ev.force, vol)
+        v = 0.5 * r / lam
+        r_old = r.copy()
+        norm = np.linalg.norm(r * vol)
+        it = 0
+        while it < self.max_iterations:
+            if norm <= self.tolerance * scale:
+                break
+            u += v
+            r, ev = prob.residual(u, state)
+            it += 1
+            if it % 200 == 0:
+                _check_finite(u, r, where, prob.model)
+            du = u - u_start
+            denom = float(np.vdot(du, du))
+            k_local = np.zeros_like(v)
+            moving = np.abs(v) > 0
+            k_local[moving] = -(r[moving] - r_old[moving]) / (lam * v[moving])
+            num = float(np.vdot(du, k_local * du))
+            c = 2.0 * np.sqrt(num / denom) if num > 0 and denom > 0 else 0.0
+            c = min(c, 1.9)
+            v = ((2.0 - c) * v + 2.0 * r / lam) / (2.0 + c)
+            r_old[...] = r
+            norm = np.linalg.norm(r * vol)
+            if it % 50 == 0:
+                scale = self._force_scale(ev.force, vol)
+        _check_finite(u, r, where, prob.model)
+        converged = norm <= self.tolerance * scale
+        worst = int(np.argmax(np.linalg.norm(r, axis=1)))
+        return StepResult(u, ev.state.copy(), ev.stress.copy(), ev.force.copy(), ev.deformation_gradient.copy(),
+                          it, norm / scale, converged, worst)
+
+
+@dataclass
+class ExplicitSolver:
+    """Velocity Verlet for ``rho u_tt = f_int + b`` with constrained DOFs moving at
+    ``rate * load_rate`` (load = load_rate * t)."""
+
+    problem: Problem
+    density: np.ndarray | float  # [kg/m^3]
+    safety: float = 0.8
+    time_step: float = 0.0
+
+    def prepare(self, state: np.ndarray, u0: np.ndarray) -> float:
+        lam = largest_stiffness_eigenvalue(self.problem, state, u0)
+        rho_min = float(np.min(self.density))
+        self.time_step = self.safety * 2.0 / np.sqrt(lam / rho_min)
+        return self.time_step
+
+    def run(self, u: np.ndarray, v: np.ndarray, state: np.ndarray, load_rate: float, steps: int, load0: float = 0.0, callback=None):
+        """Advance ``steps`` steps; the material state is committed every step (dynamics)."""
+        prob = self.problem
+        if self.time_step <= 0:
+            self.prepare(state, u)
+        dt = self.time_step
+        rho = np.broadcast_to(np.asarray(self.density, dtype=float), (prob.model.size,))[:, None]
+        r, ev = prob.residual(u, state)
+        state = ev.state.copy()
+        a = r / rho
+        load = load0
+        for step in range(steps):
+            v = v + 0.5 * dt * a
+            load = load0 + (step + 1) * dt * load_rate
+            u = u + dt * v
+            u[prob.constrained] = prob.prescribed(load)[prob.constrained]
+            v[prob.constrained] = (prob.rate * load_rate)[prob.constrained]
+            r, ev = prob.residual(u, state)
+            state = ev.state.copy()
+            a = r / rho
+            v = v + 0.5 * dt * a
+            v[prob.constrained] = (prob.rate * load_rate)[prob.constrained]
+            if step % 100 == 0:
+                _check_finite(u, r, f"explicit step {step} (t = {(step + 1) * dt:.4g} s)", prob.model)
+            if callback is not None:
+                callback(step, (step + 1) * dt, u, v, ev)
+        return u, v, state, load

@@ -1,0 +1,54 @@
+"""Figures of the peridynamic compression test: load curves (seed 000 Figs. 9, 13) and contour
+panels of point fields in the deformed configuration (Figs. 3-8, 11-12)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .style import new_figure
+
+LABELS = {
+    "specific_volume": "specific volume $v$ [-]",
+    "plastic_volumetric_strain": "plastic volumetric strain (compression +) [-]",
+    "effective_preconsolidation_pressure_Pa": "effective preconsolidation pressure $|\\bar p_c|$ [kPa]",
+    "plastic_shear_strain": "plastic shear strain [-]",
+}
+
+
+def load_curves(curves: list[tuple[str, dict[str, np.ndarray]]], title: str):
+    fig, ax = new_figure()
+    for label, curve in curves:
+        ax.plot(curve["axial_strain"] * 100, curve["axial_stress_Pa"] / 1e3, label=label or None)
+    ax.set_xlabel("axial strain [%]")
+    ax.set_ylabel("axial stress (platen) [kPa]")
+    ax.set_title(title)
+    if any(label for label, _ in curves):
+        ax.legend(fontsize="small")
+    return fig
+
+
+def contour_panels(panels: list[tuple[str, np.ndarray, np.ndarray]], name: str, spacing: float):
+    """One panel per (title, deformed xy, values); square markers about one spacing wide."""
+    n = len(panels)
+    ncols = min(n, 3)
+    nrows = int(np.ceil(n / ncols))
+    fig, axes = new_figure(width=3.2, height=5.0, ncols=ncols, nrows=nrows)
+    axes = np.atleast_1d(axes).ravel()
+    scale = 1e-3 if name.endswith("_Pa") else 1.0
+    values = np.concatenate([v for _, _, v in panels]) * scale
+    vmin, vmax = float(np.min(values)), float(np.max(values))
+    if vmax <= vmin:
+        vmax = vmin + 1e-12
+    for ax, (title, xy, v) in zip(axes, panels):
+        extent = np.ptp(xy[:, 1]) or 1.0
+        size = (72.0 * 4.6 * spacing / extent) ** 2  # marker area in points^2 for one spacing
+        sc = ax.scatter(xy[:, 0] * 100, xy[:, 1] * 100, c=v * scale, s=size, marker="s", cmap="viridis", vmin=vmin, vmax=vmax, linewidths=0)
+        ax.set_aspect("equal")
+        ax.set_title(title, fontsize="small")
+        ax.set_xlabel("x [cm]")
+        ax.set_ylabel("y [cm]")
+        ax.grid(False)
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    fig.colorbar(sc, ax=list(axes[:n]), shrink=0.8, label=LABELS.get(name, name))
+    return fig

@@ -1,0 +1,421 @@
+"""``kind = "pd-compression"``: plane-strain compression of an unsaturated soil specimen by
+correspondence peridynamics (seed 000 Section 5).
+
+Set-up (seed 000): a specimen ``width x height`` (x, y) and ``thickness`` (z); in 3-D the cloud
+has points through the thickness and ``u_z = 0`` everywhere (plane strain), in 2-D it is a
+plane-strain cloud with that thickness. Fictitious layers one horizon thick above and below the
+specimen carry the platens (seed 000 end of Sec. 2.3): the bottom one is fixed, the top one moves
+down; ``platens = "rough"`` also fixes their x displacement, ``"smooth"`` leaves it free (one point
+pinned). The confining pressure acts on both lateral faces as the peridynamic force of the uniform
+initial total stress (``CorrespondenceModel.force_of_uniform_stress``), so the initial state is in
+exact equilibrium. Constant matric suction, passive air (seed 000 Eq. 124): the law sees
+``sigma_bar = sigma + B S_r s 1``.
+
+Quasi-static load stepping with adaptive dynamic relaxation; a step that does not converge is
+halved (``numerics.max_cuts`` times) before the run stops with a message naming the step, the
+axial strain and the worst point. Checkpoints every ``output.checkpoint_every`` steps let
+``poromech run --resume DIR`` continue a killed run to the same result.
+
+Files: ``load_curve.csv`` (``case``, ``step``, ``time_s``, ``axial_strain``, ``axial_stress_Pa``
+(compressive platen stress, positive), ``platen_force_N``, ``iterations``); ``fields/CASE/*.vtu``
+with ``series.pvd`` (displacement, specific volume, plastic volumetric strain (compression
+positive), effective (apparent) preconsolidation pressure, plastic shear strain, mean effective
+stress p' and q (compression positive), the effective stress tensor); figures ``load_curve.png``
+(seed Fig. 9/13) and one contour figure per field (Figs. 3-8, 11-12).
+Key figures in summary.json: ``peak_axial_stress_Pa`` and ``axial_strain_at_peak`` (per case
+when a sweep runs), ``points``, ``bonds``, ``total_iterations``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from ..drivers.material_point import MaterialPointDriver, Retention
+from ..errors import SolverError
+from ..geometry.cloud import grid_from_counts
+from ..geometry.families import build_families
+from ..io.atomic import write_with
+from ..io.results import ResultWriter
+from ..materials.tensors import IDENTITY
+from ..peridynamics.model import CorrespondenceModel
+from ..peridynamics.solvers import Problem, QuasiStaticSolver
+from ..progress import Progress
+from .base import StrictModel, SweepSpec
+from .material_point import InitialSpec, RetentionSpec
+from .materials import CamClaySpec, MaterialSpec, build_law
+from .sweep import expand_sweep
+
+
+class SpecimenSpec(StrictModel):
+    width: float = Field(gt=0, description="specimen width along x [m]")
+    height: float = Field(gt=0, description="specimen height along y [m]")
+    thickness: float = Field(gt=0, description="specimen thickness along z (plane strain) [m]")
+    spacing: float = Field(gt=0, description="nominal grid spacing dx [m] (cells stretch to fill the box)")
+    horizon: float = Field(gt=0, description="peridynamic horizon delta [m]")
+    dimension: Literal[2, 3] = Field(3, description="3: points through the thickness with u_z = 0 (seed 000); 2: plane-strain cloud")
+
+    @model_validator(mode="after")
+    def _horizon(self) -> "SpecimenSpec":
+        if self.horizon <= self.spacing:
+            raise ValueError(f"horizon ({self.horizon:g} m) must exceed the spacing ({self.spacing:g} m); seed 000 uses 3 spacings")
+        if self.horizon > 0.5 * min(self.width, self.height):
+            raise ValueError("horizon is larger than half the specimen: refine the grid or shrink the horizon")
+        return self
+
+
+class LoadingSpec(StrictModel):
+    platen_velocity: float = Field(gt=0, description="top platen speed [m/s] (sets the time axis of the quasi-static run)")
+    final_axial_strain: float = Field(gt=0, lt=0.5, description="axial strain at the end, compression positive [-]")
+    steps: int = Field(ge=1, description="load steps")
+    platens: Literal["rough", "smooth"] = Field("rough", description="rough: platen layers fixed in x; smooth: free in x")
+
+
+class ImperfectionSpec(StrictModel):
+    center: list[float] = Field(min_length=2, max_length=2, description="centre (x, y) of a weaker disc [m]")
+    radius: float = Field(gt=0, description="radius of the disc [m]")
+    preconsolidation_factor: float = Field(gt=0, le=1, description="p_c inside the disc over p_c elsewhere [-]")
+
+
+class NumericsSpec(StrictModel):
+    stabilization: float = Field(0.1, ge=0, description="zero-energy-mode penalty G_s (dimensionless) [-]")
+    influence: Literal["constant", "inverse", "gaussian"] = Field("constant", description="influence function omega")
+    tolerance: float = Field(1e-4, gt=0, lt=1, description="ADR residual tolerance relative to the reactions [-]")
+    max_iterations: int = Field(20_000, ge=10, description="ADR iterations per load step before it is cut")
+    max_cuts: int = Field(4, ge=0, description="halvings of a load step that does not converge")
+
+
+class PDOutputSpec(StrictModel):
+    snapshot_strains: list[float] = Field([0.03, 0.0525, 0.075], description="axial strains of the contour figures [-]")
+    frame_every: int = Field(10, ge=1, description="write a VTU frame every N load steps")
+    checkpoint_every: int = Field(10, ge=1, description="write a checkpoint every N load steps")
+
+
+class PDCompressionScenario(StrictModel):
+    kind: Literal["pd-compression"]
+    title: str = Field("Peridynamic plane-strain compression", description="free text shown in figures")
+    specimen: SpecimenSpec
+    material: MaterialSpec
+    hydraulics: RetentionSpec | None = None
+    initial: InitialSpec
+    loading: LoadingSpec
+    imperfection: ImperfectionSpec | None = None
+    numerics: NumericsSpec = NumericsSpec()
+    output: PDOutputSpec = PDOutputSpec()
+    sweep: SweepSpec | None = None
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "PDCompressionScenario":
+        if self.initial.suction > 0 and self.hydraulics is None:
+            raise ValueError("a non-zero suction needs a [hydraulics] retention curve")
+        if isinstance(self.material, CamClaySpec) and self.initial.preconsolidation_pressure is None and self.initial.overconsolidation_ratio is None:
+            raise ValueError("cam-clay needs initial.preconsolidation_pressure or initial.overconsolidation_ratio")
+        if self.sweep is not None:
+            expand_sweep(self)
+        return self
+
+
+# -- building the body ------------------------------------------------------------------------
+@dataclass
+class Specimen:
+    model: CorrespondenceModel
+    problem: Problem
+    top: np.ndarray  # mask of the top platen layer
+    inside: np.ndarray  # mask of the specimen proper
+    state0: np.ndarray  # initial material state per point
+    initial_strain: np.ndarray
+    v0: float
+    area: float  # platen area [m^2]
+    height: float
+
+
+def _p_wave_modulus(spec) -> float:
+    if spec.model == "cam-clay" and spec.elasticity != "linear":
+        raise ValueError("pd-compression needs linear elasticity for the stabilisation and time-step estimates")
+    from ..materials.elastic import moduli_from_young
+
+    k, g = moduli_from_young(spec.young_modulus, spec.poisson_ratio)
+    return k + 4.0 * g / 3.0
+
+
+def build_specimen(scn: PDCompressionScenario) -> Specimen:
+    sp = scn.specimen
+    d = sp.dimension
+    nx = max(int(round(sp.width / sp.spacing)), 1)
+    ny = max(int(round(sp.height / sp.spacing)), 1)
+    hx, hy = sp.width / nx, sp.height / ny
+    # two horizons: the layer points bonded to the specimen then have complete families, so the
+    # uniform initial stress crosses the interface without spurious surface forces
+    layers = int(math.ceil(2.0 * sp.horizon / hy - 1e-9))
+    sizes = [hx, hy]
+    counts = [nx, ny + 2 * layers]
+    lower = [0.0, -layers * hy]
+    if d == 3:
+        nz = max(int(round(sp.thickness / sp.spacing)), 1)
+        sizes.append(sp.thickness / nz)
+        counts.append(nz)
+        lower.append(0.0)
+    cloud = grid_from_counts(lower, sizes, counts, thickness=sp.thickness if d == 2 else None)
+    y = cloud.positions[:, 1]
+    bottom = y < 0.0
+    top = y > sp.height
+    inside = ~(bottom | top)
+
+    # initial state: isotropic net stress, constant suction, passive air (B S_r s enters sigma_bar)
+    init = scn.initial
+    retention = None
+    saturation = 1.0
+    biot = 1.0
+    if scn.hydraulics is not None:
+        hyd = scn.hydraulics
+        retention = Retention(hyd.air_entry_pressure, hyd.n, hyd.m, hyd.residual_saturation, hyd.biot)
+        saturation = retention.saturation(init.suction)
+        biot = hyd.biot
+    p_eff0 = -(init.confining_pressure + biot * saturation * init.suction)
+    p_c0 = -init.preconsolidation_pressure if init.preconsolidation_pressure else (init.overconsolidation_ratio or 1.0) * p_eff0
+    v0 = 1.0 / (1.0 - init.porosity)
+    law = build_law(scn.material, initial_specific_volume=v0, initial_mean_stress=p_eff0,
+                    preconsolidation_pressure=p_c0, suction=init.suction, saturation=saturation)
+    start = MaterialPointDriver(law, retention).initial_point(p_eff0 * IDENTITY, law.initial_state, init.suction)
+    state0 = np.tile(start.state, (cloud.size, 1))
+    if scn.imperfection is not None and law.name == "cam-clay":
+        imp = scn.imperfection
+        weak = np.hypot(cloud.positions[:, 0] - imp.center[0], cloud.positions[:, 1] - imp.center[1]) <= imp.radius
+        state0[weak, law.state_index("preconsolidation_pressure")] *= imp.preconsolidation_factor
+        from ..materials.cam_clay import apparent_preconsolidation
+
+        for i in np.nonzero(weak)[0]:
+            state0[i, 10] = apparent_preconsolidation(law.params, state0[i, 6], state0[i, 7], state0[i, 8])[0]
+    initial_strain = np.tile(start.strain, (cloud.size, 1))
+
+    families = build_families(cloud, sp.horizon)
+    model = CorrespondenceModel(cloud, families, law, _p_wave_modulus(scn.material), scn.numerics.stabilization,
+                                scn.numerics.influence, initial_strain)
+    constrained = np.zeros((cloud.size, d), dtype=bool)
+    constrained[bottom | top, 1] = True
+    if scn.loading.platens == "rough":
+        constrained[bottom | top, 0] = True
+    else:  # pin one bottom point in x against rigid motion
+        pin = np.nonzero(bottom)[0][np.argmin(np.abs(cloud.positions[bottom, 0] - 0.5 * sp.width))]
+        constrained[pin, 0] = True
+    if d == 3:
+        constrained[:, 2] = True
+    rate = np.zeros((cloud.size, d))
+    rate[top, 1] = -1.0  # load = platen displacement [m]
+    total0 = (p_eff0 + biot * saturation * init.suction) * IDENTITY  # = -confining pressure
+    body = -model.force_of_uniform_stress(total0)
+    body[constrained] = 0.0
+    pore_shift = np.full(cloud.size, -biot * saturation * init.suction)
+    problem = Problem(model, constrained, np.zeros((cloud.size, d)), rate, body, pore_shift)
+    area = sp.width * sp.thickness
+    return Specimen(model, problem, top, inside, state0, initial_strain, v0, area, sp.height)
+
+
+# -- fields ------------------------------------------------------------------------------------
+def point_fields(spec: Specimen, u: np.ndarray, stress: np.ndarray, state: np.ndarray, f_grad: np.ndarray) -> dict[str, np.ndarray]:
+    """Point data in the papers' names (compression positive for pressures and volumetric strains)."""
+    law = spec.model.law
+    d = spec.model.dim
+    ev = np.trace(f_grad, axis1=1, axis2=2) - d  # volumetric strain since the reference state
+    p = stress[:, :3].mean(axis=1)
+    dev = stress - p[:, None] * IDENTITY
+    fields = {
+        "displacement_m": np.column_stack([u, np.zeros(len(u))]) if d == 2 else u,
+        "specific_volume": spec.v0 * (1.0 + ev),
+        "plastic_volumetric_strain": -state[:, :3].sum(axis=1),
+        "p_eff_Pa": -p,
+        "q_Pa": np.sqrt(1.5 * np.sum(dev**2, axis=1)),
+        "stress_xx_Pa": stress[:, 0],
+        "stress_yy_Pa": stress[:, 1],
+        "stress_xy_Pa": stress[:, 5] / math.sqrt(2.0),
+    }
+    if law.name == "cam-clay":
+        fields["effective_preconsolidation_pressure_Pa"] = -state[:, law.state_index("apparent_preconsolidation_pressure")]
+        fields["plastic_shear_strain"] = state[:, law.state_index("plastic_shear_strain")]
+    elif law.name == "drucker-prager":
+        fields["plastic_shear_strain"] = state[:, law.state_index("accumulated_plastic_strain")]
+    else:
+        fields["plastic_shear_strain"] = np.zeros(len(u))
+    return fields
+
+
+# -- one case ----------------------------------------------------------------------------------
+@dataclass
+class CaseResult:
+    label: str
+    curve: dict[str, np.ndarray]
+    snapshots: list[tuple[float, np.ndarray, dict[str, np.ndarray]]]  # (axial strain, deformed xy, fields)
+    iterations: int
+    points: int
+    bonds: int
+    wall_s: float
+
+
+def _checkpoint_path(writer: ResultWriter, label: str) -> Path:
+    return writer.path(f"checkpoints/{label or 'single'}.npz")
+
+
+def _save_checkpoint(path: Path, **arrays) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_with(path, lambda tmp: np.savez(tmp, **arrays))
+
+
+def _midplane(spec: Specimen) -> np.ndarray:
+    pos = spec.model.cloud.positions
+    if spec.model.dim == 2:
+        return np.ones(len(pos), dtype=bool)
+    z = np.unique(pos[:, 2])
+    return np.isclose(pos[:, 2], z[len(z) // 2])
+
+
+def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progress, label: str = "", resume: bool = False) -> CaseResult:
+    tic = time.perf_counter()
+    spec = build_specimen(scn)
+    prob = spec.problem
+    solver = QuasiStaticSolver(prob, scn.numerics.tolerance, scn.numerics.max_iterations)
+    n_steps = scn.loading.steps
+    final_disp = scn.loading.final_axial_strain * spec.height
+    d_load = final_disp / n_steps
+    mid = _midplane(spec)
+    series = label or "single"
+
+    u = np.zeros((spec.model.size, spec.model.dim))
+    state = spec.state0.copy()
+    u_prev = u.copy()
+    load = 0.0
+    step = 0
+    curve = {k: [] for k in ("step", "time_s", "axial_strain", "axial_stress_Pa", "platen_force_N", "iterations")}
+    snapshots: list = []
+    total_iterations = 0
+    ckpt = _checkpoint_path(writer, label)
+    if resume and ckpt.exists():
+        data = np.load(ckpt, allow_pickle=False)
+        u, u_prev, state = data["u"], data["u_prev"], data["state"]
+        load, step, total_iterations = float(data["load"]), int(data["step"]), int(data["total_iterations"])
+        for k in curve:
+            curve[k] = list(data[f"curve_{k}"])
+        for k in range(int(data["n_snapshots"])):
+            names = [str(n) for n in data[f"snap{k}_names"]]
+            snapshots.append((float(data[f"snap{k}_strain"]), data[f"snap{k}_xy"], {n: data[f"snap{k}_{n}"] for n in names}))
+        writer.restore_frames(series, list(zip(data["frame_times"], [str(f) for f in data["frame_files"]])))
+    else:
+        ev = prob.model.evaluate(u, state, prob.pore_shift)
+        for k, v in (("step", 0), ("time_s", 0.0), ("axial_strain", 0.0), ("iterations", 0)):
+            curve[k].append(v)
+        force = -prob.reaction(ev.force, spec.top)[1]
+        curve["platen_force_N"].append(force)
+        curve["axial_stress_Pa"].append(force / spec.area)
+        fields = point_fields(spec, u, ev.stress, state, ev.deformation_gradient)
+        writer.field_frame(0.0, _points3(spec, u), [("vertex", np.arange(spec.model.size)[:, None])], fields, series=series)
+
+    snapshot_steps = {min(max(int(round(e / scn.loading.final_axial_strain * n_steps)), 1), n_steps)
+                      for e in scn.output.snapshot_strains}
+    with progress.task(f"PD compression {label}".strip(), total=n_steps) as advance:
+        advance(step)
+        while step < n_steps:
+            target = (step + 1) * d_load
+            increment = target - load
+            cuts = 0
+            while True:
+                trial = load + increment
+                guess = u + (u - u_prev) * (increment / d_load if step > 0 else 0.0)
+                where = f"load step {step + 1} of {n_steps} (axial strain {trial / spec.height:.4%})"
+                res = solver.solve(guess, state, trial, where)
+                if res.converged:
+                    break
+                cuts += 1
+                if cuts > scn.numerics.max_cuts:
+                    worst = prob.model.cloud.positions[res.worst_point]
+                    raise SolverError(
+                        f"{where} did not converge in {res.iterations} iterations after {cuts - 1} cuts "
+                        f"(residual {res.residual:.2e} of the reactions; worst point at x = {np.round(worst, 5)} m)"
+                    )
+                increment *= 0.5
+            u_prev, u = u, res.u
+            state = res.state
+            load = trial
+            total_iterations += res.iterations
+            if abs(load - target) <= 1e-12 * final_disp:
+                load = target
+                step += 1
+            strain = load / spec.height
+            force = -prob.reaction(res.force, spec.top)[1]
+            curve["step"].append(step)
+            curve["time_s"].append(load / scn.loading.platen_velocity)
+            curve["axial_strain"].append(strain)
+            curve["axial_stress_Pa"].append(force / spec.area)
+            curve["platen_force_N"].append(force)
+            curve["iterations"].append(res.iterations)
+            completed = abs(load - target) <= 1e-12 * final_disp
+            take_snapshot = completed and step in snapshot_steps
+            if completed and (step % scn.output.frame_every == 0 or step == n_steps or take_snapshot):
+                fields = point_fields(spec, u, res.stress, state, res.deformation_gradient)
+                writer.field_frame(load / scn.loading.platen_velocity, _points3(spec, u), [("vertex", np.arange(spec.model.size)[:, None])],
+                                   fields, series=series)
+                if take_snapshot:
+                    xy = (prob.model.cloud.positions[:, :2] + u[:, :2])[mid & spec.inside]
+                    snapshots.append((strain, xy, {k: v[mid & spec.inside] for k, v in fields.items() if v.ndim == 1}))
+            if completed and step % scn.output.checkpoint_every == 0 and step < n_steps:
+                arrays = dict(u=u, u_prev=u_prev, state=state, load=load, step=step, total_iterations=total_iterations,
+                              n_snapshots=len(snapshots),
+                              frame_times=np.array([t for t, _ in writer.frames(series)]),
+                              frame_files=np.array([f for _, f in writer.frames(series)]))
+                arrays.update({f"curve_{k}": np.asarray(v) for k, v in curve.items()})
+                for k, (s_strain, xy, flds) in enumerate(snapshots):
+                    arrays[f"snap{k}_strain"] = s_strain
+                    arrays[f"snap{k}_xy"] = xy
+                    arrays[f"snap{k}_names"] = np.array(list(flds))
+                    arrays.update({f"snap{k}_{n}": v for n, v in flds.items()})
+                _save_checkpoint(ckpt, **arrays)
+            advance(1 if completed else 0, info=f"eps {strain:.2%}  {force / spec.area / 1e3:.1f} kPa  {res.iterations} it")
+    return CaseResult(label, {k: np.asarray(v) for k, v in curve.items()}, snapshots, total_iterations,
+                      spec.model.size, spec.model.families.size, time.perf_counter() - tic)
+
+
+def _points3(spec: Specimen, u: np.ndarray) -> np.ndarray:
+    """Reference positions as 3-D points (ParaView's 'Warp by vector' applies the displacement)."""
+    pos = spec.model.cloud.positions
+    return np.column_stack([pos, np.zeros(len(pos))]) if pos.shape[1] == 2 else pos
+
+
+def run(scenario: PDCompressionScenario, writer: ResultWriter, progress: Progress, resume: bool = False) -> dict:
+    from ..plots import peridynamics as plots
+
+    results = [run_case(variant, writer, progress, label, resume) for label, variant in expand_sweep(scenario)]
+    merged: dict[str, np.ndarray] = {}
+    for r in results:
+        cols = {"case": np.array([r.label or "single"] * len(r.curve["step"])), **r.curve}
+        for k, v in cols.items():
+            merged[k] = np.concatenate([merged[k], v]) if k in merged else v
+    if not any(r.label for r in results):
+        merged.pop("case")
+    writer.csv("load_curve.csv", merged)
+    writer.figure("figures/load_curve.png", plots.load_curves([(r.label, r.curve) for r in results], scenario.title))
+    for name in ("specific_volume", "plastic_volumetric_strain", "effective_preconsolidation_pressure_Pa", "plastic_shear_strain"):
+        panels = [(f"{r.label + ', ' if r.label else ''}axial strain {s:.2%}", xy, f[name]) for r in results for s, xy, f in r.snapshots if name in f]
+        if panels:
+            writer.figure(f"figures/{name}.png", plots.contour_panels(panels, name, scenario.specimen.spacing))
+    cases = []
+    for r in results:
+        peak = int(np.argmax(r.curve["axial_stress_Pa"]))
+        cases.append({
+            "case": r.label or "single",
+            "peak_axial_stress_Pa": float(r.curve["axial_stress_Pa"][peak]),
+            "axial_strain_at_peak": float(r.curve["axial_strain"][peak]),
+            "final_axial_stress_Pa": float(r.curve["axial_stress_Pa"][-1]),
+            "points": r.points,
+            "bonds": r.bonds,
+            "total_iterations": r.iterations,
+            "case_wall_time_s": r.wall_s,
+        })
+    for ckpt in writer.path("checkpoints").glob("*.npz") if writer.path("checkpoints").exists() else []:
+        ckpt.unlink()  # the run is complete; summary.json now marks it so
+    if len(cases) == 1:
+        return {k: v for k, v in cases[0].items() if k != "case"}
+    return {"cases": cases}

@@ -1,0 +1,36 @@
+"""Expand a scenario with a ``[sweep]`` table into one validated scenario per value."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ValidationError
+
+
+def expand_sweep(scenario: BaseModel) -> list[tuple[str, BaseModel]]:
+    """[(label, variant)]: the scenario once per ``sweep.values`` entry (``[("", scenario)]``
+    without a sweep). Every variant is validated; a bad key or value raises ValueError."""
+    sweep = getattr(scenario, "sweep", None)
+    if sweep is None:
+        return [("", scenario)]
+    cls = type(scenario)
+    parts = sweep.key.split(".")
+    if parts[0] in ("kind", "sweep"):
+        raise ValueError("sweep.key cannot be 'kind' or 'sweep'")
+    cases = []
+    for value in sweep.values:
+        data = scenario.model_dump(exclude={"sweep"})
+        node = data
+        for part in parts[:-1]:
+            if not isinstance(node.get(part), dict):
+                raise ValueError(f"sweep.key = {sweep.key!r}: no table {part!r} in the scenario")
+            node = node[part]
+        if parts[-1] not in node:
+            raise ValueError(f"sweep.key = {sweep.key!r}: no key {parts[-1]!r} in the scenario")
+        node[parts[-1]] = value
+        label = f"{parts[-1]}={value:g}" if isinstance(value, (int, float)) else f"{parts[-1]}={value}"
+        try:
+            variant = cls.model_validate(data)
+        except ValidationError as exc:
+            problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors())
+            raise ValueError(f"sweep case {label}: {problems}") from None
+        cases.append((label, variant))
+    return cases
