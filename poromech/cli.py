@@ -13,7 +13,7 @@ from pathlib import Path
 from . import __version__
 from .errors import SolverError
 
-DEFAULT_EXAMPLE = "terzaghi"
+DEFAULT_EXAMPLE = "pd-unsaturated-compression"
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -30,6 +30,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key (repeatable), e.g. --set load.stress=2e4")
     run.add_argument("--overwrite", action="store_true", help="replace files in an existing result directory")
     run.add_argument("--quiet", action="store_true", help="no progress bars")
+    run.add_argument("--resume", type=Path, metavar="DIR", help="continue the interrupted run in DIR from its checkpoints")
 
     sub.add_parser("examples", help="list the built-in examples", description="List the built-in examples and where their TOML files are.")
 
@@ -59,8 +60,18 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name:<{width}}  [{kind}]  {title}")
         print(f"\nTOML files live in {loader.EXAMPLES_DIR}; copy one, edit it, then `poromech run FILE`.")
         return 0
+    resume = getattr(args, "resume", None)
     try:
-        scenario = loader.load(args.scenario, args.overrides)
+        if resume is not None:
+            if (resume / "summary.json").exists():
+                return _error(f"{resume} holds a complete run (summary.json exists); nothing to resume", 2)
+            if not (resume / "scenario.toml").is_file():
+                return _error(f"{resume}: no scenario.toml: not a poromech result directory", 2)
+            if args.overrides:
+                return _error("--resume continues the run exactly as it was started; --set is not allowed", 2)
+            scenario = loader.load(str(resume / "scenario.toml"))
+        else:
+            scenario = loader.load(args.scenario, args.overrides)
     except loader.ScenarioError as exc:
         return _error(str(exc), 2)
     if args.command == "check":
@@ -70,9 +81,9 @@ def main(argv: list[str] | None = None) -> int:
 
     from .scenarios.run import run_scenario
 
-    out = args.out or Path("results") / Path(args.scenario).stem
+    out = resume or args.out or Path("results") / Path(args.scenario).stem
     try:
-        summary = run_scenario(scenario, out, overwrite=args.overwrite, quiet=args.quiet)
+        summary = run_scenario(scenario, out, overwrite=args.overwrite, quiet=args.quiet, resume=resume is not None)
     except ResultDirectoryError as exc:
         return _error(str(exc), 2)
     except SolverError as exc:

@@ -50,7 +50,7 @@ from ..materials.tensors import IDENTITY
 from ..progress import Progress
 from .base import StrictModel, SweepSpec
 from .materials import CamClaySpec, MaterialSpec, build_law
-from .sweep import expand_sweep
+from .sweep import expand_sweep, pretty_label
 
 
 class IsotropicStage(StrictModel):
@@ -273,7 +273,7 @@ def run(scenario: MaterialPointScenario, writer: ResultWriter, progress: Progres
     writer.csv("material_point.csv", merged)
 
     yield_curves = [plots.yield_curve(variant.material, law, cols) for _, variant, law, cols in cases]
-    curves = [(label, cols) for label, _, _, cols in cases]
+    curves = [(pretty_label(label), cols) for label, _, _, cols in cases]
     writer.figure("figures/q_axial_strain.png", plots.q_axial_strain(curves, scenario.title))
     writer.figure("figures/e_lnp.png", plots.e_lnp(curves, scenario.title))
     writer.figure("figures/stress_path.png", plots.stress_path(curves, yield_curves, scenario.title))

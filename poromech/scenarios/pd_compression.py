@@ -50,7 +50,7 @@ from ..progress import Progress
 from .base import StrictModel, SweepSpec
 from .material_point import InitialSpec, RetentionSpec
 from .materials import CamClaySpec, MaterialSpec, build_law
-from .sweep import expand_sweep
+from .sweep import expand_sweep, pretty_label
 
 
 class SpecimenSpec(StrictModel):
@@ -298,12 +298,16 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
         data = np.load(ckpt, allow_pickle=False)
         u, u_prev, state = data["u"], data["u_prev"], data["state"]
         load, step, total_iterations = float(data["load"]), int(data["step"]), int(data["total_iterations"])
+        solver.fictitious_density = float(data["fictitious_density"])
         for k in curve:
             curve[k] = list(data[f"curve_{k}"])
         for k in range(int(data["n_snapshots"])):
             names = [str(n) for n in data[f"snap{k}_names"]]
             snapshots.append((float(data[f"snap{k}_strain"]), data[f"snap{k}_xy"], {n: data[f"snap{k}_{n}"] for n in names}))
         writer.restore_frames(series, list(zip(data["frame_times"], [str(f) for f in data["frame_files"]])))
+        if bool(data["finished"]):
+            return CaseResult(label, {k: np.asarray(v) for k, v in curve.items()}, snapshots, total_iterations,
+                              spec.model.size, spec.model.families.size, float(data["wall_s"]))
     else:
         ev = prob.model.evaluate(u, state, prob.pore_shift)
         for k, v in (("step", 0), ("time_s", 0.0), ("axial_strain", 0.0), ("iterations", 0)):
@@ -313,6 +317,20 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
         curve["axial_stress_Pa"].append(force / spec.area)
         fields = point_fields(spec, u, ev.stress, state, ev.deformation_gradient)
         writer.field_frame(0.0, _points3(spec, u), [("vertex", np.arange(spec.model.size)[:, None])], fields, series=series)
+
+    def save(finished: bool) -> None:
+        arrays = dict(u=u, u_prev=u_prev, state=state, load=load, step=step, total_iterations=total_iterations,
+                      fictitious_density=solver.fictitious_density, finished=finished,
+                      wall_s=time.perf_counter() - tic, n_snapshots=len(snapshots),
+                      frame_times=np.array([t for t, _ in writer.frames(series)]),
+                      frame_files=np.array([f for _, f in writer.frames(series)]))
+        arrays.update({f"curve_{k}": np.asarray(v) for k, v in curve.items()})
+        for k, (s_strain, xy, flds) in enumerate(snapshots):
+            arrays[f"snap{k}_strain"] = s_strain
+            arrays[f"snap{k}_xy"] = xy
+            arrays[f"snap{k}_names"] = np.array(list(flds))
+            arrays.update({f"snap{k}_{n}": v for n, v in flds.items()})
+        _save_checkpoint(ckpt, **arrays)
 
     snapshot_steps = {min(max(int(round(e / scn.loading.final_axial_strain * n_steps)), 1), n_steps)
                       for e in scn.output.snapshot_strains}
@@ -362,18 +380,9 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
                     xy = (prob.model.cloud.positions[:, :2] + u[:, :2])[mid & spec.inside]
                     snapshots.append((strain, xy, {k: v[mid & spec.inside] for k, v in fields.items() if v.ndim == 1}))
             if completed and step % scn.output.checkpoint_every == 0 and step < n_steps:
-                arrays = dict(u=u, u_prev=u_prev, state=state, load=load, step=step, total_iterations=total_iterations,
-                              n_snapshots=len(snapshots),
-                              frame_times=np.array([t for t, _ in writer.frames(series)]),
-                              frame_files=np.array([f for _, f in writer.frames(series)]))
-                arrays.update({f"curve_{k}": np.asarray(v) for k, v in curve.items()})
-                for k, (s_strain, xy, flds) in enumerate(snapshots):
-                    arrays[f"snap{k}_strain"] = s_strain
-                    arrays[f"snap{k}_xy"] = xy
-                    arrays[f"snap{k}_names"] = np.array(list(flds))
-                    arrays.update({f"snap{k}_{n}": v for n, v in flds.items()})
-                _save_checkpoint(ckpt, **arrays)
+                save(finished=False)
             advance(1 if completed else 0, info=f"eps {strain:.2%}  {force / spec.area / 1e3:.1f} kPa  {res.iterations} it")
+    save(finished=True)  # a resumed sweep skips this case
     return CaseResult(label, {k: np.asarray(v) for k, v in curve.items()}, snapshots, total_iterations,
                       spec.model.size, spec.model.families.size, time.perf_counter() - tic)
 
@@ -396,9 +405,10 @@ def run(scenario: PDCompressionScenario, writer: ResultWriter, progress: Progres
     if not any(r.label for r in results):
         merged.pop("case")
     writer.csv("load_curve.csv", merged)
-    writer.figure("figures/load_curve.png", plots.load_curves([(r.label, r.curve) for r in results], scenario.title))
+    writer.figure("figures/load_curve.png", plots.load_curves([(pretty_label(r.label), r.curve) for r in results], scenario.title))
     for name in ("specific_volume", "plastic_volumetric_strain", "effective_preconsolidation_pressure_Pa", "plastic_shear_strain"):
-        panels = [(f"{r.label + ', ' if r.label else ''}axial strain {s:.2%}", xy, f[name]) for r in results for s, xy, f in r.snapshots if name in f]
+        panels = [(f"{pretty_label(r.label) + ', ' if r.label else ''}axial strain {s:.2%}", xy, f[name])
+                  for r in results for s, xy, f in r.snapshots if name in f]
         if panels:
             writer.figure(f"figures/{name}.png", plots.contour_panels(panels, name, scenario.specimen.spacing))
     cases = []
@@ -414,8 +424,11 @@ def run(scenario: PDCompressionScenario, writer: ResultWriter, progress: Progres
             "total_iterations": r.iterations,
             "case_wall_time_s": r.wall_s,
         })
-    for ckpt in writer.path("checkpoints").glob("*.npz") if writer.path("checkpoints").exists() else []:
-        ckpt.unlink()  # the run is complete; summary.json now marks it so
+    folder = writer.path("checkpoints")
+    if folder.exists():  # the run is complete; summary.json marks it so from now on
+        for ckpt in folder.glob("*.npz"):
+            ckpt.unlink()
+        folder.rmdir()
     if len(cases) == 1:
         return {k: v for k, v in cases[0].items() if k != "case"}
     return {"cases": cases}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import platform
 import time
 from datetime import datetime, timezone
@@ -13,17 +14,29 @@ from ..progress import Progress
 from .loader import Scenario, dump_toml
 
 
-def run_scenario(scenario: Scenario, out: str | Path, overwrite: bool = False, quiet: bool = False) -> dict:
+def supports_resume(scenario: Scenario) -> bool:
+    return "resume" in inspect.signature(scenario.runner()).parameters
+
+
+def run_scenario(scenario: Scenario, out: str | Path, overwrite: bool = False, quiet: bool = False, resume: bool = False) -> dict:
     """Write ``scenario.toml``, run the solver of the scenario's kind, then ``summary.json``.
 
-    ``summary.json`` is written last: its presence marks a complete run. Returns the summary."""
-    root = prepare_directory(out, overwrite)
+    ``summary.json`` is written last: its presence marks a complete run. With ``resume`` the
+    run continues from the checkpoints in ``out`` (kinds whose runner accepts ``resume``).
+    Returns the summary."""
+    if resume:
+        root = Path(out)
+        if not supports_resume(scenario):
+            raise ValueError(f"scenarios of kind '{scenario.kind}' have no checkpoints to resume from")
+    else:
+        root = prepare_directory(out, overwrite)
     writer = ResultWriter(root)
-    scenario_file = writer.text("scenario.toml", dump_toml(scenario.model))
+    scenario_file = writer.path("scenario.toml") if resume else writer.text("scenario.toml", dump_toml(scenario.model))
     progress = Progress(quiet=quiet)
     started = datetime.now(timezone.utc)
     tic = time.perf_counter()
-    figures = scenario.runner()(scenario.model, writer, progress)
+    runner = scenario.runner()
+    figures = runner(scenario.model, writer, progress, resume=True) if resume else runner(scenario.model, writer, progress)
     wall = time.perf_counter() - tic
     summary = {
         "poromech_version": __version__,

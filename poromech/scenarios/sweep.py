@@ -34,3 +34,20 @@ def expand_sweep(scenario: BaseModel) -> list[tuple[str, BaseModel]]:
             raise ValueError(f"sweep case {label}: {problems}") from None
         cases.append((label, variant))
     return cases
+
+
+def pretty_label(label: str) -> str:
+    """'suction=30000' -> 'suction 30 kPa', 'spacing=0.004' -> 'spacing 0.4 cm' (for figures)."""
+    key, sep, value = label.partition("=")
+    if not sep:
+        return label
+    try:
+        number = float(value)
+    except ValueError:
+        return f"{key.replace('_', ' ')} {value}"
+    name = key.replace("_", " ")
+    if key.endswith(("suction", "pressure", "stress", "modulus", "cohesion")):
+        return f"{name} {number / 1e3:g} kPa"
+    if key in ("spacing", "horizon", "width", "height", "thickness", "radius"):
+        return f"{name} {number * 100:g} cm"
+    return f"{name} {number:g}"

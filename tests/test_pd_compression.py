@@ -1,0 +1,121 @@
+"""The peridynamic compression scenario: result contract, equilibrium of the initial state,
+checkpoint and resume, failure messages, and the seed 000 trends on a coarse 2-D cloud."""
+
+import json
+
+import meshio
+import numpy as np
+import pytest
+
+from poromech.cli import DEFAULT_EXAMPLE, main
+from poromech.io.results import read_csv
+from poromech.scenarios import loader
+
+# a small, fast variant of the coarse example
+FAST = ["specimen.spacing=0.01", "specimen.horizon=0.03", "loading.steps=12", "output.frame_every=4", "output.checkpoint_every=4"]
+
+
+def run(tmp_path, name, *overrides, status=0):
+    args = ["run", "pd-compression-coarse", "--out", str(tmp_path / name), "--quiet"]
+    for item in overrides:
+        args += ["--set", item]
+    assert main(args) == status
+    return tmp_path / name
+
+
+def test_default_example_is_the_seed_specimen():
+    scenario = loader.load(DEFAULT_EXAMPLE).model
+    assert scenario.kind == "pd-compression"
+    sp = scenario.specimen
+    assert (sp.width, sp.height, sp.thickness, sp.spacing, sp.horizon) == (0.10, 0.20, 0.024, 0.004, 0.012)
+    assert scenario.sweep.values == [20e3, 30e3, 40e3]
+    from poromech.scenarios.pd_compression import build_specimen
+
+    spec = build_specimen(scenario.model_copy(update={"sweep": None}))
+    assert int(spec.inside.sum()) == 7500  # 25 x 50 x 6, as in seed 000
+
+
+def test_result_contract(tmp_path):
+    out = run(tmp_path, "fast", *FAST)
+    curve = read_csv(out / "load_curve.csv")
+    assert {"step", "time_s", "axial_strain", "axial_stress_Pa", "platen_force_N", "iterations"} <= set(curve)
+    # the initial state is in equilibrium with the confining pressure: the platen carries it
+    assert curve["axial_stress_Pa"][0] == pytest.approx(100e3, rel=1e-9)
+    assert curve["axial_strain"][-1] == pytest.approx(0.075)
+    assert np.allclose(curve["time_s"], curve["axial_strain"] * 0.2 / 1.5e-4)
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("peak_axial_stress_Pa", "axial_strain_at_peak", "points", "bonds", "total_iterations"):
+        assert key in summary
+    pvd = (out / "fields" / "single" / "series.pvd").read_text()
+    frames = sorted((out / "fields" / "single").glob("*.vtu"))
+    assert frames and all(f.name in pvd for f in frames)
+    mesh = meshio.read(frames[-1])
+    for name in ("displacement_m", "specific_volume", "plastic_volumetric_strain",
+                 "effective_preconsolidation_pressure_Pa", "plastic_shear_strain"):
+        assert name in mesh.point_data
+    for name in ("load_curve", "specific_volume", "plastic_shear_strain"):
+        assert (out / "figures" / f"{name}.png").exists()
+    assert not (out / "checkpoints" / "single.npz").exists()  # removed once complete
+
+
+def test_resume_continues_to_the_same_result(tmp_path, monkeypatch):
+    reference = run(tmp_path, "reference", *FAST)
+    from poromech.errors import SolverError
+    from poromech.peridynamics import solvers
+
+    original = solvers.QuasiStaticSolver.solve
+    calls = {"n": 0}
+
+    def dying_solve(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 7:  # after the checkpoint of step 4
+            raise SolverError("simulated crash")
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(solvers.QuasiStaticSolver, "solve", dying_solve)
+    out = run(tmp_path, "interrupted", *FAST, status=3)
+    assert not (out / "summary.json").exists()
+    assert (out / "checkpoints" / "single.npz").exists()
+    monkeypatch.setattr(solvers.QuasiStaticSolver, "solve", original)
+    assert main(["run", "--resume", str(out), "--quiet"]) == 0
+    assert (out / "load_curve.csv").read_text() == (reference / "load_curve.csv").read_text()
+    assert main(["run", "--resume", str(out), "--quiet"]) == 2  # complete: nothing to resume
+
+
+def test_non_convergence_names_step_and_point(tmp_path, capsys):
+    run(tmp_path, "stuck", *FAST, "numerics.max_iterations=10", "numerics.max_cuts=1", status=3)
+    err = capsys.readouterr().err
+    assert "load step 1 of 12" in err and "worst point at x =" in err and "did not converge" in err
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("specimen.horizon=0.004", "horizon (0.004 m) must exceed the spacing"),
+        ("initial.suction=-5", "initial.suction = -5"),
+        ("loading.platens='sticky'", "loading.platens"),
+        ("material.elasticity='pressure-dependent'", "needs shear_modulus or poisson_ratio"),
+    ],
+)
+def test_bad_input_is_caught_before_work(tmp_path, capsys, override, message):
+    assert main(["check", "pd-compression-coarse", "--set", override]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_seed_trends_on_a_coarse_cloud(tmp_path):
+    """Coarse 2-D cloud (dx = 0.5 cm): the platen stress peaks and softens, the peak grows with
+    suction, the softening is stronger at higher suction, and plastic shear strain localises."""
+    out = run(tmp_path, "trend", "sweep={key='initial.suction', values=[20e3, 40e3]}")
+    summary = json.loads((out / "summary.json").read_text())
+    cases = {c["case"]: c for c in summary["cases"]}
+    low, high = cases["suction=20000"], cases["suction=40000"]
+    assert low["peak_axial_stress_Pa"] < high["peak_axial_stress_Pa"]
+    drop_low = low["peak_axial_stress_Pa"] - low["final_axial_stress_Pa"]
+    drop_high = high["peak_axial_stress_Pa"] - high["final_axial_stress_Pa"]
+    assert 0 < drop_low < drop_high
+    mesh = meshio.read(sorted((out / "fields" / "suction=40000").glob("*.vtu"))[-1])
+    y = mesh.points[:, 1]
+    shear = mesh.point_data["plastic_shear_strain"][(y > 0) & (y < 0.2)]
+    # localised: a fifth of the points carry more than half of the plastic shear strain
+    top = np.sort(shear)[::-1][: len(shear) // 5]
+    assert top.sum() > 0.5 * shear.sum()
