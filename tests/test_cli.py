@@ -147,9 +147,14 @@ def test_overwrite_protection(tmp_path, capsys):
 
 
 def test_default_run_is_the_default_example(tmp_path, monkeypatch):
+    from poromech.cli import DEFAULT_EXAMPLE
+
     monkeypatch.chdir(tmp_path)
-    assert main(["run", "--quiet"]) == 0
-    assert json.loads(Path("results/terzaghi/summary.json").read_text())["kind"] == "terzaghi"
+    small = ["specimen.dimension=2", "specimen.spacing=0.01", "specimen.horizon=0.03", "loading.steps=3",
+             "sweep={key='initial.suction', values=[30e3]}"]
+    assert main(["run", "--quiet"] + [arg for item in small for arg in ("--set", item)]) == 0
+    summary = json.loads(Path(f"results/{DEFAULT_EXAMPLE}/summary.json").read_text())
+    assert summary["kind"] == "pd-compression"
 
 
 def test_consolidation_fit_example(tmp_path):

@@ -94,7 +94,8 @@ def test_non_convergence_names_step_and_point(tmp_path, capsys):
         ("specimen.horizon=0.004", "horizon (0.004 m) must exceed the spacing"),
         ("initial.suction=-5", "initial.suction = -5"),
         ("loading.platens='sticky'", "loading.platens"),
-        ("material.elasticity='pressure-dependent'", "needs shear_modulus or poisson_ratio"),
+        ("material.elasticity='pressure-dependent'", "young_modulus applies to linear elasticity only"),
+        ("material.young_modulus=-1", "material.young_modulus = -1"),
     ],
 )
 def test_bad_input_is_caught_before_work(tmp_path, capsys, override, message):
@@ -116,6 +117,8 @@ def test_seed_trends_on_a_coarse_cloud(tmp_path):
     mesh = meshio.read(sorted((out / "fields" / "suction=40000").glob("*.vtu"))[-1])
     y = mesh.points[:, 1]
     shear = mesh.point_data["plastic_shear_strain"][(y > 0) & (y < 0.2)]
-    # localised: a fifth of the points carry more than half of the plastic shear strain
-    top = np.sort(shear)[::-1][: len(shear) // 5]
-    assert top.sum() > 0.5 * shear.sum()
+    # localised: the most strained tenth of the points has over five times the plastic shear
+    # strain of the less strained half, and the peak is three times the median
+    ordered = np.sort(shear)[::-1]
+    assert ordered[: len(shear) // 10].mean() > 5.0 * ordered[len(shear) // 2:].mean()
+    assert ordered[0] > 3.0 * np.median(shear)

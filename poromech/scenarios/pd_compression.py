@@ -114,8 +114,11 @@ class PDCompressionScenario(StrictModel):
     def _consistent(self) -> "PDCompressionScenario":
         if self.initial.suction > 0 and self.hydraulics is None:
             raise ValueError("a non-zero suction needs a [hydraulics] retention curve")
-        if isinstance(self.material, CamClaySpec) and self.initial.preconsolidation_pressure is None and self.initial.overconsolidation_ratio is None:
-            raise ValueError("cam-clay needs initial.preconsolidation_pressure or initial.overconsolidation_ratio")
+        if isinstance(self.material, CamClaySpec):
+            if self.initial.preconsolidation_pressure is None and self.initial.overconsolidation_ratio is None:
+                raise ValueError("cam-clay needs initial.preconsolidation_pressure or initial.overconsolidation_ratio")
+            if self.material.elasticity != "linear":
+                raise ValueError("pd-compression needs linear elasticity (its P-wave modulus sets the stabilisation)")
         if self.sweep is not None:
             expand_sweep(self)
         return self
@@ -136,8 +139,7 @@ class Specimen:
 
 
 def _p_wave_modulus(spec) -> float:
-    if spec.model == "cam-clay" and spec.elasticity != "linear":
-        raise ValueError("pd-compression needs linear elasticity for the stabilisation and time-step estimates")
+    """K + 4G/3 of the material's (linear) elasticity [Pa]."""
     from ..materials.elastic import moduli_from_young
 
     k, g = moduli_from_young(spec.young_modulus, spec.poisson_ratio)
