@@ -1,6 +1,7 @@
 """Numba kernels of state-based correspondence peridynamics (seed 000 Eqs. 100-112).
 
-Notation: bond ``b`` joins point ``i`` to neighbour ``j``, ``xi = x_j - x_i``, deformed bond
+Notation: bond ``b`` joins point ``i`` to neighbour ``j``, ``xi = x_j - x_i`` (recomputed from
+the positions rather than stored, which halves the memory traffic per bond), deformed bond
 ``Y = xi + u_j - u_i``; ``w_b = omega(|xi|) beta_b V_j`` folds the influence function, the
 partial-volume factor and the neighbour's volume into one per-bond weight. Then
 
@@ -60,34 +61,35 @@ def invert_small(m, out):
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def shape_tensors(offsets, neighbors, bonds, weights, k_out, kinv_out, det_out):
+def shape_tensors(offsets, neighbors, x, weights, k_out, kinv_out, det_out):
     n = offsets.shape[0] - 1
-    d = bonds.shape[1]
+    d = x.shape[1]
     for i in prange(n):
         for a in range(d):
             for c in range(d):
                 k_out[i, a, c] = 0.0
         for b in range(offsets[i], offsets[i + 1]):
+            j = neighbors[b]
             w = weights[b]
             for a in range(d):
                 for c in range(d):
-                    k_out[i, a, c] += w * bonds[b, a] * bonds[b, c]
+                    k_out[i, a, c] += w * (x[j, a] - x[i, a]) * (x[j, c] - x[i, c])
         det_out[i] = invert_small(k_out[i], kinv_out[i])
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def deformation_gradients(offsets, neighbors, bonds, weights, kinv, u, f_out):
+def deformation_gradients(offsets, neighbors, x, weights, kinv, u, f_out):
     n = offsets.shape[0] - 1
-    d = bonds.shape[1]
+    d = x.shape[1]
     for i in prange(n):
         acc = np.zeros((d, d))
         for b in range(offsets[i], offsets[i + 1]):
             j = neighbors[b]
             w = weights[b]
             for a in range(d):
-                y = bonds[b, a] + u[j, a] - u[i, a]
+                y = x[j, a] - x[i, a] + u[j, a] - u[i, a]
                 for c in range(d):
-                    acc[a, c] += w * y * bonds[b, c]
+                    acc[a, c] += w * y * (x[j, c] - x[i, c])
         for a in range(d):
             for c in range(d):
                 s = 0.0
@@ -97,30 +99,34 @@ def deformation_gradients(offsets, neighbors, bonds, weights, kinv, u, f_out):
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def force_density(offsets, neighbors, bonds, weights, b_mat, stab, u, f_out):
+def force_density(offsets, neighbors, x, weights, b_mat, stab, u, f_out):
     """f_i = sum_b w_b [(B_i + B_j) xi + (c_i + c_j) Y]  [N/m^3]."""
     n = offsets.shape[0] - 1
-    d = bonds.shape[1]
+    d = x.shape[1]
     for i in prange(n):
         f0 = 0.0
         f1 = 0.0
         f2 = 0.0
         ci = stab[i]
-        for b in range(offsets[i], offsets[i + 1]):
-            j = neighbors[b]
-            w = weights[b]
-            cij = ci + stab[j]
-            if d == 2:
-                x0 = bonds[b, 0]
-                x1 = bonds[b, 1]
+        if d == 2:
+            for b in range(offsets[i], offsets[i + 1]):
+                j = neighbors[b]
+                w = weights[b]
+                cij = ci + stab[j]
+                x0 = x[j, 0] - x[i, 0]
+                x1 = x[j, 1] - x[i, 1]
                 f0 += w * ((b_mat[i, 0, 0] + b_mat[j, 0, 0]) * x0 + (b_mat[i, 0, 1] + b_mat[j, 0, 1]) * x1
                            + cij * (x0 + u[j, 0] - u[i, 0]))
                 f1 += w * ((b_mat[i, 1, 0] + b_mat[j, 1, 0]) * x0 + (b_mat[i, 1, 1] + b_mat[j, 1, 1]) * x1
                            + cij * (x1 + u[j, 1] - u[i, 1]))
-            else:
-                x0 = bonds[b, 0]
-                x1 = bonds[b, 1]
-                x2 = bonds[b, 2]
+        else:
+            for b in range(offsets[i], offsets[i + 1]):
+                j = neighbors[b]
+                w = weights[b]
+                cij = ci + stab[j]
+                x0 = x[j, 0] - x[i, 0]
+                x1 = x[j, 1] - x[i, 1]
+                x2 = x[j, 2] - x[i, 2]
                 f0 += w * ((b_mat[i, 0, 0] + b_mat[j, 0, 0]) * x0 + (b_mat[i, 0, 1] + b_mat[j, 0, 1]) * x1
                            + (b_mat[i, 0, 2] + b_mat[j, 0, 2]) * x2 + cij * (x0 + u[j, 0] - u[i, 0]))
                 f1 += w * ((b_mat[i, 1, 0] + b_mat[j, 1, 0]) * x0 + (b_mat[i, 1, 1] + b_mat[j, 1, 1]) * x1

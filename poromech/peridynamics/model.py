@@ -73,7 +73,9 @@ class CorrespondenceModel:
         self.shape_tensor = np.zeros((n, d, d))
         self.shape_tensor_inverse = np.zeros((n, d, d))
         det = np.zeros(n)
-        kernels.shape_tensors(families.offsets, families.neighbors, families.bonds, self.weights,
+        self._x = np.ascontiguousarray(cloud.positions)
+        self._neighbors = families.neighbors.astype(np.int32)
+        kernels.shape_tensors(families.offsets, self._neighbors, self._x, self.weights,
                               self.shape_tensor, self.shape_tensor_inverse, det)
         bad = np.nonzero(~(det > 0))[0]
         if bad.size:
@@ -85,6 +87,7 @@ class CorrespondenceModel:
         self.stabilization = stabilization
         self.stab = stabilization * p_wave_modulus * d / weighted_volume
         self._stress_kernel = kernels.stress_kernel(law.update)
+        self._no_shift = np.zeros(cloud.size)
         self.initial_strain = np.zeros((n, 6)) if initial_strain is None else np.ascontiguousarray(initial_strain, dtype=float)
         if self.initial_strain.shape != (n, 6):
             raise ValueError("initial_strain must have shape (N, 6)")
@@ -102,7 +105,7 @@ class CorrespondenceModel:
     def deformation_gradient(self, u: np.ndarray) -> np.ndarray:
         out = np.zeros((self.size, self.dim, self.dim))
         fam = self.families
-        kernels.deformation_gradients(fam.offsets, fam.neighbors, fam.bonds, self.weights, self.shape_tensor_inverse, u, out)
+        kernels.deformation_gradients(fam.offsets, self._neighbors, self._x, self.weights, self.shape_tensor_inverse, u, out)
         return out
 
     def evaluate(self, u: np.ndarray, state_old: np.ndarray, pore_shift: np.ndarray | None = None) -> Evaluation:
@@ -113,11 +116,11 @@ class CorrespondenceModel:
         fam = self.families
         buf = self._buffers
         u = np.ascontiguousarray(u, dtype=float)
-        kernels.deformation_gradients(fam.offsets, fam.neighbors, fam.bonds, self.weights, self.shape_tensor_inverse, u, buf["f_grad"])
-        shift = np.zeros(self.size) if pore_shift is None else np.broadcast_to(np.asarray(pore_shift, dtype=float), (self.size,)).copy()
+        kernels.deformation_gradients(fam.offsets, self._neighbors, self._x, self.weights, self.shape_tensor_inverse, u, buf["f_grad"])
+        shift = self._no_shift if pore_shift is None else np.ascontiguousarray(np.broadcast_to(pore_shift, (self.size,)), dtype=float)
         self._stress_kernel(self.law.params, buf["f_grad"], self.shape_tensor_inverse, self.stab, self.initial_strain, state_old, shift,
                             buf["stress"], buf["state"], buf["tangent"], buf["status"], buf["b_mat"])
-        kernels.force_density(fam.offsets, fam.neighbors, fam.bonds, self.weights, buf["b_mat"], self.stab, u, buf["force"])
+        kernels.force_density(fam.offsets, self._neighbors, self._x, self.weights, buf["b_mat"], self.stab, u, buf["force"])
         return Evaluation(buf["force"], buf["f_grad"], buf["stress"], buf["state"], buf["status"])
 
     def force_of_uniform_stress(self, total_stress: np.ndarray) -> np.ndarray:
@@ -132,6 +135,6 @@ class CorrespondenceModel:
         a_mat = np.einsum("ab,ibc->iac", sigma, self.shape_tensor_inverse)
         out = np.zeros((self.size, d))
         fam = self.families
-        kernels.force_density(fam.offsets, fam.neighbors, fam.bonds, self.weights, np.ascontiguousarray(a_mat),
+        kernels.force_density(fam.offsets, self._neighbors, self._x, self.weights, np.ascontiguousarray(a_mat),
                               np.zeros(self.size), np.zeros((self.size, d)), out)
         return out
