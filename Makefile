@@ -20,6 +20,7 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/materials.py
+	$(BIN)/python benchmarks/peridynamics.py
 
 clean:
 	rm -rf $(VENV) results build *.egg-info

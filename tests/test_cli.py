@@ -172,3 +172,15 @@ def test_fit_with_missing_data_file(tmp_path):
     out = run_cli("check", str(write(tmp_path, text)))
     assert out.returncode == 2
     assert "data.file" in out.stderr and "not found" in out.stderr
+
+
+def test_result_files_have_ordinary_permissions(tmp_path):
+    import os
+    import stat
+
+    out = tmp_path / "perm"
+    assert main(["run", str(write(tmp_path, GOOD)), "--out", str(out), "--quiet"]) == 0
+    mask = os.umask(0)
+    os.umask(mask)
+    mode = stat.S_IMODE((out / "summary.json").stat().st_mode)
+    assert mode == 0o666 & ~mask

@@ -219,3 +219,22 @@ def test_stable_time_step_and_divergence_guard(factor, stable, rng):
     else:
         with pytest.raises(SolverError, match="NaN or infinite"):
             solver.run(zeros.copy(), v0, np.zeros((cloud.size, 0)), 0.0, 20000)
+
+
+def test_total_force_state_is_effective_plus_fluid(rng):
+    """T = T_bar + B T_a + B psi_w T_suct: with a pore pressure the force is the effective one
+    plus the force of the isotropic fluid stress (linear superposition, seed 000 Eq. 78)."""
+    from poromech.peridynamics.model import pore_shift
+    from poromech.poromechanics.effective_stress import mean_pore_pressure
+
+    cloud = box_grid([0.0, 0.0], [0.1, 0.1], 0.01, thickness=0.01)
+    model = model_for(cloud)
+    u = rng.normal(0.0, 1e-7, (cloud.size, 2))  # small, so J and F^-T stay ~1 to 1e-6
+    state = np.zeros((cloud.size, 0))
+    p_w, p_a, s_r, b = -30e3, 0.0, 0.3, 0.9
+    shift = pore_shift(p_w, p_a, s_r, b)
+    assert shift == pytest.approx(b * mean_pore_pressure(p_w, p_a, s_r))
+    effective = model.evaluate(u, state).force.copy()
+    total = model.evaluate(u, state, np.full(cloud.size, shift)).force.copy()
+    fluid = model.force_of_uniform_stress(np.array([-shift, -shift, -shift, 0, 0, 0]))
+    assert np.allclose(total - effective, fluid, rtol=1e-4, atol=1e-6 * np.max(np.abs(fluid)))

@@ -85,10 +85,15 @@ def largest_stiffness_eigenvalue(problem: Problem, state: np.ndarray, u0: np.nda
 
 
 def _check_finite(u: np.ndarray, r: np.ndarray, where: str, model: CorrespondenceModel) -> None:
-    if np.all(np.isfinite(u)) and np.all(np.isfinite(r)):
-        return
-    bad = np.nonzero(~np.all(np.isfinite(u), axis=1) | ~np.all(np.isfinite(r), axis=1))[0]
-    raise SolverError(f"{where}: NaN or infinite displacement or force at {bad.size} points, first at x = {model.cloud.positions[bad[0]]}")
+    """Stop on NaN/inf, or on a runaway displacement larger than the body itself."""
+    pos = model.cloud.positions
+    if not (np.all(np.isfinite(u)) and np.all(np.isfinite(r))):
+        bad = np.nonzero(~np.all(np.isfinite(u), axis=1) | ~np.all(np.isfinite(r), axis=1))[0]
+        raise SolverError(f"{where}: NaN or infinite displacement or force at {bad.size} points, first at x = {pos[bad[0]]}")
+    size = float(np.max(np.ptp(pos, axis=0)))
+    worst = int(np.argmax(np.max(np.abs(u), axis=1)))
+    if np.max(np.abs(u[worst])) > size:
+        raise SolverError(f"{where}: runaway displacement {np.max(np.abs(u[worst])):.3g} m (body size {size:.3g} m) at x = {pos[worst]}")
 
 
 @dataclass

@@ -44,7 +44,7 @@ from ..geometry.families import build_families
 from ..io.atomic import write_with
 from ..io.results import ResultWriter
 from ..materials.tensors import IDENTITY
-from ..peridynamics.model import CorrespondenceModel
+from ..peridynamics.model import CorrespondenceModel, pore_shift
 from ..peridynamics.solvers import Problem, QuasiStaticSolver
 from ..progress import Progress
 from .base import StrictModel, SweepSpec
@@ -213,8 +213,8 @@ def build_specimen(scn: PDCompressionScenario) -> Specimen:
     total0 = (p_eff0 + biot * saturation * init.suction) * IDENTITY  # = -confining pressure
     body = -model.force_of_uniform_stress(total0)
     body[constrained] = 0.0
-    pore_shift = np.full(cloud.size, -biot * saturation * init.suction)
-    problem = Problem(model, constrained, np.zeros((cloud.size, d)), rate, body, pore_shift)
+    shift = np.full(cloud.size, pore_shift(-init.suction, 0.0, saturation, biot))  # passive air, p_w = -s
+    problem = Problem(model, constrained, np.zeros((cloud.size, d)), rate, body, shift)
     area = sp.width * sp.thickness
     return Specimen(model, problem, top, inside, state0, initial_strain, v0, area, sp.height)
 
