@@ -34,6 +34,17 @@ def _parser() -> argparse.ArgumentParser:
 
     sub.add_parser("examples", help="list the built-in examples", description="List the built-in examples and where their TOML files are.")
 
+    stress = sub.add_parser(
+        "stress", help="effective stress from a contact list (seed 002 Eq. 16)",
+        description="Effective stress sigma' = (1/V) sum sym(f x l) from a CSV of contacts, with fabric and force statistics.",
+    )
+    stress.add_argument("contacts", type=Path, help="CSV: particle_a, particle_b, xa_m, ya_m, xb_m, yb_m, xc_m, yc_m, fx_N, fy_N (3-D: + z columns)")
+    stress.add_argument("--volume", type=float, required=True, help="volume of the sample [m^3] (2-D: area x length)")
+    stress.add_argument("--pressure", type=float, default=0.0, help="pore pressure, compression positive [Pa]")
+    stress.add_argument("--loading-direction", default="0,1", help="unit vector of the load, e.g. 0,1 (default) or 0,0,1")
+    stress.add_argument("--out", type=Path, help="result directory (default: results/stress-NAME)")
+    stress.add_argument("--overwrite", action="store_true", help="replace files in an existing result directory")
+
     check = sub.add_parser("check", help="validate a scenario and print it resolved", description="Validate a scenario without running it; print the resolved TOML.")
     check.add_argument("scenario", help="TOML file or example name")
     check.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key (repeatable)")
@@ -60,6 +71,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name:<{width}}  [{kind}]  {title}")
         print(f"\nTOML files live in {loader.EXAMPLES_DIR}; copy one, edit it, then `poromech run FILE`.")
         return 0
+    if args.command == "stress":
+        return _stress(args)
     resume = getattr(args, "resume", None)
     try:
         if resume is not None:
@@ -92,6 +105,49 @@ def main(argv: list[str] | None = None) -> int:
         return _error(f"{scenario.origin}: {exc}\nfiles written so far are in {out}", 2)
     if not args.quiet:
         print(f"done in {summary['wall_time_s']:.2f} s; results in {out}")
+    return 0
+
+
+def _stress(args) -> int:
+    import json
+
+    import numpy as np
+
+    from . import __version__ as version
+    from .granular import contact_stress as cs
+    from .io.results import ResultDirectoryError, ResultWriter, prepare_directory
+    from .plots import granular as plots
+
+    try:
+        contacts = cs.read_contacts_csv(args.contacts)
+        direction = [float(v) for v in args.loading_direction.split(",")]
+        sigma = cs.effective_stress(contacts, args.volume)
+        root = prepare_directory(args.out or Path("results") / f"stress-{args.contacts.stem}", args.overwrite)
+    except (OSError, ValueError, ResultDirectoryError) as exc:
+        return _error(f"{args.contacts}: {exc}", 2)
+    writer = ResultWriter(root)
+    particles = np.unique(np.concatenate([contacts.particle_a, contacts.particle_b[contacts.particle_b >= 0]])).size
+    pct, share_c, share_f = cs.force_share_above_percentiles(contacts)
+    angle, magnitude = cs.force_orientation(contacts, direction)
+    writer.csv("force_statistics.csv", {"percentile": pct, "contact_share": share_c, "force_share": share_f})
+    writer.csv("force_orientation.csv", {"angle_deg": angle, "force_N": magnitude})
+    writer.figure("figures/force_share.png", plots.force_share(pct, share_c, share_f))
+    writer.figure("figures/force_orientation.png", plots.force_orientation(angle, magnitude))
+    summary = {
+        "poromech_version": version,
+        "kind": "contact-stress",
+        "contacts_file": str(args.contacts.resolve()),
+        "volume_m3": args.volume,
+        "pore_pressure_Pa": args.pressure,
+        "effective_stress_Pa": sigma,
+        "total_stress_Pa": cs.total_stress(sigma, args.pressure),
+        "fabric_tensor": cs.fabric_tensor(contacts),
+        "contacts": int(contacts.between_particles().size),
+        "particles": int(particles),
+        "coordination_number": cs.coordination_number(contacts, particles),
+    }
+    writer.json("summary.json", summary)
+    print(json.dumps({k: summary[k] for k in ("effective_stress_Pa", "coordination_number")}, default=lambda a: np.round(a, 6).tolist()))
     return 0
 
 

@@ -94,3 +94,25 @@ def test_csv_round_trip(tmp_path):
     bad.write_text("particle_a,particle_b,fx_N\n0,1,2\n")
     with pytest.raises(ValueError, match="missing columns"):
         read_contacts_csv(bad)
+
+
+def test_stress_command(tmp_path, capsys):
+    import json
+
+    from poromech.cli import main
+
+    contacts, _ = square_lattice(4, 0.5, 2.0)
+    path = tmp_path / "contacts.csv"
+    header = "particle_a,particle_b,xa_m,ya_m,xb_m,yb_m,xc_m,yc_m,fx_N,fy_N"
+    rows = np.column_stack([contacts.particle_a, contacts.particle_b, contacts.centroid_a, contacts.centroid_b,
+                            contacts.point, contacts.force])
+    np.savetxt(path, rows, delimiter=",", header=header, comments="")
+    out = tmp_path / "stress"
+    assert main(["stress", str(path), "--volume", str(4 * 3 * 1.0), "--pressure", "1.5", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert np.allclose(summary["effective_stress_Pa"], -2.0 * np.eye(2))
+    assert np.allclose(summary["total_stress_Pa"], -3.5 * np.eye(2))
+    assert (out / "figures" / "force_share.png").exists()
+    capsys.readouterr()
+    assert main(["stress", str(tmp_path / "missing.csv"), "--volume", "1"]) == 2
+    assert "missing.csv" in capsys.readouterr().err
