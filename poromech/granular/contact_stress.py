@@ -63,11 +63,17 @@ class Contacts:
                         self.point[keep], self.force[keep])
 
 
-def effective_stress(contacts: Contacts, volume: float) -> np.ndarray:
-    """sigma' = (1/V) sum sym(f (x) l) over particle-particle contacts (Eq. 16) [Pa, tension +]."""
+def effective_stress(contacts: Contacts, volume: float, include_walls: bool = False) -> np.ndarray:
+    """sigma' = (1/V) sum sym(f (x) l) over particle-particle contacts (Eq. 16) [Pa, tension +].
+
+    With ``include_walls`` the particle-wall contacts count too, with the branch vector from the
+    particle's centroid to the contact point (``centroid_b`` of a wall contact is its contact
+    point). Then, in static equilibrium, the result equals the boundary stress
+    (1/V) sum_walls f (x) x_c exactly (each particle's force and moment balance), which is how
+    the DEM checks it against the wall forces."""
     if not volume > 0:
         raise ValueError("volume must be positive")
-    inner = contacts.between_particles()
+    inner = contacts if include_walls else contacts.between_particles()
     outer = np.einsum("ci,cj->ij", inner.force, inner.branch)
     return 0.5 * (outer + outer.T) / volume
 

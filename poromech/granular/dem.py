@@ -1,0 +1,363 @@
+"""Two-dimensional discrete element method: discs (the quasi-2-D rods of seed 002) in a box of
+rigid walls.
+
+Contact law (Cundall & Strack 1979): linear normal spring ``f_n = k_n delta`` on the overlap
+``delta``, incremental tangential spring ``f_t = -k_s u_t`` on the accumulated tangential
+displacement (the contact's history), capped by Coulomb friction ``|f_t| <= mu f_n`` (sliding
+rescales the history). Walls are frictionless and axis-aligned (left, right, bottom, top), each
+moved under displacement control. Damping is Cundall's local (non-viscous) damping,
+``F_damped = F - alpha |F| sign(v)`` per component, the usual choice for quasi-static DEM.
+Time integration: semi-implicit (symplectic) Euler; the step is a fraction of sqrt(m_min / k_n).
+Contact detection: a cell list in Numba, rebuilt every step; histories are carried over by the
+sorted pair keys.
+
+Units: SI; a disc of radius r and length ``length`` has mass rho pi r^2 length; stiffnesses are
+per contact [N/m] as in seed 002 Appendix B. Stress is positive in tension.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from .contact_stress import Contacts
+
+
+@dataclass
+class DiscPacking:
+    positions: np.ndarray  # (N, 2) [m]
+    radii: np.ndarray  # (N,) [m]
+    walls: np.ndarray  # (4,) x_left, x_right, y_bottom, y_top [m]
+    length: float  # out-of-plane length of the rods [m]
+    density: float  # [kg/m^3]
+    velocities: np.ndarray = field(default=None)  # type: ignore[assignment]
+    spins: np.ndarray = field(default=None)  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        n = len(self.radii)
+        if self.positions.shape != (n, 2):
+            raise ValueError("positions must be (N, 2) with one radius per disc")
+        if np.any(self.radii <= 0) or self.length <= 0 or self.density <= 0:
+            raise ValueError("radii, length and density must be positive")
+        if self.velocities is None:
+            self.velocities = np.zeros((n, 2))
+        if self.spins is None:
+            self.spins = np.zeros(n)
+
+    @property
+    def mass(self) -> np.ndarray:
+        return self.density * np.pi * self.radii**2 * self.length
+
+    @property
+    def inertia(self) -> np.ndarray:
+        return 0.5 * self.mass * self.radii**2
+
+    @property
+    def box_area(self) -> float:
+        return float((self.walls[1] - self.walls[0]) * (self.walls[3] - self.walls[2]))
+
+    @property
+    def solid_fraction(self) -> float:
+        return float(np.sum(np.pi * self.radii**2) / self.box_area)
+
+
+@dataclass(frozen=True)
+class ContactLaw:
+    normal_stiffness: float  # k_n [N/m]
+    tangential_stiffness: float  # k_s [N/m]
+    friction: float  # Coulomb mu [-]
+    damping: float = 0.7  # local damping alpha [-]
+    wall_stiffness: float | None = None  # [N/m]; defaults to k_n
+
+    def __post_init__(self) -> None:
+        if not (self.normal_stiffness > 0 and self.tangential_stiffness >= 0 and self.friction >= 0):
+            raise ValueError("stiffnesses and friction must be non-negative (k_n positive)")
+        if not 0.0 <= self.damping < 1.0:
+            raise ValueError("damping must lie in [0, 1)")
+
+
+@njit(cache=True)
+def _find_pairs(x, r, cell, x0, y0, nx, ny):
+    """Overlapping pairs (i < j) by a cell list; keys i * N + j sorted ascending."""
+    n = x.shape[0]
+    head = -np.ones(nx * ny, dtype=np.int64)
+    nxt = -np.ones(n, dtype=np.int64)
+    cx = np.empty(n, dtype=np.int64)
+    cy = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        cx[i] = min(max(int((x[i, 0] - x0) / cell), 0), nx - 1)
+        cy[i] = min(max(int((x[i, 1] - y0) / cell), 0), ny - 1)
+        c = cx[i] + nx * cy[i]
+        nxt[i] = head[c]
+        head[c] = i
+    out_i = np.empty(8 * n + 16, dtype=np.int64)
+    out_j = np.empty(8 * n + 16, dtype=np.int64)
+    m = 0
+    for i in range(n):
+        for dy in range(-1, 2):
+            yy = cy[i] + dy
+            if yy < 0 or yy >= ny:
+                continue
+            for dx in range(-1, 2):
+                xx = cx[i] + dx
+                if xx < 0 or xx >= nx:
+                    continue
+                j = head[xx + nx * yy]
+                while j >= 0:
+                    if j > i:
+                        ddx = x[j, 0] - x[i, 0]
+                        ddy = x[j, 1] - x[i, 1]
+                        rr = r[i] + r[j]
+                        if ddx * ddx + ddy * ddy < rr * rr:
+                            if m >= out_i.shape[0]:
+                                grow_i = np.empty(2 * out_i.shape[0], dtype=np.int64)
+                                grow_j = np.empty(2 * out_i.shape[0], dtype=np.int64)
+                                grow_i[:m] = out_i[:m]
+                                grow_j[:m] = out_j[:m]
+                                out_i, out_j = grow_i, grow_j
+                            out_i[m] = i
+                            out_j[m] = j
+                            m += 1
+                    j = nxt[j]
+    keys = out_i[:m] * n + out_j[:m]
+    order = np.argsort(keys)
+    return out_i[:m][order], out_j[:m][order], keys[order]
+
+
+@njit(cache=True)
+def _forces(x, v, w, r, pi, pj, history, walls, kn, ks, mu, kw, dt, force, torque, wall_force, contact_force):
+    """Contact and wall forces; updates the tangential histories in place. Returns nothing;
+    ``contact_force[c]`` is the force on i by j of contact c; ``wall_force`` the force on each
+    wall (left, right, bottom, top) by the particles."""
+    n = x.shape[0]
+    for i in range(n):
+        force[i, 0] = 0.0
+        force[i, 1] = 0.0
+        torque[i] = 0.0
+    for k in range(4):
+        wall_force[k] = 0.0
+    for c in range(pi.shape[0]):
+        i = pi[c]
+        j = pj[c]
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        dist = np.sqrt(dx * dx + dy * dy)
+        nx = dx / dist
+        ny = dy / dist
+        overlap = r[i] + r[j] - dist
+        # relative velocity of i's contact point with respect to j's
+        vix = v[i, 0] - w[i] * r[i] * ny
+        viy = v[i, 1] + w[i] * r[i] * nx
+        vjx = v[j, 0] + w[j] * r[j] * ny
+        vjy = v[j, 1] - w[j] * r[j] * nx
+        tx = -ny
+        ty = nx
+        vt = (vix - vjx) * tx + (viy - vjy) * ty
+        history[c] += vt * dt
+        fn = kn * overlap
+        ft = -ks * history[c]
+        limit = mu * fn
+        if abs(ft) > limit:
+            ft = limit if ft > 0 else -limit
+            history[c] = -ft / ks if ks > 0 else 0.0
+        fx = -fn * nx + ft * tx  # on i by j
+        fy = -fn * ny + ft * ty
+        contact_force[c, 0] = fx
+        contact_force[c, 1] = fy
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[j, 0] -= fx
+        force[j, 1] -= fy
+        moment = nx * fy - ny * fx
+        torque[i] += r[i] * moment
+        torque[j] += r[j] * moment
+    for i in range(n):
+        o = r[i] - (x[i, 0] - walls[0])
+        if o > 0.0:
+            force[i, 0] += kw * o
+            wall_force[0] -= kw * o
+        o = r[i] - (walls[1] - x[i, 0])
+        if o > 0.0:
+            force[i, 0] -= kw * o
+            wall_force[1] += kw * o
+        o = r[i] - (x[i, 1] - walls[2])
+        if o > 0.0:
+            force[i, 1] += kw * o
+            wall_force[2] -= kw * o
+        o = r[i] - (walls[3] - x[i, 1])
+        if o > 0.0:
+            force[i, 1] -= kw * o
+            wall_force[3] += kw * o
+
+
+@njit(cache=True)
+def _integrate(x, v, w, force, torque, mass, inertia, alpha, dt):
+    for i in range(x.shape[0]):
+        for a in range(2):
+            f = force[i, a]
+            f -= alpha * abs(f) * np.sign(v[i, a])
+            v[i, a] += f / mass[i] * dt
+            x[i, a] += v[i, a] * dt
+        t = torque[i] - alpha * abs(torque[i]) * np.sign(w[i])
+        w[i] += t / inertia[i] * dt
+
+
+class DEM2D:
+    """Discs in a walled box. ``step(wall_velocity)`` advances one time step."""
+
+    def __init__(self, packing: DiscPacking, law: ContactLaw, time_step_fraction: float = 0.1):
+        self.p = packing
+        self.law = law
+        self.mass = packing.mass
+        self.inertia = packing.inertia
+        self.dt = time_step_fraction * float(np.sqrt(self.mass.min() / law.normal_stiffness))
+        self.cell = 2.0 * float(packing.radii.max())
+        self.pair_keys = np.zeros(0, dtype=np.int64)
+        self.history = np.zeros(0)
+        self.pairs = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+        self.force = np.zeros((len(packing.radii), 2))
+        self.torque = np.zeros(len(packing.radii))
+        self.wall_force = np.zeros(4)
+        self.contact_force = np.zeros((0, 2))
+        self.contact_steps = 0
+        self._evaluate()
+
+    def _evaluate(self) -> None:
+        p = self.p
+        x0, y0 = p.walls[0] - self.cell, p.walls[2] - self.cell
+        nx = int((p.walls[1] - p.walls[0]) / self.cell) + 3
+        ny = int((p.walls[3] - p.walls[2]) / self.cell) + 3
+        pi, pj, keys = _find_pairs(p.positions, p.radii, self.cell, x0, y0, nx, ny)
+        history = np.zeros(len(keys))
+        if len(self.pair_keys) and len(keys):
+            where = np.searchsorted(self.pair_keys, keys)
+            where = np.minimum(where, len(self.pair_keys) - 1)
+            found = self.pair_keys[where] == keys
+            history[found] = self.history[where[found]]
+        self.pairs, self.pair_keys, self.history = (pi, pj), keys, history
+        self.contact_force = np.zeros((len(keys), 2))
+        law = self.law
+        _forces(p.positions, p.velocities, p.spins, p.radii, pi, pj, self.history, p.walls, law.normal_stiffness,
+                law.tangential_stiffness, law.friction, law.wall_stiffness or law.normal_stiffness, self.dt,
+                self.force, self.torque, self.wall_force, self.contact_force)
+        self.contact_steps += len(keys)
+
+    def step(self, wall_velocity: np.ndarray | None = None) -> None:
+        p = self.p
+        _integrate(p.positions, p.velocities, p.spins, self.force, self.torque, self.mass, self.inertia, self.law.damping, self.dt)
+        if wall_velocity is not None:
+            p.walls += np.asarray(wall_velocity, dtype=float) * self.dt
+        self._evaluate()
+
+    def kinetic_energy(self) -> float:
+        p = self.p
+        return float(0.5 * np.sum(self.mass[:, None] * p.velocities**2) + 0.5 * np.sum(self.inertia * p.spins**2))
+
+    def unbalanced_force_ratio(self) -> float:
+        """Mean net force on the discs over the mean contact force (0 in static equilibrium)."""
+        mean_contact = np.mean(np.linalg.norm(self.contact_force, axis=1)) if len(self.contact_force) else 0.0
+        return float(np.mean(np.linalg.norm(self.force, axis=1)) / max(mean_contact, 1e-300))
+
+    def relax(self, tolerance: float = 1e-5, max_steps: int = 200_000) -> int:
+        """Hold the walls and step until the unbalanced-force ratio falls below ``tolerance``."""
+        for k in range(max_steps):
+            if self.unbalanced_force_ratio() < tolerance:
+                return k
+            self.step()
+        return max_steps
+
+    def wall_stress(self) -> np.ndarray:
+        """(sigma_xx, sigma_yy) on the walls from their forces, tension positive [Pa]:
+        averages of the left/right and bottom/top pairs over the wall areas."""
+        p = self.p
+        height = p.walls[3] - p.walls[2]
+        width = p.walls[1] - p.walls[0]
+        sxx = -0.5 * (self.wall_force[1] - self.wall_force[0]) / (height * p.length)
+        syy = -0.5 * (self.wall_force[3] - self.wall_force[2]) / (width * p.length)
+        return np.array([sxx, syy])
+
+    def contacts(self, include_walls: bool = True) -> Contacts:
+        """The current contact list for ``poromech.granular.contact_stress`` (forces on a by b;
+        a wall contact has particle_b = -1 and its contact point as centroid_b)."""
+        p = self.p
+        pi, pj = self.pairs
+        xa, xb = p.positions[pi], p.positions[pj]
+        unit = (xb - xa) / np.linalg.norm(xb - xa, axis=1)[:, None]
+        point = xa + p.radii[pi][:, None] * unit
+        a, b, ca, cb, cp, f = [pi], [pj], [xa], [xb], [point], [self.contact_force]
+        if include_walls:
+            kw = self.law.wall_stiffness or self.law.normal_stiffness
+            for side, (axis, sign) in enumerate(((0, -1), (0, 1), (1, -1), (1, 1))):
+                gap = (p.positions[:, axis] - p.walls[side]) * -sign
+                overlap = p.radii - gap
+                hit = np.nonzero(overlap > 0)[0]
+                if hit.size == 0:
+                    continue
+                contact_point = p.positions[hit].copy()
+                contact_point[:, axis] = p.walls[side]
+                force = np.zeros((hit.size, 2))
+                force[:, axis] = -sign * kw * overlap[hit]
+                a.append(hit)
+                b.append(-np.ones(hit.size, dtype=np.int64))
+                ca.append(p.positions[hit])
+                cb.append(contact_point)
+                cp.append(contact_point)
+                f.append(force)
+        return Contacts(np.concatenate(a), np.concatenate(b), np.concatenate(ca), np.concatenate(cb), np.concatenate(cp), np.concatenate(f))
+
+    @property
+    def volume(self) -> float:
+        return self.p.box_area * self.p.length
+
+
+def bidisperse_packing(
+    counts: tuple[int, int],
+    diameters: tuple[float, float],
+    solid_fraction: float,
+    length: float,
+    density: float,
+    seed: int,
+    aspect: float = 1.0,
+) -> tuple[DiscPacking, np.ndarray]:
+    """Discs at random, non-overlapping positions in a box sized for ``solid_fraction`` at the
+    final radii, placed at half size; :func:`expand_radii` then grows them to the returned
+    target radii."""
+    rng = np.random.default_rng(seed)
+    radii = np.concatenate([np.full(counts[0], diameters[0] / 2), np.full(counts[1], diameters[1] / 2)])
+    area = np.sum(np.pi * radii**2) / solid_fraction
+    width = np.sqrt(area / aspect)
+    height = aspect * width
+    small = 0.5 * radii
+    pos = np.zeros((len(radii), 2))
+    order = np.argsort(-radii)  # big ones first
+    placed: list[int] = []
+    for i in order:
+        for _ in range(20_000):
+            trial = rng.uniform([small[i], small[i]], [width - small[i], height - small[i]])
+            if all(np.hypot(*(trial - pos[j])) >= small[i] + small[j] for j in placed):
+                pos[i] = trial
+                placed.append(int(i))
+                break
+        else:
+            raise ValueError("could not place the discs at half size; lower the solid fraction")
+    return DiscPacking(pos, small.copy(), np.array([0.0, width, 0.0, height]), length, density), radii
+
+
+def expand_radii(sim_factory, packing: DiscPacking, target_radii: np.ndarray, law: ContactLaw, stages: int = 20, steps: int = 2000) -> DEM2D:
+    """Grow the radii to their targets in ``stages`` with frictionless relaxation in between,
+    then restore the friction (radius expansion)."""
+    frictionless = ContactLaw(law.normal_stiffness, law.tangential_stiffness, 0.0, law.damping, law.wall_stiffness)
+    start = packing.radii.copy()
+    sim = sim_factory(packing, frictionless)
+    for k in range(1, stages + 1):
+        packing.radii[:] = start + (target_radii - start) * k / stages
+        sim = sim_factory(packing, frictionless)
+        for _ in range(steps):
+            sim.step()
+    packing.velocities[:] = 0.0
+    packing.spins[:] = 0.0
+    sim = sim_factory(packing, law)
+    sim.relax(1e-4, 50_000)
+    return sim
