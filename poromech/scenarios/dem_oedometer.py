@@ -1,0 +1,189 @@
+"""``kind = "dem-oedometer"``: oedometric compression of a 2-D disc packing (seed 002 App. B).
+
+A bidisperse packing (by default seed 002's 6 large, d = 20 mm, and 35 small, d = 7 mm, rods of
+length 25.4 mm) is made by radius expansion in a box of rigid frictionless walls, relaxed, then
+compressed by the top wall at constant speed with the other walls fixed, over a number of steps
+(seed 002: 10 % axial strain in 5,000 steps). At the end the walls stop and the packing relaxes
+to static equilibrium, where the contact-force stress (seed 002 Eq. 16, wall contacts included
+with their lever arms) must equal the wall stress.
+
+Files: ``oedometer.csv`` (``axial_strain``, ``wall_stress_yy_Pa`` and ``contact_stress_yy_Pa``,
+compression positive, ``wall_stress_xx_Pa``, ``kinetic_energy_J``), ``contacts_final.csv`` (the
+contact list in the format ``poromech stress`` reads), ``fields/series.pvd`` (discs as points
+with radius and velocity), figures ``stress_strain.png``, ``force_chains.png``,
+``force_share.png``, ``force_orientation.png``. Key figures: ``constrained_modulus_Pa`` (slope of
+the wall stress over the second half of the loading), ``final_wall_stress_yy_Pa``,
+``contact_wall_relative_difference`` (after relaxation), ``particles``, ``contacts``,
+``solid_fraction``, ``contact_steps_per_second``.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from ..granular import contact_stress as cs
+from ..granular.dem import DEM2D, ContactLaw, bidisperse_packing, expand_radii
+from ..io.results import ResultWriter
+from ..progress import Progress
+from .base import StrictModel
+
+
+class PackingSpec(StrictModel):
+    large_count: int = Field(6, ge=0, description="number of large discs")
+    large_diameter: float = Field(0.020, gt=0, description="diameter of the large discs [m]")
+    small_count: int = Field(35, ge=0, description="number of small discs")
+    small_diameter: float = Field(0.007, gt=0, description="diameter of the small discs [m]")
+    solid_fraction: float = Field(0.80, gt=0.3, lt=0.9, description="area fraction of the discs after expansion [-]")
+    length: float = Field(0.0254, gt=0, description="length of the rods (out of plane) [m]")
+    density: float = Field(1250.0, gt=0, description="particle density [kg/m^3]")
+    aspect: float = Field(1.0, gt=0, description="box height over width [-]")
+    seed: int = Field(1, description="random seed of the placement")
+
+
+class ContactSpec(StrictModel):
+    normal_stiffness: float = Field(20_000.0, gt=0, description="k_n [N/m]")
+    tangential_stiffness: float = Field(9_000.0, ge=0, description="k_s [N/m]")
+    friction: float = Field(0.6, ge=0, description="Coulomb friction coefficient mu [-]")
+    damping: float = Field(0.7, ge=0, lt=1, description="local damping alpha [-]")
+
+
+class OedometerLoadingSpec(StrictModel):
+    axial_strain: float = Field(0.10, gt=0, lt=0.5, description="axial strain applied by the top wall [-]")
+    steps: int = Field(5000, ge=10, description="time steps of the compression")
+    record_every: int = Field(50, ge=1, description="write a row (and a frame every 10 rows) every N steps")
+    relax_tolerance: float = Field(1e-6, gt=0, description="unbalanced-force ratio of the final equilibrium [-]")
+
+
+class DEMOedometerScenario(StrictModel):
+    kind: Literal["dem-oedometer"]
+    title: str = Field("DEM oedometric compression", description="free text shown in figures")
+    packing: PackingSpec = PackingSpec()
+    contact: ContactSpec = ContactSpec()
+    loading: OedometerLoadingSpec = OedometerLoadingSpec()
+
+
+def _contacts_columns(contacts: cs.Contacts) -> dict[str, np.ndarray]:
+    return {
+        "particle_a": contacts.particle_a, "particle_b": contacts.particle_b,
+        "xa_m": contacts.centroid_a[:, 0], "ya_m": contacts.centroid_a[:, 1],
+        "xb_m": contacts.centroid_b[:, 0], "yb_m": contacts.centroid_b[:, 1],
+        "xc_m": contacts.point[:, 0], "yc_m": contacts.point[:, 1],
+        "fx_N": contacts.force[:, 0], "fy_N": contacts.force[:, 1],
+    }
+
+
+def run(scenario: DEMOedometerScenario, writer: ResultWriter, progress: Progress) -> dict:
+    from ..plots import granular as plots
+
+    pk, ct, ld = scenario.packing, scenario.contact, scenario.loading
+    law = ContactLaw(ct.normal_stiffness, ct.tangential_stiffness, ct.friction, ct.damping)
+    with progress.task("packing by radius expansion", total=None):
+        packing, target = bidisperse_packing((pk.large_count, pk.small_count), (pk.large_diameter, pk.small_diameter),
+                                             pk.solid_fraction, pk.length, pk.density, pk.seed, pk.aspect)
+        sim = expand_radii(DEM2D, packing, target, law)
+        sim.relax(ld.relax_tolerance, 500_000)
+    height0 = packing.walls[3] - packing.walls[2]
+    speed = ld.axial_strain * height0 / (ld.steps * sim.dt)
+    rows: dict[str, list] = {k: [] for k in ("axial_strain", "wall_stress_yy_Pa", "contact_stress_yy_Pa", "wall_stress_xx_Pa", "kinetic_energy_J")}
+
+    def record() -> None:
+        rows["axial_strain"].append(1.0 - (packing.walls[3] - packing.walls[2]) / height0)
+        wall = sim.wall_stress()
+        rows["wall_stress_yy_Pa"].append(-wall[1])
+        rows["wall_stress_xx_Pa"].append(-wall[0])
+        rows["contact_stress_yy_Pa"].append(-cs.effective_stress(sim.contacts(), sim.volume, include_walls=True)[1, 1])
+        rows["kinetic_energy_J"].append(sim.kinetic_energy())
+
+    def frame(t: float) -> None:
+        pts = np.column_stack([packing.positions, np.zeros(len(packing.radii))])
+        writer.field_frame(t, pts, [("vertex", np.arange(len(pts))[:, None])],
+                           {"radius_m": packing.radii, "velocity_m_per_s": np.column_stack([packing.velocities, np.zeros(len(pts))])})
+
+    record()
+    frame(0.0)
+    sim.contact_steps = 0
+    tic = time.perf_counter()
+    with progress.task("oedometric compression", total=ld.steps) as advance:
+        for k in range(1, ld.steps + 1):
+            sim.step(np.array([0.0, 0.0, 0.0, -speed]))
+            if k % ld.record_every == 0:
+                record()
+                if (k // ld.record_every) % 10 == 0:
+                    frame(k * sim.dt)
+            advance()
+    loop = time.perf_counter() - tic
+    contact_rate = sim.contact_steps / loop
+    sim.relax(ld.relax_tolerance, 1_000_000)
+    record()
+    frame(ld.steps * sim.dt)
+    contacts = sim.contacts()
+    wall_yy = -sim.wall_stress()[1]
+    contact_yy = -cs.effective_stress(contacts, sim.volume, include_walls=True)[1, 1]
+
+    strain = np.asarray(rows["axial_strain"][:-1])
+    stress = np.asarray(rows["wall_stress_yy_Pa"][:-1])
+    second_half = strain >= 0.5 * ld.axial_strain
+    modulus = float(np.polyfit(strain[second_half], stress[second_half], 1)[0])
+    writer.csv("oedometer.csv", rows)
+    writer.csv("contacts_final.csv", _contacts_columns(contacts))
+    writer.figure("figures/stress_strain.png", _stress_strain_figure(rows, scenario.title, modulus))
+    writer.figure("figures/force_chains.png", _force_chain_figure(sim, contacts, scenario.title))
+    pct, share_c, share_f = cs.force_share_above_percentiles(contacts)
+    writer.figure("figures/force_share.png", plots.force_share(pct, share_c, share_f))
+    angle, magnitude = cs.force_orientation(contacts)
+    writer.figure("figures/force_orientation.png", plots.force_orientation(angle, magnitude))
+    inner = contacts.between_particles()
+    return {
+        "constrained_modulus_Pa": modulus,
+        "final_wall_stress_yy_Pa": float(wall_yy),
+        "final_contact_stress_yy_Pa": float(contact_yy),
+        "contact_wall_relative_difference": float(abs(contact_yy - wall_yy) / abs(wall_yy)),
+        "particles": int(len(packing.radii)),
+        "contacts": int(inner.size),
+        "coordination_number": cs.coordination_number(contacts, len(packing.radii)),
+        "solid_fraction": packing.solid_fraction,
+        "time_step_s": sim.dt,
+        "contact_steps_per_second": contact_rate,
+    }
+
+
+def _stress_strain_figure(rows, title: str, modulus: float):
+    from ..plots.style import new_figure
+
+    fig, ax = new_figure()
+    e = np.asarray(rows["axial_strain"]) * 100
+    ax.plot(e, np.asarray(rows["wall_stress_yy_Pa"]) / 1e3, label="wall")
+    ax.plot(e, np.asarray(rows["contact_stress_yy_Pa"]) / 1e3, "--", label="contact forces (Eq. 16)")
+    ax.set_xlabel("axial strain [%]")
+    ax.set_ylabel("vertical stress (compression +) [kPa]")
+    ax.set_title(f"{title}\nconstrained modulus {modulus / 1e6:.3g} MPa")
+    ax.legend(fontsize="small")
+    return fig
+
+
+def _force_chain_figure(sim: DEM2D, contacts: cs.Contacts, title: str):
+    from matplotlib.patches import Circle
+
+    from ..plots.style import new_figure
+
+    fig, ax = new_figure(5.0, 5.0)
+    p = sim.p
+    for (x, y), r in zip(p.positions, p.radii):
+        ax.add_patch(Circle((x * 100, y * 100), r * 100, fill=False, lw=0.5, color="0.5"))
+    inner = contacts.between_particles()
+    magnitude = np.linalg.norm(inner.force, axis=1)
+    scale = 4.0 / max(magnitude.max(), 1e-300)
+    for a, b, m in zip(inner.centroid_a, inner.centroid_b, magnitude):
+        ax.plot([a[0] * 100, b[0] * 100], [a[1] * 100, b[1] * 100], color="C3", lw=0.3 + scale * m)
+    w = p.walls * 100
+    ax.plot([w[0], w[1], w[1], w[0], w[0]], [w[2], w[2], w[3], w[3], w[2]], "k-", lw=1)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [cm]")
+    ax.set_ylabel("y [cm]")
+    ax.set_title(f"{title}: force chains")
+    ax.grid(False)
+    return fig

@@ -1,0 +1,87 @@
+"""2-D DEM: contact mechanics against closed forms, static equilibrium of a packing, and the
+oedometer scenario."""
+
+import json
+
+import numpy as np
+import pytest
+
+from poromech.cli import main
+from poromech.granular.contact_stress import effective_stress
+from poromech.granular.dem import DEM2D, ContactLaw, DiscPacking, bidisperse_packing, expand_radii
+from poromech.io.results import read_csv
+
+
+def two_discs(gap_velocity, friction=0.0, damping=0.0, spin=0.0):
+    packing = DiscPacking(np.array([[0.0, 0.0], [0.021, 0.0]]), np.array([0.01, 0.01]), np.array([-1.0, 1.0, -1.0, 1.0]),
+                          0.0254, 1250.0, velocities=np.array([[gap_velocity / 2, 0.0], [-gap_velocity / 2, 0.0]]),
+                          spins=np.array([spin, spin]))
+    return DEM2D(packing, ContactLaw(2e4, 9e3, friction, damping), time_step_fraction=0.01)
+
+
+def test_elastic_normal_collision():
+    """Head-on collision without damping: the largest overlap is v0 sqrt(m_eff / k_n) and the
+    discs leave with their approach speed (restitution 1)."""
+    v0 = 0.5
+    sim = two_discs(v0)
+    m = sim.mass[0]
+    overlaps = []
+    for _ in range(20_000):
+        sim.step()
+        x = sim.p.positions
+        overlaps.append(0.02 - (x[1, 0] - x[0, 0]))
+        if x[1, 0] - x[0, 0] > 0.0215:
+            break
+    assert max(overlaps) == pytest.approx(v0 * np.sqrt(0.5 * m / 2e4), rel=2e-3)
+    rel = sim.p.velocities[1, 0] - sim.p.velocities[0, 0]
+    assert rel == pytest.approx(v0, rel=2e-3)
+    assert np.allclose(sim.mass @ sim.p.velocities, 0.0, atol=1e-15)  # momentum
+
+
+def test_coulomb_limit_on_a_sliding_contact():
+    """Two pressed discs spinning the same way slide on each other: once the tangential spring
+    has loaded up, |f_t| = mu f_n exactly."""
+    sim = two_discs(0.0, friction=0.6)
+    for _ in range(300):
+        sim.p.velocities[:] = 0.0
+        sim.p.positions[:, :] = [[0.0, 0.0], [0.0199, 0.0]]  # 0.1 mm overlap
+        sim.p.spins[:] = 50.0
+        sim.step()
+    x = sim.p.positions
+    branch = x[1] - x[0]
+    normal = branch / np.linalg.norm(branch)
+    overlap = 0.02 - np.linalg.norm(branch)
+    f = sim.contact_force[0]
+    f_n = -f @ normal
+    f_t = abs(f @ np.array([-normal[1], normal[0]]))
+    assert f_n == pytest.approx(2e4 * overlap, rel=1e-9)
+    assert f_t == pytest.approx(0.6 * f_n, rel=1e-9)
+
+
+def test_static_packing_contact_stress_equals_wall_stress():
+    law = ContactLaw(2e4, 9e3, 0.6, 0.7)
+    packing, target = bidisperse_packing((6, 35), (0.020, 0.007), 0.80, 0.0254, 1250.0, seed=3)
+    sim = expand_radii(DEM2D, packing, target, law)
+    sim.relax(1e-7, 400_000)
+    contacts = sim.contacts()
+    sigma = effective_stress(contacts, sim.volume, include_walls=True)
+    wall = sim.wall_stress()
+    assert np.allclose(np.diag(sigma), wall, rtol=1e-3)
+    assert wall[1] < 0  # compressive
+    # the full tensor equals the boundary virial (1/V) sum_walls f (x) x_c (force and moment balance)
+    on_wall = contacts.particle_b < 0
+    virial = np.einsum("ci,cj->ij", contacts.force[on_wall], contacts.point[on_wall]) / sim.volume
+    assert np.allclose(sigma, 0.5 * (virial + virial.T), atol=1e-3 * abs(wall).max())
+
+
+def test_oedometer_scenario(tmp_path):
+    out = tmp_path / "oed"
+    assert main(["run", "dem-oedometer", "--out", str(out), "--quiet", "--set", "loading.steps=2000"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["contact_wall_relative_difference"] < 1e-3
+    assert summary["constrained_modulus_Pa"] > 0
+    rows = read_csv(out / "oedometer.csv")
+    assert rows["axial_strain"][-1] == pytest.approx(0.10, rel=1e-6)
+    assert np.all(np.diff(rows["wall_stress_yy_Pa"][5:-1]) > 0)  # loading
+    # the exported contact list feeds `poromech stress`
+    assert main(["stress", str(out / "contacts_final.csv"), "--volume", "1e-4", "--out", str(tmp_path / "s")]) == 0
