@@ -238,3 +238,41 @@ def test_total_force_state_is_effective_plus_fluid(rng):
     total = model.evaluate(u, state, np.full(cloud.size, shift)).force.copy()
     fluid = model.force_of_uniform_stress(np.array([-shift, -shift, -shift, 0, 0, 0]))
     assert np.allclose(total - effective, fluid, rtol=1e-4, atol=1e-6 * np.max(np.abs(fluid)))
+
+
+def test_symmetry_plane_reproduces_the_full_block():
+    """Half a block with a mirror-symmetry plane gives the displacements of the full block."""
+    dx = 0.005
+    full, width, height, bottom, top, _ = block_with_layers(nx=20, ny=40, dx=dx)
+
+    def solve_block(cloud, bottom, top, symmetry_at=None):
+        model = model_for(cloud)
+        constrained = np.zeros((cloud.size, 2), dtype=bool)
+        constrained[bottom | top, 1] = True
+        rate = np.zeros((cloud.size, 2))
+        rate[top, 1] = -1.0
+        prob = Problem(model, constrained, np.zeros((cloud.size, 2)), rate, np.zeros((cloud.size, 2)))
+        if symmetry_at is None:
+            pin = np.nonzero(bottom)[0][np.argmin(np.abs(cloud.positions[bottom, 0] - width / 2))]
+            prob.constrained[pin, 0] = True
+        else:
+            prob.add_symmetry_plane(0, symmetry_at)
+        res = QuasiStaticSolver(prob, tolerance=1e-8).solve(np.zeros((cloud.size, 2)), np.zeros((cloud.size, 0)), 2e-4)
+        assert res.converged
+        return res.u
+
+    u_full = solve_block(full, bottom, top)
+    # the half block: x < W/2 plus ghosts two horizons (6 dx) beyond the plane
+    keep = full.positions[:, 0] < width / 2 + 6 * dx
+    half = full.subset(keep)
+    u_half = solve_block(half, bottom[keep], top[keep], symmetry_at=width / 2)
+    real = half.positions[:, 0] < width / 2
+    # the full block's solution is symmetric about x = W/2 up to the rigid pin; compare strains
+    ux_full = u_full[keep][real, 0] - u_full[keep][real, 0].mean()
+    ux_half = u_half[real, 0] - u_half[real, 0].mean()
+    assert np.allclose(u_half[real, 1], u_full[keep][real, 1], atol=2e-3 * 2e-4)
+    assert np.max(np.abs(ux_half - ux_full)) < 0.02 * np.max(np.abs(ux_full))
+    thin = full.subset(full.positions[:, 0] < width / 2 + 4 * dx)
+    prob = Problem(model_for(thin), np.zeros((thin.size, 2), dtype=bool), *(np.zeros((thin.size, 2)),) * 3)
+    with pytest.raises(ValueError, match="needs two horizons"):
+        prob.add_symmetry_plane(0, width / 2)

@@ -38,14 +38,46 @@ class Problem:
     rate: np.ndarray  # (N, d) prescribed displacement per unit load [m]
     body_force: np.ndarray  # (N, d) [N/m^3]
     pore_shift: np.ndarray | None = None
+    mirrors: list[tuple[np.ndarray, np.ndarray, int]] = field(default_factory=list)
+
+    def add_symmetry_plane(self, axis: int, coordinate: float) -> None:
+        """Mirror symmetry about the plane x[axis] = coordinate: the points beyond it become
+        ghosts whose displacement mirrors their partner's (u_n -> -u_n, tangential components
+        kept). The ghost layer must be two horizons thick, so that the ghosts bonded to real
+        points have complete families and carry the mirrored stress."""
+        pos = self.model.cloud.positions
+        beyond = np.nonzero(pos[:, axis] > coordinate)[0]
+        if beyond.size == 0:
+            raise ValueError("no points beyond the symmetry plane to act as ghosts")
+        depth = float(np.max(pos[beyond, axis]) - coordinate) + 0.5 * self.model.cloud.spacing
+        if depth < 2.0 * self.model.families.horizon - 1e-9:
+            raise ValueError(
+                f"the ghost layer beyond the symmetry plane is {depth:.4g} m thick; it needs two horizons "
+                f"({2.0 * self.model.families.horizon:.4g} m)"
+            )
+        from scipy.spatial import cKDTree
+
+        mirrored = pos[beyond].copy()
+        mirrored[:, axis] = 2.0 * coordinate - mirrored[:, axis]
+        dist, partner = cKDTree(pos).query(mirrored)
+        if np.max(dist) > 1e-6 * self.model.cloud.spacing:
+            raise ValueError("the grid is not symmetric about the plane: ghost points have no mirror partner")
+        self.constrained[beyond, :] = True
+        self.mirrors.append((beyond, partner, axis))
 
     def prescribed(self, load: float) -> np.ndarray:
         return self.base + load * self.rate
 
+    def enforce_mirrors(self, u: np.ndarray) -> np.ndarray:
+        for ghosts, partners, axis in self.mirrors:
+            u[ghosts] = u[partners]
+            u[ghosts, axis] = -u[partners, axis]
+        return u
+
     def apply(self, u: np.ndarray, load: float) -> np.ndarray:
         u = u.copy()
         u[self.constrained] = self.prescribed(load)[self.constrained]
-        return u
+        return self.enforce_mirrors(u)
 
     def residual(self, u: np.ndarray, state: np.ndarray):
         ev = self.model.evaluate(u, state, self.pore_shift)
@@ -72,7 +104,7 @@ def largest_stiffness_eigenvalue(problem: Problem, state: np.ndarray, u0: np.nda
     lam = 0.0
     for _ in range(iterations):
         v /= np.linalg.norm(v)
-        r, _ = problem.residual(u0 + scale * v, state)
+        r, _ = problem.residual(problem.enforce_mirrors(u0 + scale * v), state)
         w = -(r - base_r) / scale
         w[~free] = 0.0
         lam_new = float(np.vdot(v, w))
@@ -146,6 +178,8 @@ class QuasiStaticSolver:
             if norm <= self.tolerance * scale:
                 break
             u += v
+            if prob.mirrors:
+                prob.enforce_mirrors(u)
             r, ev = prob.residual(u, state)
             it += 1
             if it % 200 == 0:
