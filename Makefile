@@ -21,6 +21,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/materials.py
 	$(BIN)/python benchmarks/peridynamics.py
+	$(BIN)/python benchmarks/dem.py
 
 clean:
 	rm -rf $(VENV) results build *.egg-info

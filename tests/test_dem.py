@@ -85,3 +85,35 @@ def test_oedometer_scenario(tmp_path):
     assert np.all(np.diff(rows["wall_stress_yy_Pa"][5:-1]) > 0)  # loading
     # the exported contact list feeds `poromech stress`
     assert main(["stress", str(out / "contacts_final.csv"), "--volume", "1e-4", "--out", str(tmp_path / "s")]) == 0
+
+
+def test_3d_head_on_collision_and_momentum():
+    from poromech.granular.dem import DEM3D
+
+    law = ContactLaw(1e5, 5e4, 0.0, 0.0)
+    x = np.array([[0.0, 0.0, 0.0], [0.0105, 0.0, 0.0]])
+    sim = DEM3D(x, np.array([0.005, 0.005]), np.array([-1, 1, -1, 1, -1, 1.0]), 2650.0, law, time_step_fraction=0.01)
+    v0 = 0.2
+    sim.v[:] = [[v0 / 2, 0, 0], [-v0 / 2, 0, 0]]
+    sim._evaluate()
+    largest = 0.0
+    for _ in range(50_000):
+        sim.step()
+        largest = max(largest, 0.01 - (sim.x[1, 0] - sim.x[0, 0]))
+        if sim.x[1, 0] - sim.x[0, 0] > 0.0106:
+            break
+    assert largest == pytest.approx(v0 * np.sqrt(0.5 * sim.mass[0] / 1e5), rel=2e-3)
+    assert sim.v[1, 0] - sim.v[0, 0] == pytest.approx(v0, rel=2e-3)
+    assert np.allclose(sim.mass @ sim.v, 0.0, atol=1e-15)
+
+
+def test_3d_packing_contact_stress_equals_wall_stress():
+    from poromech.granular.dem import DEM3D, lattice_sphere_packing
+
+    x, r, walls = lattice_sphere_packing(6, 0.005, 0.04, 0.05, seed=0)
+    x = x + np.random.default_rng(1).normal(0.0, 5e-5, x.shape)
+    sim = DEM3D(x, r, walls, 2650.0, ContactLaw(1e5, 5e4, 0.6, 0.7))
+    sim.relax(1e-7, 200_000)
+    sigma = effective_stress(sim.contacts(), sim.volume, include_walls=True)
+    assert np.allclose(np.diag(sigma), sim.wall_stress(), rtol=1e-3)
+    assert np.all(sim.wall_stress() < 0)

@@ -361,3 +361,283 @@ def expand_radii(sim_factory, packing: DiscPacking, target_radii: np.ndarray, la
     sim = sim_factory(packing, law)
     sim.relax(1e-4, 50_000)
     return sim
+
+
+# -- three dimensions: spheres in a box of six frictionless walls --------------------------------
+@njit(cache=True)
+def _find_pairs_3d(x, r, cell, origin, dims, skin):
+    """Sphere pairs (i < j) closer than r_i + r_j + skin, by a cell list (a Verlet list);
+    keys i * N + j sorted ascending."""
+    n = x.shape[0]
+    nx, ny, nz = dims[0], dims[1], dims[2]
+    head = -np.ones(nx * ny * nz, dtype=np.int64)
+    nxt = -np.ones(n, dtype=np.int64)
+    cidx = np.empty((n, 3), dtype=np.int64)
+    for i in range(n):
+        for a in range(3):
+            cidx[i, a] = min(max(int((x[i, a] - origin[a]) / cell), 0), dims[a] - 1)
+        c = cidx[i, 0] + nx * (cidx[i, 1] + ny * cidx[i, 2])
+        nxt[i] = head[c]
+        head[c] = i
+    cap = 16 * n + 16
+    out_i = np.empty(cap, dtype=np.int64)
+    out_j = np.empty(cap, dtype=np.int64)
+    m = 0
+    for i in range(n):
+        for dz in range(-1, 2):
+            zz = cidx[i, 2] + dz
+            if zz < 0 or zz >= nz:
+                continue
+            for dy in range(-1, 2):
+                yy = cidx[i, 1] + dy
+                if yy < 0 or yy >= ny:
+                    continue
+                for dx in range(-1, 2):
+                    xx = cidx[i, 0] + dx
+                    if xx < 0 or xx >= nx:
+                        continue
+                    j = head[xx + nx * (yy + ny * zz)]
+                    while j >= 0:
+                        if j > i:
+                            d0 = x[j, 0] - x[i, 0]
+                            d1 = x[j, 1] - x[i, 1]
+                            d2 = x[j, 2] - x[i, 2]
+                            rr = r[i] + r[j] + skin
+                            if d0 * d0 + d1 * d1 + d2 * d2 < rr * rr:
+                                if m >= out_i.shape[0]:
+                                    grow_i = np.empty(2 * out_i.shape[0], dtype=np.int64)
+                                    grow_j = np.empty(2 * out_i.shape[0], dtype=np.int64)
+                                    grow_i[:m] = out_i[:m]
+                                    grow_j[:m] = out_j[:m]
+                                    out_i, out_j = grow_i, grow_j
+                                out_i[m] = i
+                                out_j[m] = j
+                                m += 1
+                        j = nxt[j]
+    keys = out_i[:m] * n + out_j[:m]
+    order = np.argsort(keys)
+    return out_i[:m][order], out_j[:m][order], keys[order]
+
+
+@njit(cache=True)
+def _forces_3d(x, v, w, r, pi, pj, history, walls, kn, ks, mu, kw, dt, force, torque, wall_force, contact_force):
+    """Sphere contacts (Cundall-Strack with the tangential history projected onto the current
+    tangent plane every step) and six axis-aligned walls (x-, x+, y-, y+, z-, z+). Pairs of the
+    Verlet list that do not overlap carry no force and lose their history. Returns the number of
+    contacts in touch."""
+    n = x.shape[0]
+    touching = 0
+    for i in range(n):
+        for a in range(3):
+            force[i, a] = 0.0
+            torque[i, a] = 0.0
+    for k in range(6):
+        wall_force[k] = 0.0
+    for c in range(pi.shape[0]):
+        i = pi[c]
+        j = pj[c]
+        d0 = x[j, 0] - x[i, 0]
+        d1 = x[j, 1] - x[i, 1]
+        d2 = x[j, 2] - x[i, 2]
+        dist = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        n0, n1, n2 = d0 / dist, d1 / dist, d2 / dist
+        overlap = r[i] + r[j] - dist
+        if overlap <= 0.0:
+            history[c, 0] = 0.0
+            history[c, 1] = 0.0
+            history[c, 2] = 0.0
+            contact_force[c, 0] = 0.0
+            contact_force[c, 1] = 0.0
+            contact_force[c, 2] = 0.0
+            continue
+        touching += 1
+        # contact-point velocities: v + w x (r n) for i, v + w x (-r n) for j
+        ri, rj = r[i], r[j]
+        vi0 = v[i, 0] + ri * (w[i, 1] * n2 - w[i, 2] * n1)
+        vi1 = v[i, 1] + ri * (w[i, 2] * n0 - w[i, 0] * n2)
+        vi2 = v[i, 2] + ri * (w[i, 0] * n1 - w[i, 1] * n0)
+        vj0 = v[j, 0] - rj * (w[j, 1] * n2 - w[j, 2] * n1)
+        vj1 = v[j, 1] - rj * (w[j, 2] * n0 - w[j, 0] * n2)
+        vj2 = v[j, 2] - rj * (w[j, 0] * n1 - w[j, 1] * n0)
+        u0, u1, u2 = vi0 - vj0, vi1 - vj1, vi2 - vj2
+        un = u0 * n0 + u1 * n1 + u2 * n2
+        h0, h1, h2 = history[c, 0], history[c, 1], history[c, 2]
+        hn = h0 * n0 + h1 * n1 + h2 * n2  # keep the history in the tangent plane
+        h0 += (u0 - un * n0) * dt - hn * n0
+        h1 += (u1 - un * n1) * dt - hn * n1
+        h2 += (u2 - un * n2) * dt - hn * n2
+        fn = kn * overlap
+        t0, t1, t2 = -ks * h0, -ks * h1, -ks * h2
+        ft = np.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+        limit = mu * fn
+        if ft > limit:
+            scale = limit / ft
+            t0 *= scale
+            t1 *= scale
+            t2 *= scale
+            if ks > 0.0:
+                h0, h1, h2 = -t0 / ks, -t1 / ks, -t2 / ks
+        history[c, 0], history[c, 1], history[c, 2] = h0, h1, h2
+        f0 = -fn * n0 + t0
+        f1 = -fn * n1 + t1
+        f2 = -fn * n2 + t2
+        contact_force[c, 0], contact_force[c, 1], contact_force[c, 2] = f0, f1, f2
+        force[i, 0] += f0
+        force[i, 1] += f1
+        force[i, 2] += f2
+        force[j, 0] -= f0
+        force[j, 1] -= f1
+        force[j, 2] -= f2
+        m0 = n1 * f2 - n2 * f1
+        m1 = n2 * f0 - n0 * f2
+        m2 = n0 * f1 - n1 * f0
+        torque[i, 0] += ri * m0
+        torque[i, 1] += ri * m1
+        torque[i, 2] += ri * m2
+        torque[j, 0] += rj * m0
+        torque[j, 1] += rj * m1
+        torque[j, 2] += rj * m2
+    for i in range(n):
+        for a in range(3):
+            o = r[i] - (x[i, a] - walls[2 * a])
+            if o > 0.0:
+                force[i, a] += kw * o
+                wall_force[2 * a] -= kw * o
+            o = r[i] - (walls[2 * a + 1] - x[i, a])
+            if o > 0.0:
+                force[i, a] -= kw * o
+                wall_force[2 * a + 1] += kw * o
+    return touching
+
+
+@njit(cache=True)
+def _integrate_3d(x, v, w, force, torque, mass, inertia, alpha, dt):
+    for i in range(x.shape[0]):
+        for a in range(3):
+            f = force[i, a] - alpha * abs(force[i, a]) * np.sign(v[i, a])
+            v[i, a] += f / mass[i] * dt
+            x[i, a] += v[i, a] * dt
+            t = torque[i, a] - alpha * abs(torque[i, a]) * np.sign(w[i, a])
+            w[i, a] += t / inertia[i] * dt
+
+
+class DEM3D:
+    """Spheres in a box of six frictionless walls (x-, x+, y-, y+, z-, z+); same contact law and
+    damping as :class:`DEM2D`. Candidate pairs come from a Verlet list with a skin of
+    ``skin_fraction`` times the largest radius, rebuilt once any sphere has moved half the skin
+    since the last build."""
+
+    def __init__(self, positions, radii, walls, density: float, law: ContactLaw, time_step_fraction: float = 0.1,
+                 skin_fraction: float = 0.3):
+        self.x = np.ascontiguousarray(positions, dtype=float)
+        self.r = np.asarray(radii, dtype=float)
+        self.walls = np.asarray(walls, dtype=float).copy()
+        self.v = np.zeros_like(self.x)
+        self.w = np.zeros_like(self.x)
+        self.mass = density * 4.0 / 3.0 * np.pi * self.r**3
+        self.inertia = 0.4 * self.mass * self.r**2
+        self.law = law
+        self.dt = time_step_fraction * float(np.sqrt(self.mass.min() / law.normal_stiffness))
+        self.skin = skin_fraction * float(self.r.max())
+        self.cell = 2.0 * float(self.r.max()) + self.skin
+        self.keys = np.zeros(0, dtype=np.int64)
+        self.history = np.zeros((0, 3))
+        self._built_at = None
+        self.force = np.zeros_like(self.x)
+        self.torque = np.zeros_like(self.x)
+        self.wall_force = np.zeros(6)
+        self.contact_force = np.zeros((0, 3))
+        self.contact_steps = 0
+        self._evaluate()
+
+    def _rebuild(self) -> None:
+        origin = np.array([self.walls[0], self.walls[2], self.walls[4]]) - self.cell
+        dims = np.array([int((self.walls[2 * a + 1] - self.walls[2 * a]) / self.cell) + 3 for a in range(3)], dtype=np.int64)
+        pi, pj, keys = _find_pairs_3d(self.x, self.r, self.cell, origin, dims, self.skin)
+        history = np.zeros((len(keys), 3))
+        if len(self.keys) and len(keys):
+            where = np.minimum(np.searchsorted(self.keys, keys), len(self.keys) - 1)
+            found = self.keys[where] == keys
+            history[found] = self.history[where[found]]
+        self.pairs, self.keys, self.history = (pi, pj), keys, history
+        self.contact_force = np.zeros((len(keys), 3))
+        self._built_at = self.x.copy()
+
+    def _evaluate(self) -> None:
+        if self._built_at is None or np.max(np.abs(self.x - self._built_at)) > 0.5 * self.skin:
+            self._rebuild()
+        pi, pj = self.pairs
+        law = self.law
+        touching = _forces_3d(self.x, self.v, self.w, self.r, pi, pj, self.history, self.walls, law.normal_stiffness,
+                              law.tangential_stiffness, law.friction, law.wall_stiffness or law.normal_stiffness, self.dt,
+                              self.force, self.torque, self.wall_force, self.contact_force)
+        self.contact_steps += touching
+
+    def step(self, wall_velocity=None) -> None:
+        _integrate_3d(self.x, self.v, self.w, self.force, self.torque, self.mass, self.inertia, self.law.damping, self.dt)
+        if wall_velocity is not None:
+            self.walls += np.asarray(wall_velocity, dtype=float) * self.dt
+        self._evaluate()
+
+    def wall_stress(self) -> np.ndarray:
+        """(sigma_xx, sigma_yy, sigma_zz) from the wall forces, tension positive [Pa]."""
+        size = np.array([self.walls[2 * a + 1] - self.walls[2 * a] for a in range(3)])
+        area = np.array([size[1] * size[2], size[0] * size[2], size[0] * size[1]])
+        return np.array([-0.5 * (self.wall_force[2 * a + 1] - self.wall_force[2 * a]) / area[a] for a in range(3)])
+
+    def contacts(self, include_walls: bool = True) -> Contacts:
+        """Contact list as in :meth:`DEM2D.contacts` (wall contacts: particle_b = -1)."""
+        pi, pj = self.pairs
+        xa, xb = self.x[pi], self.x[pj]
+        touch = np.linalg.norm(xb - xa, axis=1) < self.r[pi] + self.r[pj]
+        pi, pj, xa, xb = pi[touch], pj[touch], xa[touch], xb[touch]
+        unit = (xb - xa) / np.linalg.norm(xb - xa, axis=1)[:, None]
+        a, b, ca, cb, cp, f = [pi], [pj], [xa], [xb], [xa + self.r[pi][:, None] * unit], [self.contact_force[touch]]
+        if include_walls:
+            kw = self.law.wall_stiffness or self.law.normal_stiffness
+            for side in range(6):
+                axis, sign = side // 2, (-1 if side % 2 == 0 else 1)
+                overlap = self.r - (self.x[:, axis] - self.walls[side]) * -sign
+                hit = np.nonzero(overlap > 0)[0]
+                if hit.size == 0:
+                    continue
+                point = self.x[hit].copy()
+                point[:, axis] = self.walls[side]
+                force = np.zeros((hit.size, 3))
+                force[:, axis] = -sign * kw * overlap[hit]
+                a.append(hit)
+                b.append(-np.ones(hit.size, dtype=np.int64))
+                ca.append(self.x[hit])
+                cb.append(point)
+                cp.append(point)
+                f.append(force)
+        return Contacts(np.concatenate(a), np.concatenate(b), np.concatenate(ca), np.concatenate(cb), np.concatenate(cp), np.concatenate(f))
+
+    def relax(self, tolerance: float = 1e-5, max_steps: int = 200_000) -> int:
+        """Hold the walls and step until the mean net force falls below ``tolerance`` times the
+        mean contact force."""
+        for k in range(max_steps):
+            magnitudes = np.linalg.norm(self.contact_force, axis=1)
+            mean_contact = np.mean(magnitudes[magnitudes > 0]) if np.any(magnitudes > 0) else 0.0
+            if np.mean(np.linalg.norm(self.force, axis=1)) < tolerance * max(mean_contact, 1e-300):
+                return k
+            self.step()
+        return max_steps
+
+    @property
+    def volume(self) -> float:
+        return float(np.prod([self.walls[2 * a + 1] - self.walls[2 * a] for a in range(3)]))
+
+
+def lattice_sphere_packing(per_side: int, radius: float, spread: float, overlap: float, seed: int):
+    """Spheres on a simple cubic lattice (``per_side``^3), radii uniform in
+    [radius (1 - spread), radius], lattice spacing 2 radius (1 - overlap): a dense, already
+    contacting packing for benchmarks. Returns positions, radii and the box walls."""
+    rng = np.random.default_rng(seed)
+    spacing = 2.0 * radius * (1.0 - overlap)
+    axis = spacing * (np.arange(per_side) + 0.5)
+    grid = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), axis=-1).reshape(-1, 3)
+    radii = radius * (1.0 - spread * rng.random(len(grid)))
+    size = spacing * per_side
+    walls = np.array([0.0, size, 0.0, size, 0.0, size])
+    return grid, radii, walls
