@@ -117,3 +117,24 @@ def test_3d_packing_contact_stress_equals_wall_stress():
     sigma = effective_stress(sim.contacts(), sim.volume, include_walls=True)
     assert np.allclose(np.diag(sigma), sim.wall_stress(), rtol=1e-3)
     assert np.all(sim.wall_stress() < 0)
+
+
+def test_dem_fluid_consolidation_obeys_terzaghi_partition(tmp_path):
+    """Seed 002 Fig. 4: during consolidation the contact-force stress plus the pore pressure
+    carries the applied stress; the pore pressure decays and a Terzaghi fit finds a c_v of the
+    size k E / mu predicts."""
+    out = tmp_path / "cons"
+    args = ["run", "dem-consolidation", "--out", str(out), "--quiet"]
+    for item in ("packing.small_count=100", "packing.large_count=10", "load.steps=20000", "fluid.permeability=3e-10"):
+        args += ["--set", item]
+    assert main(args) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["max_partition_error"] < 0.02
+    rows = read_csv(out / "consolidation.csv")
+    p = rows["pore_pressure_bottom_Pa"]
+    assert p.max() > 0.5 * 2e4 and p[-1] < 0.3 * p.max()
+    assert rows["contact_stress_yy_Pa"][-1] > 0.8 * 2e4
+    ratio = summary["consolidation_coefficient_m2_per_s"] / summary["predicted_consolidation_coefficient_m2_per_s"]
+    assert 0.6 < ratio < 1.4
+    for name in ("stress_partition", "fit_pore_pressure", "fit_settlement", "force_share"):
+        assert (out / "figures" / f"{name}.png").exists()

@@ -222,6 +222,7 @@ class DEM2D:
         self.wall_force = np.zeros(4)
         self.contact_force = np.zeros((0, 2))
         self.contact_steps = 0
+        self.external_force = np.zeros((len(packing.radii), 2))  # e.g. the fluid's push [N]
         self._evaluate()
 
     def _evaluate(self) -> None:
@@ -242,6 +243,7 @@ class DEM2D:
         _forces(p.positions, p.velocities, p.spins, p.radii, pi, pj, self.history, p.walls, law.normal_stiffness,
                 law.tangential_stiffness, law.friction, law.wall_stiffness or law.normal_stiffness, self.dt,
                 self.force, self.torque, self.wall_force, self.contact_force)
+        self.force += self.external_force
         self.contact_steps += len(keys)
 
     def step(self, wall_velocity: np.ndarray | None = None) -> None:

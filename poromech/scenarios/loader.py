@@ -27,6 +27,7 @@ KINDS: dict[str, tuple[str, str]] = {
     "material-point": ("poromech.scenarios.material_point", "MaterialPointScenario"),
     "pd-compression": ("poromech.scenarios.pd_compression", "PDCompressionScenario"),
     "dem-oedometer": ("poromech.scenarios.dem_oedometer", "DEMOedometerScenario"),
+    "dem-consolidation": ("poromech.scenarios.dem_consolidation", "DEMConsolidationScenario"),
 }
 
 

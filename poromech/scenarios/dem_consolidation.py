@@ -1,0 +1,144 @@
+"""``kind = "dem-consolidation"``: a saturated 2-D disc packing consolidating under a constant
+top stress, drained at the top (seed 002 Fig. 4), with ``poromech.granular.dem_fluid``.
+
+Files: ``consolidation.csv`` (``time_s``, ``settlement_m``, ``pore_pressure_bottom_Pa``,
+``mean_pore_pressure_Pa``, ``contact_stress_yy_Pa`` (Eq. 16 over the sample, compression
+positive), ``applied_stress_Pa`` (top wall), ``effective_plus_pressure_Pa``), ``isochrones.csv``
+(pore pressure per cell at a few times), the Terzaghi fit of c_v and E to the bottom pore
+pressure and the settlement (``poromech.calibration``), figures ``stress_partition.png``
+(Fig. 4A: sigma'_yy + p against the applied stress), ``fit_pore_pressure.png`` and
+``fit_settlement.png`` (Figs. 4B-C) and ``force_share.png`` (Fig. A.1) at the end.
+Key figures: fitted ``consolidation_coefficient_m2_per_s`` and ``constrained_modulus_Pa`` with
+their standard errors, ``predicted_consolidation_coefficient_m2_per_s`` = k E_fit / mu for a
+given permeability, and ``max_partition_error`` = max |sigma' + p - sigma_applied| / sigma_applied
+over the second half of the run.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from ..calibration.consolidation import fit_consolidation
+from ..granular import contact_stress as cs
+from ..granular.dem import DEM2D, ContactLaw, bidisperse_packing, expand_radii
+from ..granular.dem_fluid import FluidColumn
+from ..io.results import ResultWriter
+from ..progress import Progress
+from .base import StrictModel
+from .dem_oedometer import ContactSpec, PackingSpec
+
+
+class FluidSpec(StrictModel):
+    cells: int = Field(12, ge=3, description="fluid cells over the height")
+    viscosity: float = Field(1e-3, gt=0, description="dynamic viscosity mu [Pa s]")
+    bulk_modulus: float = Field(1e7, gt=0, description="fluid bulk modulus K_f [Pa] (softer than water keeps explicit coupling stable)")
+    permeability: float | None = Field(1.5e-10, gt=0, description="intrinsic permeability k [m^2]; absent: Kozeny-Carman")
+    update_every: int = Field(10, ge=1, description="DEM steps per fluid step")
+
+
+class ConsolidationLoadSpec(StrictModel):
+    stress: float = Field(gt=0, description="applied total vertical stress, compression positive [Pa]")
+    steps: int = Field(40_000, ge=100, description="DEM time steps")
+    record_every: int = Field(400, ge=1, description="steps between rows of the CSV")
+    servo_gain: float = Field(0.02, gt=0, le=0.2, description="fraction of the force error the top wall corrects per step [-]")
+
+
+class DEMConsolidationScenario(StrictModel):
+    kind: Literal["dem-consolidation"]
+    title: str = Field("DEM-fluid consolidation", description="free text shown in figures")
+    packing: PackingSpec = PackingSpec(large_count=20, small_count=200, aspect=3.0, seed=2)
+    contact: ContactSpec = ContactSpec()
+    fluid: FluidSpec = FluidSpec()
+    load: ConsolidationLoadSpec
+
+
+def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Progress) -> dict:
+    from ..plots import consolidation as cplots
+    from ..plots import granular as gplots
+    from ..plots.style import new_figure
+
+    pk, ct, fl, ld = scenario.packing, scenario.contact, scenario.fluid, scenario.load
+    law = ContactLaw(ct.normal_stiffness, ct.tangential_stiffness, ct.friction, ct.damping)
+    with progress.task("packing by radius expansion", total=None):
+        packing, target = bidisperse_packing((pk.large_count, pk.small_count), (pk.large_diameter, pk.small_diameter),
+                                             pk.solid_fraction, pk.length, pk.density, pk.seed, pk.aspect)
+        sim = expand_radii(DEM2D, packing, target, law)
+        sim.relax(1e-5, 200_000)
+    width = packing.walls[1] - packing.walls[0]
+    target_force = ld.stress * width * packing.length
+    mean_d = float(np.average(2 * packing.radii, weights=packing.radii**2))
+    fluid = FluidColumn(fl.cells, fl.viscosity, fl.bulk_modulus, fl.permeability, mean_d)
+    top0 = packing.walls[3]
+    rows: dict[str, list] = {k: [] for k in ("time_s", "settlement_m", "pore_pressure_bottom_Pa", "mean_pore_pressure_Pa",
+                                             "contact_stress_yy_Pa", "applied_stress_Pa", "effective_plus_pressure_Pa")}
+    iso: dict[str, np.ndarray] = {}
+    snapshots = set(np.unique(np.geomspace(ld.record_every, ld.steps, 6).round().astype(int) // ld.record_every * ld.record_every))
+
+    with progress.task("DEM-fluid consolidation", total=ld.steps) as advance:
+        for k in range(ld.steps + 1):
+            touching = max(int(np.sum(packing.positions[:, 1] + packing.radii > packing.walls[3])), 1)
+            speed = -ld.servo_gain * (target_force - sim.wall_force[3]) / (touching * law.normal_stiffness * sim.dt)
+            fluid._top_speed = speed
+            sim.step(np.array([0.0, 0.0, 0.0, speed]))
+            if k % fl.update_every == 0:
+                fluid.step(sim, fl.update_every * sim.dt)
+                sim.external_force[:] = fluid.particle_forces(sim)
+            if k % ld.record_every == 0:
+                sigma = cs.effective_stress(sim.contacts(), sim.volume, include_walls=True)
+                applied = sim.wall_force[3] / (width * packing.length)
+                rows["time_s"].append(k * sim.dt)
+                rows["settlement_m"].append(top0 - packing.walls[3])
+                rows["pore_pressure_bottom_Pa"].append(float(fluid.pressure[0]))
+                rows["mean_pore_pressure_Pa"].append(float(fluid.pressure.mean()))
+                rows["contact_stress_yy_Pa"].append(-sigma[1, 1])
+                rows["applied_stress_Pa"].append(applied)
+                rows["effective_plus_pressure_Pa"].append(-sigma[1, 1] + float(fluid.pressure.mean()))
+                if k in snapshots:
+                    iso[f"pore_pressure_Pa_t={k * sim.dt:.3g}s"] = fluid.pressure.copy()
+                advance(ld.record_every)
+    data = {k: np.asarray(v) for k, v in rows.items()}
+    writer.csv("consolidation.csv", data)
+    faces = fluid.faces(packing.walls)
+    writer.csv("isochrones.csv", {"y_m": 0.5 * (faces[:-1] + faces[1:]) - faces[0], **iso})
+
+    height = packing.walls[3] - packing.walls[2]
+    later = data["time_s"] > 0
+    fit = fit_consolidation(height, ld.stress, data["time_s"][later], pore_pressure=data["pore_pressure_bottom_Pa"][later],
+                            sensor_height=height, settlement=data["settlement_m"][later])
+    t_curve = np.linspace(0.0, data["time_s"][-1], 300)
+    sol = fit.solution
+    writer.figure("figures/fit_pore_pressure.png", cplots.data_against_fit(
+        data["time_s"], data["pore_pressure_bottom_Pa"], t_curve, np.array([sol.pore_pressure(height, t)[0] for t in t_curve]),
+        "pore pressure at the bottom [kPa]", f"{scenario.title}: pore pressure", scale=1e-3))
+    writer.figure("figures/fit_settlement.png", cplots.data_against_fit(
+        data["time_s"], data["settlement_m"], t_curve, sol.settlement(t_curve), "settlement [mm]", f"{scenario.title}: settlement", scale=1e3))
+    fig, ax = new_figure()
+    ax.plot(data["time_s"], data["contact_stress_yy_Pa"] / 1e3, label="$\\sigma'_{yy}$ from contact forces (Eq. 16)")
+    ax.plot(data["time_s"], data["mean_pore_pressure_Pa"] / 1e3, label="mean pore pressure $p$")
+    ax.plot(data["time_s"], data["effective_plus_pressure_Pa"] / 1e3, "k--", label="$\\sigma'_{yy} + p$")
+    ax.plot(data["time_s"], data["applied_stress_Pa"] / 1e3, ":", color="0.4", label="applied stress")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("stress [kPa] (compression +)")
+    ax.legend(fontsize="small")
+    ax.set_title(f"{scenario.title}: Terzaghi's partition")
+    writer.figure("figures/stress_partition.png", fig)
+    contacts = sim.contacts()
+    pct, share_c, share_f = cs.force_share_above_percentiles(contacts)
+    writer.figure("figures/force_share.png", gplots.force_share(pct, share_c, share_f))
+
+    half = data["time_s"] >= 0.5 * data["time_s"][-1]
+    partition = np.abs(data["effective_plus_pressure_Pa"][half] - data["applied_stress_Pa"][half]) / ld.stress
+    predicted = fl.permeability * fit.constrained_modulus / fl.viscosity if fl.permeability else None
+    return {
+        "consolidation_coefficient_m2_per_s": fit.consolidation_coefficient,
+        "consolidation_coefficient_std_m2_per_s": fit.consolidation_coefficient_std,
+        "constrained_modulus_Pa": fit.constrained_modulus,
+        "constrained_modulus_std_Pa": fit.constrained_modulus_std,
+        "predicted_consolidation_coefficient_m2_per_s": predicted,
+        "max_partition_error": float(np.max(partition)),
+        "particles": int(len(packing.radii)),
+        "height_m": float(height),
+    }
