@@ -8,7 +8,7 @@ import pytest
 
 from poromech.cli import main
 from poromech.granular.contact_stress import effective_stress
-from poromech.granular.dem import DEM2D, ContactLaw, DiscPacking, bidisperse_packing, expand_radii
+from poromech.granular.dem import DEM2D, ContactLaw, DiscPacking, polydisperse_packing, expand_radii
 from poromech.io.results import read_csv
 
 
@@ -60,7 +60,7 @@ def test_coulomb_limit_on_a_sliding_contact():
 
 def test_static_packing_contact_stress_equals_wall_stress():
     law = ContactLaw(2e4, 9e3, 0.6, 0.7)
-    packing, target = bidisperse_packing((6, 35), (0.020, 0.007), 0.80, 0.0254, 1250.0, seed=3)
+    packing, target = polydisperse_packing((6, 35), (0.020, 0.007), 0.80, 0.0254, 1250.0, seed=3)
     sim = expand_radii(DEM2D, packing, target, law)
     sim.relax(1e-7, 400_000)
     contacts = sim.contacts()

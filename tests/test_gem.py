@@ -4,14 +4,14 @@ import numpy as np
 import pytest
 
 from poromech.granular.contact_stress import Contacts, effective_stress
-from poromech.granular.dem import DEM2D, ContactLaw, bidisperse_packing, expand_radii
+from poromech.granular.dem import DEM2D, ContactLaw, polydisperse_packing, expand_radii
 from poromech.granular.gem import GEMProblem, particle_strains, plane_elasticity, solve
 
 
 @pytest.fixture(scope="module")
 def loaded_packing():
     law = ContactLaw(2e4, 9e3, 0.6, 0.7)
-    packing, target = bidisperse_packing((6, 35), (0.020, 0.007), 0.80, 0.0254, 1250.0, seed=1)
+    packing, target = polydisperse_packing((6, 35), (0.020, 0.007), 0.80, 0.0254, 1250.0, seed=1)
     sim = expand_radii(DEM2D, packing, target, law)
     height = packing.walls[3] - packing.walls[2]
     speed = 0.05 * height / (2000 * sim.dt)
@@ -65,3 +65,34 @@ def test_bad_strain_shape(loaded_packing):
     _, _, problem = loaded_packing
     with pytest.raises(ValueError, match="strains must have shape"):
         solve(problem, np.zeros((3, 3)))
+
+
+def test_gem_scenario_closed_loop_and_files_round_trip(tmp_path):
+    import json
+
+    from poromech.cli import main
+    from poromech.io.results import read_csv
+
+    loop = tmp_path / "loop"
+    assert main(["run", "gem-closed-loop", "--out", str(loop), "--quiet", "--set", "strain_noise=0.0"]) == 0
+    summary = json.loads((loop / "summary.json").read_text())
+    assert summary["force_relative_error"] < 0.01
+    assert summary["effective_stress_relative_error"] < 1e-3
+    # the same inputs through [files] give the same forces
+    length = 0.0254
+    scenario = tmp_path / "files.toml"
+    scenario.write_text(
+        'kind = "gem"\nfriction = 0.6\nregularization = %r\n[files]\nparticles = "loop/particles.csv"\n'
+        'contacts = "loop/contacts.csv"\nstrains = "loop/strains.csv"\nlength = %r\n' % (summary["regularization"], length)
+    )
+    files = tmp_path / "files"
+    assert main(["run", str(scenario), "--out", str(files), "--quiet"]) == 0
+    a, b = read_csv(loop / "gem_forces.csv"), read_csv(files / "gem_forces.csv")
+    assert np.allclose(a["fx_N"], b["fx_N"], atol=1e-9 * np.abs(a["fx_N"]).max())
+
+
+def test_gem_scenario_needs_one_source(capsys):
+    from poromech.cli import main
+
+    assert main(["check", "gem-closed-loop", "--set", "files={particles='p.csv', contacts='c.csv', strains='s.csv', length=0.02}"]) == 2
+    assert "files.particles" in capsys.readouterr().err

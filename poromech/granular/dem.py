@@ -314,9 +314,9 @@ class DEM2D:
         return self.p.box_area * self.p.length
 
 
-def bidisperse_packing(
-    counts: tuple[int, int],
-    diameters: tuple[float, float],
+def polydisperse_packing(
+    counts: tuple[int, ...],
+    diameters: tuple[float, ...],
     solid_fraction: float,
     length: float,
     density: float,
@@ -327,7 +327,9 @@ def bidisperse_packing(
     final radii, placed at half size; :func:`expand_radii` then grows them to the returned
     target radii."""
     rng = np.random.default_rng(seed)
-    radii = np.concatenate([np.full(counts[0], diameters[0] / 2), np.full(counts[1], diameters[1] / 2)])
+    if len(counts) != len(diameters) or not counts:
+        raise ValueError("give one count per diameter class")
+    radii = np.concatenate([np.full(int(c), d / 2.0) for c, d in zip(counts, diameters)])
     area = np.sum(np.pi * radii**2) / solid_fraction
     width = np.sqrt(area / aspect)
     height = aspect * width

@@ -42,6 +42,7 @@ class FluidColumn:
     fluid_bulk_modulus: float  # K_f [Pa]
     permeability: float | None  # k [m^2]; None: Kozeny-Carman
     grain_diameter: float  # d for Kozeny-Carman [m]
+    top_speed: float = 0.0  # vertical speed of the top wall, set by the caller each step [m/s]
 
     def __post_init__(self) -> None:
         self.pressure = np.zeros(self.cells)
@@ -71,14 +72,12 @@ class FluidColumn:
         h = faces[1] - faces[0]
         out = np.empty(self.cells + 1)
         out[0] = 0.0  # the bottom wall is fixed
-        out[-1] = self._top_speed
+        out[-1] = self.top_speed
         area = np.pi * p.radii**2
         for k in range(1, self.cells):
             weight = np.clip(1.0 - np.abs(p.positions[:, 1] - faces[k]) / h, 0.0, None) * area
             out[k] = np.sum(weight * p.velocities[:, 1]) / max(np.sum(weight), 1e-300)
         return out
-
-    _top_speed: float = 0.0
 
     def step(self, sim: DEM2D, dt: float) -> None:
         """Advance the pore pressure by dt (backward Euler) from the skeleton's current motion."""
@@ -93,7 +92,6 @@ class FluidColumn:
         lower = np.zeros(m)
         diag = storage / dt
         upper = np.zeros(m)
-        diag = diag.copy()
         diag[:-1] += c_face / h**2
         diag[1:] += c_face / h**2
         upper[1:] = -c_face / h**2
@@ -106,7 +104,6 @@ class FluidColumn:
     def gradient_at(self, sim: DEM2D) -> np.ndarray:
         """dp/dy at every particle (linear between cell centres; drained top, no-flux bottom)."""
         faces = self.faces(sim.p.walls)
-        h = faces[1] - faces[0]
         centres = 0.5 * (faces[:-1] + faces[1:])
         ys = np.concatenate([[faces[0]], centres, [faces[-1]]])
         ps = np.concatenate([[self.pressure[0]], self.pressure, [0.0]])

@@ -7,7 +7,8 @@ positive), ``applied_stress_Pa`` (top wall), ``effective_plus_pressure_Pa``), ``
 (pore pressure per cell at a few times), the Terzaghi fit of c_v and E to the bottom pore
 pressure and the settlement (``poromech.calibration``), figures ``stress_partition.png``
 (Fig. 4A: sigma'_yy + p against the applied stress), ``fit_pore_pressure.png`` and
-``fit_settlement.png`` (Figs. 4B-C) and ``force_share.png`` (Fig. A.1) at the end.
+``fit_settlement.png`` (Figs. 4B-C), ``force_share.png`` (Fig. A.1 at several times), with the
+data in ``force_statistics.csv`` and ``force_orientation.csv`` (Fig. 5B) per time.
 Key figures: fitted ``consolidation_coefficient_m2_per_s`` and ``constrained_modulus_Pa`` with
 their standard errors, ``predicted_consolidation_coefficient_m2_per_s`` = k E_fit / mu for a
 given permeability, and ``max_partition_error`` = max |sigma' + p - sigma_applied| / sigma_applied
@@ -23,7 +24,7 @@ from pydantic import Field
 
 from ..calibration.consolidation import fit_consolidation
 from ..granular import contact_stress as cs
-from ..granular.dem import DEM2D, ContactLaw, bidisperse_packing, expand_radii
+from ..granular.dem import DEM2D, ContactLaw, polydisperse_packing, expand_radii
 from ..granular.dem_fluid import FluidColumn
 from ..io.results import ResultWriter
 from ..progress import Progress
@@ -57,13 +58,12 @@ class DEMConsolidationScenario(StrictModel):
 
 def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Progress) -> dict:
     from ..plots import consolidation as cplots
-    from ..plots import granular as gplots
     from ..plots.style import new_figure
 
     pk, ct, fl, ld = scenario.packing, scenario.contact, scenario.fluid, scenario.load
     law = ContactLaw(ct.normal_stiffness, ct.tangential_stiffness, ct.friction, ct.damping)
     with progress.task("packing by radius expansion", total=None):
-        packing, target = bidisperse_packing((pk.large_count, pk.small_count), (pk.large_diameter, pk.small_diameter),
+        packing, target = polydisperse_packing((pk.large_count, pk.small_count), (pk.large_diameter, pk.small_diameter),
                                              pk.solid_fraction, pk.length, pk.density, pk.seed, pk.aspect)
         sim = expand_radii(DEM2D, packing, target, law)
         sim.relax(1e-5, 200_000)
@@ -75,13 +75,15 @@ def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Prog
     rows: dict[str, list] = {k: [] for k in ("time_s", "settlement_m", "pore_pressure_bottom_Pa", "mean_pore_pressure_Pa",
                                              "contact_stress_yy_Pa", "applied_stress_Pa", "effective_plus_pressure_Pa")}
     iso: dict[str, np.ndarray] = {}
+    stats: dict[str, list] = {k: [] for k in ("time_s", "percentile", "contact_share", "force_share")}
+    orientation: dict[str, list] = {k: [] for k in ("time_s", "angle_deg", "force_N")}
     snapshots = set(np.unique(np.geomspace(ld.record_every, ld.steps, 6).round().astype(int) // ld.record_every * ld.record_every))
 
     with progress.task("DEM-fluid consolidation", total=ld.steps) as advance:
         for k in range(ld.steps + 1):
             touching = max(int(np.sum(packing.positions[:, 1] + packing.radii > packing.walls[3])), 1)
             speed = -ld.servo_gain * (target_force - sim.wall_force[3]) / (touching * law.normal_stiffness * sim.dt)
-            fluid._top_speed = speed
+            fluid.top_speed = speed
             sim.step(np.array([0.0, 0.0, 0.0, speed]))
             if k % fl.update_every == 0:
                 fluid.step(sim, fl.update_every * sim.dt)
@@ -98,11 +100,23 @@ def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Prog
                 rows["effective_plus_pressure_Pa"].append(-sigma[1, 1] + float(fluid.pressure.mean()))
                 if k in snapshots:
                     iso[f"pore_pressure_Pa_t={k * sim.dt:.3g}s"] = fluid.pressure.copy()
+                    contacts_now = sim.contacts()
+                    pct, share_c, share_f = cs.force_share_above_percentiles(contacts_now)
+                    stats["time_s"] += [k * sim.dt] * len(pct)
+                    stats["percentile"] += list(pct)
+                    stats["contact_share"] += list(share_c)
+                    stats["force_share"] += list(share_f)
+                    angle, magnitude = cs.force_orientation(contacts_now)
+                    orientation["time_s"] += [k * sim.dt] * len(angle)
+                    orientation["angle_deg"] += list(angle)
+                    orientation["force_N"] += list(magnitude)
                 advance(ld.record_every)
     data = {k: np.asarray(v) for k, v in rows.items()}
     writer.csv("consolidation.csv", data)
     faces = fluid.faces(packing.walls)
     writer.csv("isochrones.csv", {"y_m": 0.5 * (faces[:-1] + faces[1:]) - faces[0], **iso})
+    writer.csv("force_statistics.csv", stats)
+    writer.csv("force_orientation.csv", orientation)
 
     height = packing.walls[3] - packing.walls[2]
     later = data["time_s"] > 0
@@ -125,9 +139,16 @@ def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Prog
     ax.legend(fontsize="small")
     ax.set_title(f"{scenario.title}: Terzaghi's partition")
     writer.figure("figures/stress_partition.png", fig)
-    contacts = sim.contacts()
-    pct, share_c, share_f = cs.force_share_above_percentiles(contacts)
-    writer.figure("figures/force_share.png", gplots.force_share(pct, share_c, share_f))
+    fig, ax = new_figure()
+    times = np.asarray(stats["time_s"])
+    for t in np.unique(times):
+        rows_t = times == t
+        ax.plot(np.asarray(stats["percentile"])[rows_t], np.asarray(stats["force_share"])[rows_t] * 100, "o-", ms=3, label=f"t = {t:.3g} s")
+    ax.set_xlabel("force percentile [%]")
+    ax.set_ylabel("share of the total force above it [%]")
+    ax.legend(fontsize="x-small")
+    ax.set_title(f"{scenario.title}: strong contacts over time (Fig. A.1)")
+    writer.figure("figures/force_share.png", fig)
 
     half = data["time_s"] >= 0.5 * data["time_s"][-1]
     partition = np.abs(data["effective_plus_pressure_Pa"][half] - data["applied_stress_Pa"][half]) / ld.stress

@@ -26,7 +26,7 @@ import numpy as np
 from pydantic import Field
 
 from ..granular import contact_stress as cs
-from ..granular.dem import DEM2D, ContactLaw, bidisperse_packing, expand_radii
+from ..granular.dem import DEM2D, ContactLaw, polydisperse_packing, expand_radii
 from ..io.results import ResultWriter
 from ..progress import Progress
 from .base import StrictModel
@@ -82,7 +82,7 @@ def run(scenario: DEMOedometerScenario, writer: ResultWriter, progress: Progress
     pk, ct, ld = scenario.packing, scenario.contact, scenario.loading
     law = ContactLaw(ct.normal_stiffness, ct.tangential_stiffness, ct.friction, ct.damping)
     with progress.task("packing by radius expansion", total=None):
-        packing, target = bidisperse_packing((pk.large_count, pk.small_count), (pk.large_diameter, pk.small_diameter),
+        packing, target = polydisperse_packing((pk.large_count, pk.small_count), (pk.large_diameter, pk.small_diameter),
                                              pk.solid_fraction, pk.length, pk.density, pk.seed, pk.aspect)
         sim = expand_radii(DEM2D, packing, target, law)
         sim.relax(ld.relax_tolerance, 500_000)

@@ -28,6 +28,7 @@ KINDS: dict[str, tuple[str, str]] = {
     "pd-compression": ("poromech.scenarios.pd_compression", "PDCompressionScenario"),
     "dem-oedometer": ("poromech.scenarios.dem_oedometer", "DEMOedometerScenario"),
     "dem-consolidation": ("poromech.scenarios.dem_consolidation", "DEMConsolidationScenario"),
+    "gem": ("poromech.scenarios.gem", "GEMScenario"),
 }
 
 
