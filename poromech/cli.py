@@ -67,8 +67,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "examples":
         rows = loader.list_examples()
         width = max(len(name) for name, *_ in rows)
-        for name, kind, title, path in rows:
-            print(f"{name:<{width}}  [{kind}]  {title}")
+        for name, kind, title, _ in rows:
+            mark = "  (default)" if name == DEFAULT_EXAMPLE else ""
+            print(f"{name:<{width}}  [{kind}]  {title}{mark}")
         print(f"\nTOML files live in {loader.EXAMPLES_DIR}; copy one, edit it, then `poromech run FILE`.")
         return 0
     if args.command == "stress":

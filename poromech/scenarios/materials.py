@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
+import numpy as np
 from pydantic import Field, model_validator
 
 from ..materials import cam_clay, drucker_prager, elastic
@@ -135,7 +136,5 @@ def build_law(
     return Law("cam-clay", cam_clay.update, prm, cam_clay.STATE_NAMES, state, suction_index=7, saturation_index=8)
 
 
-def _zeros(names: tuple[str, ...]):
-    import numpy as np
-
+def _zeros(names: tuple[str, ...]) -> np.ndarray:
     return np.zeros(len(names))
