@@ -136,7 +136,18 @@ def force_orientation(contacts: Contacts, loading_direction=(0.0, 1.0)) -> tuple
     return angle, np.linalg.norm(inner.force, axis=1)
 
 
-CSV_COLUMNS_2D = ["particle_a", "particle_b", "xa_m", "ya_m", "xb_m", "yb_m", "xc_m", "yc_m", "fx_N", "fy_N"]
+
+
+def contact_columns(contacts: Contacts) -> dict[str, np.ndarray]:
+    """Columns of the contact CSV read by :func:`read_contacts_csv` (2-D or 3-D)."""
+    axes = ("x", "y", "z")[: contacts.dim]
+    columns: dict[str, np.ndarray] = {"particle_a": contacts.particle_a, "particle_b": contacts.particle_b}
+    for suffix, values in (("a", contacts.centroid_a), ("b", contacts.centroid_b), ("c", contacts.point)):
+        for k, axis in enumerate(axes):
+            columns[f"{axis}{suffix}_m"] = values[:, k]
+    for k, axis in enumerate(axes):
+        columns[f"f{axis}_N"] = contacts.force[:, k]
+    return columns
 
 
 def read_contacts_csv(path: str | Path) -> Contacts:

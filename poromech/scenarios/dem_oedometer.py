@@ -66,16 +66,6 @@ class DEMOedometerScenario(StrictModel):
     loading: OedometerLoadingSpec = OedometerLoadingSpec()
 
 
-def _contacts_columns(contacts: cs.Contacts) -> dict[str, np.ndarray]:
-    return {
-        "particle_a": contacts.particle_a, "particle_b": contacts.particle_b,
-        "xa_m": contacts.centroid_a[:, 0], "ya_m": contacts.centroid_a[:, 1],
-        "xb_m": contacts.centroid_b[:, 0], "yb_m": contacts.centroid_b[:, 1],
-        "xc_m": contacts.point[:, 0], "yc_m": contacts.point[:, 1],
-        "fx_N": contacts.force[:, 0], "fy_N": contacts.force[:, 1],
-    }
-
-
 def run(scenario: DEMOedometerScenario, writer: ResultWriter, progress: Progress) -> dict:
     from ..plots import granular as plots
 
@@ -129,7 +119,7 @@ def run(scenario: DEMOedometerScenario, writer: ResultWriter, progress: Progress
     second_half = strain >= 0.5 * ld.axial_strain
     modulus = float(np.polyfit(strain[second_half], stress[second_half], 1)[0])
     writer.csv("oedometer.csv", rows)
-    writer.csv("contacts_final.csv", _contacts_columns(contacts))
+    writer.csv("contacts_final.csv", cs.contact_columns(contacts))
     writer.figure("figures/stress_strain.png", _stress_strain_figure(rows, scenario.title, modulus))
     writer.figure("figures/force_chains.png", _force_chain_figure(sim, contacts, scenario.title))
     pct, share_c, share_f = cs.force_share_above_percentiles(contacts)

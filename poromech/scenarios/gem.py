@@ -132,7 +132,6 @@ def _from_files(spec: GEMFilesSpec, plane: str, friction: float):
 
 def run(scenario: GEMScenario, writer: ResultWriter, progress: Progress) -> dict:
     from ..plots import granular as plots
-    from .dem_oedometer import _contacts_columns
 
     with progress.task("inputs", total=None):
         if scenario.closed_loop is not None:
@@ -146,14 +145,14 @@ def run(scenario: GEMScenario, writer: ResultWriter, progress: Progress) -> dict
                            scenario.samples if scenario.strain_noise > 0 else 0, scenario.seed + 1)
     c = problem.contacts
     recovered = cs.Contacts(c.particle_a, c.particle_b, c.centroid_a, c.centroid_b, c.point, result.forces)
-    columns = _contacts_columns(recovered)
+    columns = cs.contact_columns(recovered)
     if result.force_std is not None:
         columns["fx_std_N"] = result.force_std[:, 0]
         columns["fy_std_N"] = result.force_std[:, 1]
     writer.csv("gem_forces.csv", columns)
     if particles is not None:  # closed loop: write the generated inputs in the [files] format
         writer.csv("particles.csv", particles)
-        writer.csv("contacts.csv", _contacts_columns(cs.Contacts(c.particle_a, c.particle_b, c.centroid_a, c.centroid_b, c.point, np.zeros_like(c.force))))
+        writer.csv("contacts.csv", cs.contact_columns(cs.Contacts(c.particle_a, c.particle_b, c.centroid_a, c.centroid_b, c.point, np.zeros_like(c.force))))
         writer.csv("strains.csv", {"id": np.arange(len(measured)), "exx": measured[:, 0], "eyy": measured[:, 1], "exy": measured[:, 2]})
     pct, share_c, share_f = cs.force_share_above_percentiles(recovered)
     writer.figure("figures/force_share.png", plots.force_share(pct, share_c, share_f, f"{scenario.title}: strong contacts"))

@@ -26,6 +26,7 @@ Key figures in summary.json, per case: ``peak_q_Pa``, ``axial_strain_at_peak``, 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Annotated, Literal, Union
 
 import numpy as np
@@ -34,6 +35,7 @@ from pydantic import Field, model_validator
 from ..drivers.material_point import (
     MaterialPointDriver,
     PathResult,
+    PointState,
     Retention,
     Stage,
     drained_triaxial_stage,
@@ -46,6 +48,7 @@ from ..drivers.material_point import (
 from ..errors import SolverError
 from ..io.results import ResultWriter
 from ..materials import drucker_prager
+from ..materials.law import Law
 from ..materials.tensors import IDENTITY
 from ..progress import Progress
 from .base import StrictModel, SweepSpec
@@ -171,28 +174,45 @@ def _stage_builder(spec, index: int):
     return Stage(spec.steps, target, control, suction=spec.suction, label=f"table {index + 1}")
 
 
-def _setup(scenario: MaterialPointScenario):
-    init = scenario.initial
-    hyd = scenario.hydraulics
+@dataclass(frozen=True)
+class InitialMaterial:
+    """A law in its initial state: isotropic net stress, constant suction, passive air."""
+
+    law: Law
+    driver: MaterialPointDriver
+    start: PointState  # strain (elastic, reaching the initial stress) and state
+    specific_volume: float
+    saturation: float
+    biot: float
+
+
+def initial_material(material, initial: InitialSpec, hydraulics: RetentionSpec | None) -> InitialMaterial:
+    """Build the law and its initial state (shared by every kind that starts from [initial]):
+    effective stress -(confining + B S_r s) 1 (seed 000 Eq. 156 with p_a = 0), p_c from the
+    preconsolidation pressure or the OCR."""
     retention = None
     saturation = 1.0
-    if hyd is not None:
-        retention = Retention(hyd.air_entry_pressure, hyd.n, hyd.m, hyd.residual_saturation, hyd.biot)
-        saturation = retention.saturation(init.suction)
-    biot = hyd.biot if hyd else 1.0
-    p_eff0 = -(init.confining_pressure + biot * saturation * init.suction)
-    if init.preconsolidation_pressure is not None:
-        p_c0 = -init.preconsolidation_pressure
+    if hydraulics is not None:
+        retention = Retention(hydraulics.air_entry_pressure, hydraulics.n, hydraulics.m,
+                              hydraulics.residual_saturation, hydraulics.biot)
+        saturation = retention.saturation(initial.suction)
+    biot = hydraulics.biot if hydraulics else 1.0
+    p_eff0 = -(initial.confining_pressure + biot * saturation * initial.suction)
+    if initial.preconsolidation_pressure is not None:
+        p_c0 = -initial.preconsolidation_pressure
     else:
-        p_c0 = (init.overconsolidation_ratio or 1.0) * p_eff0
-    v0 = 1.0 / (1.0 - init.porosity)
-    law = build_law(
-        scenario.material, initial_specific_volume=v0, initial_mean_stress=p_eff0,
-        preconsolidation_pressure=p_c0, suction=init.suction, saturation=saturation,
-    )
+        p_c0 = (initial.overconsolidation_ratio or 1.0) * p_eff0
+    v0 = 1.0 / (1.0 - initial.porosity)
+    law = build_law(material, initial_specific_volume=v0, initial_mean_stress=p_eff0,
+                    preconsolidation_pressure=p_c0, suction=initial.suction, saturation=saturation)
     driver = MaterialPointDriver(law, retention)
-    start = driver.initial_point(p_eff0 * IDENTITY, law.initial_state, init.suction)
-    return law, driver, start, v0
+    start = driver.initial_point(p_eff0 * IDENTITY, law.initial_state, initial.suction)
+    return InitialMaterial(law, driver, start, v0, saturation, biot)
+
+
+def _setup(scenario: MaterialPointScenario):
+    init = initial_material(scenario.material, scenario.initial, scenario.hydraulics)
+    return init.law, init.driver, init.start, init.specific_volume
 
 
 def _columns(scenario: MaterialPointScenario, law, result: dict[str, np.ndarray], v0: float, case: str) -> dict[str, np.ndarray]:

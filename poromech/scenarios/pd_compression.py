@@ -37,7 +37,6 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..drivers.material_point import MaterialPointDriver, Retention
 from ..errors import SolverError
 from ..geometry.cloud import grid_from_counts
 from ..geometry.families import build_families
@@ -48,8 +47,8 @@ from ..peridynamics.model import CorrespondenceModel, pore_shift
 from ..peridynamics.solvers import Problem, QuasiStaticSolver
 from ..progress import Progress
 from .base import StrictModel, SweepSpec
-from .material_point import InitialSpec, RetentionSpec
-from .materials import CamClaySpec, MaterialSpec, build_law
+from .material_point import InitialSpec, RetentionSpec, initial_material
+from .materials import CamClaySpec, MaterialSpec
 from .sweep import expand_sweep, pretty_label
 
 
@@ -171,20 +170,9 @@ def build_specimen(scn: PDCompressionScenario) -> Specimen:
 
     # initial state: isotropic net stress, constant suction, passive air (B S_r s enters sigma_bar)
     init = scn.initial
-    retention = None
-    saturation = 1.0
-    biot = 1.0
-    if scn.hydraulics is not None:
-        hyd = scn.hydraulics
-        retention = Retention(hyd.air_entry_pressure, hyd.n, hyd.m, hyd.residual_saturation, hyd.biot)
-        saturation = retention.saturation(init.suction)
-        biot = hyd.biot
-    p_eff0 = -(init.confining_pressure + biot * saturation * init.suction)
-    p_c0 = -init.preconsolidation_pressure if init.preconsolidation_pressure else (init.overconsolidation_ratio or 1.0) * p_eff0
-    v0 = 1.0 / (1.0 - init.porosity)
-    law = build_law(scn.material, initial_specific_volume=v0, initial_mean_stress=p_eff0,
-                    preconsolidation_pressure=p_c0, suction=init.suction, saturation=saturation)
-    start = MaterialPointDriver(law, retention).initial_point(p_eff0 * IDENTITY, law.initial_state, init.suction)
+    material = initial_material(scn.material, init, scn.hydraulics)
+    law, start, v0 = material.law, material.start, material.specific_volume
+    saturation, biot = material.saturation, material.biot
     state0 = np.tile(start.state, (cloud.size, 1))
     if scn.imperfection is not None and law.name == "cam-clay":
         imp = scn.imperfection
@@ -210,7 +198,7 @@ def build_specimen(scn: PDCompressionScenario) -> Specimen:
         constrained[:, 2] = True
     rate = np.zeros((cloud.size, d))
     rate[top, 1] = -1.0  # load = platen displacement [m]
-    total0 = (p_eff0 + biot * saturation * init.suction) * IDENTITY  # = -confining pressure
+    total0 = -init.confining_pressure * IDENTITY  # total = net stress (passive air at p_a = 0)
     body = -model.force_of_uniform_stress(total0)
     body[constrained] = 0.0
     shift = np.full(cloud.size, pore_shift(-init.suction, 0.0, saturation, biot))  # passive air, p_w = -s
