@@ -79,6 +79,20 @@ class ContactLaw:
 
 
 @njit(cache=True)
+def _append_pair(out_i, out_j, m, i, j):
+    """Append (i, j) at position m, doubling the buffers when full."""
+    if m >= out_i.shape[0]:
+        grow_i = np.empty(2 * out_i.shape[0], dtype=np.int64)
+        grow_j = np.empty(2 * out_i.shape[0], dtype=np.int64)
+        grow_i[:m] = out_i[:m]
+        grow_j[:m] = out_j[:m]
+        out_i, out_j = grow_i, grow_j
+    out_i[m] = i
+    out_j[m] = j
+    return out_i, out_j, m + 1
+
+
+@njit(cache=True)
 def _find_pairs(x, r, cell, x0, y0, nx, ny):
     """Overlapping pairs (i < j) by a cell list; keys i * N + j sorted ascending."""
     n = x.shape[0]
@@ -111,15 +125,7 @@ def _find_pairs(x, r, cell, x0, y0, nx, ny):
                         ddy = x[j, 1] - x[i, 1]
                         rr = r[i] + r[j]
                         if ddx * ddx + ddy * ddy < rr * rr:
-                            if m >= out_i.shape[0]:
-                                grow_i = np.empty(2 * out_i.shape[0], dtype=np.int64)
-                                grow_j = np.empty(2 * out_i.shape[0], dtype=np.int64)
-                                grow_i[:m] = out_i[:m]
-                                grow_j[:m] = out_j[:m]
-                                out_i, out_j = grow_i, grow_j
-                            out_i[m] = i
-                            out_j[m] = j
-                            m += 1
+                            out_i, out_j, m = _append_pair(out_i, out_j, m, i, j)
                     j = nxt[j]
     keys = out_i[:m] * n + out_j[:m]
     order = np.argsort(keys)
@@ -408,15 +414,7 @@ def _find_pairs_3d(x, r, cell, origin, dims, skin):
                             d2 = x[j, 2] - x[i, 2]
                             rr = r[i] + r[j] + skin
                             if d0 * d0 + d1 * d1 + d2 * d2 < rr * rr:
-                                if m >= out_i.shape[0]:
-                                    grow_i = np.empty(2 * out_i.shape[0], dtype=np.int64)
-                                    grow_j = np.empty(2 * out_i.shape[0], dtype=np.int64)
-                                    grow_i[:m] = out_i[:m]
-                                    grow_j[:m] = out_j[:m]
-                                    out_i, out_j = grow_i, grow_j
-                                out_i[m] = i
-                                out_j[m] = j
-                                m += 1
+                                out_i, out_j, m = _append_pair(out_i, out_j, m, i, j)
                         j = nxt[j]
     keys = out_i[:m] * n + out_j[:m]
     order = np.argsort(keys)
