@@ -1,0 +1,215 @@
+"""Peridynamic Darcy flow through the correspondence principle (seed 000 Eqs. 105, 118-123).
+
+Operators on a body's families (``poromech.peridynamics.model.CorrespondenceModel``), as sparse
+matrices (SciPy CSR), with the per-bond weight ``w_b = omega beta V_j`` and shape tensor ``K``:
+
+    grad_i Phi = sum_b w_b (Phi_j - Phi_i) K_i^-1 xi          nonlocal potential gradient (105)
+    q_i        = -(k_r k / mu)_i grad_i Phi                   Darcy flux (118)
+    div_i q    = sum_b w_b (K_i^-1 q_i + K_j^-1 q_j) . xi       from the mass flow state
+                                                              Q = omega rho q K^-1 xi (122-123)
+
+``div`` is pairwise antisymmetric, so sum_i V_i div_i q = 0 for every q: fluid mass is conserved
+to round-off. The gradient is exact for linear fields at points with complete families, and so
+is the divergence of a constant flux (zero).
+
+``FlowSolver`` integrates the saturated, rigid-skeleton storage equation
+``S dp/dt = -div q`` by backward Euler (sparse LU, factorised once per step size). Boundary
+conditions act through fictitious layers two horizons thick: points held at a prescribed
+pressure, or mirror ghosts whose pressure copies (no flux, ``sign = +1``) or negates (p = 0 on
+the plane, ``sign = -1``) that of their mirror image inside. The coupled hydro-mechanical solver
+builds on these operators.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import splu
+
+from .model import CorrespondenceModel
+
+
+def gradient_operator(model: CorrespondenceModel) -> sp.csr_matrix:
+    """G with (G p)[d * i + a] = (grad_i p)_a; shape (N d, N)."""
+    fam = model.families
+    n, d = model.size, model.dim
+    owner = np.repeat(np.arange(n), np.diff(fam.offsets))
+    kinv_xi = np.einsum("bac,bc->ba", model.shape_tensor_inverse[owner], fam.bonds)  # K_i^-1 xi
+    coeff = model.weights[:, None] * kinv_xi  # (B, d)
+    rows = (d * owner[:, None] + np.arange(d)).ravel()
+    cols_j = np.repeat(fam.neighbors, d)
+    cols_i = np.repeat(owner, d)
+    data = coeff.ravel()
+    mat = sp.coo_matrix((np.concatenate([data, -data]), (np.concatenate([rows, rows]), np.concatenate([cols_j, cols_i]))), shape=(n * d, n))
+    return mat.tocsr()
+
+
+def divergence_operator(model: CorrespondenceModel) -> sp.csr_matrix:
+    """D with (D q)[i] = sum_b w_b (K_i^-1 q_i + K_j^-1 q_j) . xi; shape (N, N d)."""
+    fam = model.families
+    n, d = model.size, model.dim
+    owner = np.repeat(np.arange(n), np.diff(fam.offsets))
+    # (K^-1 q) . xi = q . (K^-T xi); K is symmetric
+    kinv = model.shape_tensor_inverse
+    vec_i = model.weights[:, None] * np.einsum("bac,bc->ba", kinv[owner], fam.bonds)
+    vec_j = model.weights[:, None] * np.einsum("bac,bc->ba", kinv[fam.neighbors], fam.bonds)
+    rows = np.repeat(owner, d)
+    cols_i = (d * owner[:, None] + np.arange(d)).ravel()
+    cols_j = (d * fam.neighbors[:, None] + np.arange(d)).ravel()
+    mat = sp.coo_matrix((np.concatenate([vec_i.ravel(), vec_j.ravel()]), (np.concatenate([rows, rows]), np.concatenate([cols_i, cols_j]))), shape=(n, n * d))
+    return mat.tocsr()
+
+
+def bond_operator(model: CorrespondenceModel, conductivity: np.ndarray) -> sp.csr_matrix:
+    """(B p)_i = -2 d sum_b w_b c_ij (p_j - p_i) / m_ij, c_ij and m_ij the pair means of the
+    conductivity and the weighted volume m = tr K: a bond-based approximation of -div(c grad p)
+    that conserves mass pairwise (w_b V_i = omega beta V_i V_j is symmetric)."""
+    fam = model.families
+    n, d = model.size, model.dim
+    owner = np.repeat(np.arange(n), np.diff(fam.offsets))
+    m = np.trace(model.shape_tensor, axis1=1, axis2=2)
+    coeff = 2.0 * d * model.weights * 0.5 * (conductivity[owner] + conductivity[fam.neighbors]) / (0.5 * (m[owner] + m[fam.neighbors]))
+    off = sp.coo_matrix((-coeff, (owner, fam.neighbors)), shape=(n, n))
+    diag = np.zeros(n)
+    np.add.at(diag, owner, coeff)
+    return (off + sp.diags(diag)).tocsr()
+
+
+@dataclass
+class FlowSolver:
+    """Backward Euler for S dp/dt = div((k/mu) grad p) with Dirichlet points.
+
+    ``conductivity`` k k_r / mu per point [m^2/(Pa s)], ``storage`` S per point [1/Pa],
+    ``fixed`` a mask of points whose pressure is held at ``fixed_value`` [Pa]."""
+
+    model: CorrespondenceModel
+    conductivity: np.ndarray
+    storage: np.ndarray
+    fixed: np.ndarray
+    fixed_value: float = 0.0
+    ghosts: np.ndarray | None = None  # indices of mirror ghost points
+    partners: np.ndarray | None = None  # their mirror images (free points)
+    signs: np.ndarray | None = None  # +1: no-flux plane; -1: p = 0 on the plane
+    bond_fraction: float = 0.3  # share of the bond-based operator in the blend (see below)
+
+    def __post_init__(self) -> None:
+        if np.any(self.conductivity < 0) or np.any(self.storage <= 0):
+            raise ValueError("conductivity must be non-negative and storage positive")
+        n, d = self.model.size, self.model.dim
+        grad = gradient_operator(self.model)
+        div = divergence_operator(self.model)
+        self.flux_operator = -sp.diags(np.repeat(self.conductivity, d)) @ grad  # q = F p
+        self.divergence = div
+        if not 0.0 <= self.bond_fraction <= 1.0:
+            raise ValueError("bond_fraction must lie in [0, 1]")
+        # The correspondence operator div(F p) has zero-energy modes (the hourglass pattern has
+        # zero nonlocal gradient), so a jump in p would never diffuse away. A convex blend with
+        # the bond-based operator -2d sum_b w_b c_ij (p_j - p_i) / m_ij, which approximates the
+        # same -div(c grad p) (since sum_b w_b (p_j - p_i) -> K : grad grad p / 2 and K = m/d 1)
+        # and has no such modes, removes them without losing consistency.
+        self.laplacian = ((1.0 - self.bond_fraction) * (div @ self.flux_operator) + self.bond_fraction * bond_operator(self.model, self.conductivity)).tocsr()
+        n = self.model.size
+        ghost = np.zeros(n, dtype=bool)
+        if self.ghosts is not None:
+            ghost[self.ghosts] = True
+            if np.any(ghost[self.partners]) or np.any(self.fixed[self.partners]):
+                raise ValueError("mirror partners must be free points")
+        self._ghost_mask = ghost
+        self._free = np.nonzero(~self.fixed & ~ghost)[0]
+        # p_full = E p_free + p_fixed: ghosts follow their partners
+        index = -np.ones(n, dtype=np.int64)
+        index[self._free] = np.arange(self._free.size)
+        rows = list(self._free)
+        cols = list(range(self._free.size))
+        vals = [1.0] * self._free.size
+        if self.ghosts is not None:
+            rows += list(self.ghosts)
+            cols += list(index[self.partners])
+            vals += list(self.signs if self.signs is not None else np.ones(len(self.ghosts)))
+        self._expand = sp.csr_matrix((vals, (rows, cols)), shape=(n, self._free.size))
+        self._dt = None
+        self._lu = None
+
+    def flux(self, p: np.ndarray) -> np.ndarray:
+        """Darcy flux q = -(k/mu) grad p per point, (N, d) [m/s]."""
+        return (self.flux_operator @ p).reshape(self.model.size, self.model.dim)
+
+    def complete(self, p: np.ndarray) -> np.ndarray:
+        """Pressures with the fixed values and the mirror ghosts filled in."""
+        p = np.asarray(p, dtype=float).copy()
+        p[self.fixed] = self.fixed_value
+        if self.ghosts is not None:
+            p[self.ghosts] = (self.signs if self.signs is not None else 1.0) * p[self.partners]
+        return p
+
+    def step(self, p: np.ndarray, dt: float) -> np.ndarray:
+        """p at t + dt from p at t."""
+        free = self._free
+        if self._dt != dt:
+            system = sp.diags(self.storage[free]) / dt + (self.laplacian[free] @ self._expand)
+            self._lu = splu(system.tocsc())
+            self._dt = dt
+        p = self.complete(p)
+        fixed_part = np.where(self.fixed, p, 0.0)
+        rhs = self.storage[free] / dt * p[free] - self.laplacian[free] @ fixed_part
+        p[free] = self._lu.solve(rhs)
+        return self.complete(p)
+
+    def outflow_across(self, p: np.ndarray, region: np.ndarray) -> float:
+        """Fluid volume per unit time leaving ``region`` through the bonds that cross its
+        boundary [m^3/s], summed bond by bond (independently of the assembled matrix)."""
+        fam = self.model.families
+        p = self.complete(p)
+        owner = np.repeat(np.arange(self.model.size), np.diff(fam.offsets))
+        crossing = region[owner] & ~region[fam.neighbors]
+        i, j, xi, w = owner[crossing], fam.neighbors[crossing], fam.bonds[crossing], self.model.weights[crossing]
+        q = self.flux(p)
+        kinv = self.model.shape_tensor_inverse
+        corr = w * (np.einsum("bac,bc,ba->b", kinv[i], xi, q[i]) + np.einsum("bac,bc,ba->b", kinv[j], xi, q[j]))
+        d = self.model.dim
+        m = np.trace(self.model.shape_tensor, axis1=1, axis2=2)
+        coeff = 2.0 * d * w * 0.5 * (self.conductivity[i] + self.conductivity[j]) / (0.5 * (m[i] + m[j]))
+        bond = coeff * (p[i] - p[j])
+        volumes = self.model.cloud.volumes[i]
+        return float(np.sum(volumes * ((1.0 - self.bond_fraction) * corr + self.bond_fraction * bond)))
+
+    def fluid_volume_rate(self, p: np.ndarray) -> np.ndarray:
+        """-V_i div_i q [m^3/s]: the rate at which each point gains fluid volume."""
+        return -self.model.cloud.volumes * (self.divergence @ (self.flux_operator @ self.complete(p)))
+
+
+def mirror_ghosts(positions: np.ndarray, inside: np.ndarray, planes: list[tuple[int, float, int]], spacing: float):
+    """Ghost points outside the region ``inside`` and their mirror images across ``planes``
+    [(axis, coordinate, sign)]: a point beyond several planes is reflected across each, and its
+    sign is the product of theirs. Returns (ghosts, partners, signs)."""
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(positions[inside])
+    inside_index = np.nonzero(inside)[0]
+    centre = positions[inside].mean(axis=0)
+    outward = {(axis, coordinate): (1.0 if coordinate > centre[axis] else -1.0) for axis, coordinate, _ in planes}
+    ghosts, partners, signs = [], [], []
+    for g in np.nonzero(~inside)[0]:
+        x = positions[g].copy()
+        sign = 1.0
+        crossed = False
+        for _ in range(8):  # a thin region may need several reflections
+            moved = False
+            for axis, coordinate, plane_sign in planes:
+                if (x[axis] - coordinate) * outward[(axis, coordinate)] > 0:
+                    x[axis] = 2.0 * coordinate - x[axis]
+                    sign *= plane_sign
+                    moved = crossed = True
+            if not moved:
+                break
+        if not crossed:
+            continue
+        dist, k = tree.query(x)
+        if dist > 1e-6 * spacing:
+            raise ValueError(f"ghost at {positions[g]} has no mirror image inside")
+        ghosts.append(g)
+        partners.append(inside_index[k])
+        signs.append(sign)
+    return np.array(ghosts, dtype=np.int64), np.array(partners, dtype=np.int64), np.array(signs)

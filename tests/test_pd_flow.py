@@ -1,0 +1,101 @@
+"""Peridynamic Darcy flow operators and the storage equation against Terzaghi."""
+
+import numpy as np
+import pytest
+
+from poromech.analytic.terzaghi import Terzaghi
+from poromech.geometry.cloud import box_grid, box_mask, grid_from_counts
+from poromech.geometry.families import build_families
+from poromech.materials.elastic import moduli_from_young
+from poromech.peridynamics.flow import FlowSolver, divergence_operator, gradient_operator, mirror_ghosts
+from poromech.peridynamics.model import CorrespondenceModel
+from poromech.scenarios.materials import ElasticSpec, build_law
+
+K, G = moduli_from_young(50e6, 0.3)
+LAW = build_law(ElasticSpec(model="elastic", young_modulus=50e6, poisson_ratio=0.3))
+
+
+def model_for(cloud, factor=3.0):
+    return CorrespondenceModel(cloud, build_families(cloud, factor * cloud.spacing), LAW, K + 4 * G / 3, 0.005)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_gradient_exact_for_linear_fields(dim, rng):
+    cloud = box_grid([0.0] * dim, [0.12] * dim, 0.01, thickness=0.01 if dim == 2 else None)
+    model = model_for(cloud)
+    slope = rng.normal(size=dim)
+    p = cloud.positions @ slope + 3.0
+    grad = (gradient_operator(model) @ p).reshape(cloud.size, dim)
+    assert np.allclose(grad, slope, atol=1e-10 * np.abs(slope).max())  # every point, as for F
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_divergence_of_constant_flux_vanishes_inside_and_mass_is_conserved(dim, rng):
+    extent = 0.2 if dim == 2 else 0.14
+    cloud = box_grid([0.0] * dim, [extent] * dim, 0.01, thickness=0.01 if dim == 2 else None)
+    model = model_for(cloud)
+    div = divergence_operator(model)
+    q = np.tile(rng.normal(size=dim), cloud.size)
+    interior = box_mask(cloud.positions, [6.01 * 0.01] * dim, [extent - 6.01 * 0.01] * dim)
+    value = div @ q
+    assert np.max(np.abs(value[interior])) < 1e-9 * np.max(np.abs(value))
+    random_q = rng.normal(size=cloud.size * dim)
+    total = cloud.volumes @ (div @ random_q)
+    assert abs(total) < 1e-12 * (cloud.volumes @ np.abs(div @ random_q))
+
+
+def terzaghi_column(dx, horizon_factor=3.0, height=0.2, width=0.04, steps=400, bond_fraction=0.3):
+    """A column drained at the top, with no flux through the base and the sides: mirror ghost
+    layers two horizons thick (anti-mirror at the drained face, so p = 0 there)."""
+    ny, nx = int(round(height / dx)), int(round(width / dx))
+    layers = int(np.ceil(2 * horizon_factor))
+    cloud = grid_from_counts([-layers * dx, -layers * dx], [dx, dx], [nx + 2 * layers, ny + 2 * layers], thickness=0.01)
+    model = model_for(cloud, horizon_factor)
+    x, y = cloud.positions.T
+    inside = (x > 0) & (x < width) & (y > 0) & (y < height)
+    ghosts, partners, signs = mirror_ghosts(cloud.positions, inside, [(0, 0.0, 1), (0, width, 1), (1, 0.0, 1), (1, height, -1)], dx)
+    c_v, storage = 1e-6, 1e-7  # c_v = (k / mu) / S
+    solver = FlowSolver(model, np.full(cloud.size, c_v * storage), np.full(cloud.size, storage), np.zeros(cloud.size, dtype=bool),
+                        0.0, ghosts, partners, signs, bond_fraction)
+    exact = Terzaghi(height, c_v, 1e7, 1e4)
+    dt = exact.time_from_factor(1.0) / steps
+    p = solver.complete(np.where(inside, 1e4, 0.0))
+    depth = height - y[inside]
+    errors = {}
+    balance = []
+    volumes = cloud.volumes
+    for k in range(1, steps + 1):
+        p_old = p
+        p = solver.step(p, dt)
+        stored = np.sum(storage * volumes[inside] * (p[inside] - p_old[inside]))
+        expelled = dt * solver.outflow_across(p, inside)  # bond by bond across the column's faces
+        assembled = dt * np.sum(volumes[inside] * (solver.laplacian[inside] @ p))
+        balance.append((stored, expelled, assembled))
+        tv = float(exact.time_factor(k * dt))
+        for target in (0.05, 0.1, 0.2, 0.5, 1.0):
+            if abs(tv - target) < 0.5 / steps:
+                ref = exact.pore_pressure(depth, k * dt)
+                errors[target] = float(np.linalg.norm(p[inside] - ref) / np.linalg.norm(ref))
+    return errors, np.array(balance)
+
+
+def test_terzaghi_column_accuracy_refinement_and_mass_balance():
+    coarse, _ = terzaghi_column(0.01)
+    fine, balance = terzaghi_column(0.005)
+    for tv, err in fine.items():
+        assert err < 0.02, (tv, err)
+    assert all(fine[tv] < 0.6 * coarse[tv] for tv in coarse)  # converging at fixed delta / dx
+    stored, expelled, assembled = balance.T
+    # the interior bonds exchange fluid pairwise, so the assembled balance is the flow across the
+    # faces bond by bond, and every step: change of water stored + water expelled = 0
+    assert np.allclose(assembled, expelled, rtol=1e-9, atol=1e-12 * np.abs(expelled).max())
+    assert np.allclose(stored + expelled, 0.0, atol=1e-9 * np.abs(stored).max())
+    assert np.all(expelled > 0)
+
+
+def test_pure_correspondence_flow_keeps_an_undecaying_mode():
+    """Without the bond-based share, the correspondence operator's zero-energy mode keeps part of
+    the initial jump alive: the late-time error is an order of magnitude worse."""
+    blended, _ = terzaghi_column(0.01, steps=200)
+    pure, _ = terzaghi_column(0.01, steps=200, bond_fraction=0.0)
+    assert pure[1.0] > 10 * blended[1.0]
