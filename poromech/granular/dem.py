@@ -210,6 +210,32 @@ def _integrate(x, v, w, force, torque, mass, inertia, alpha, dt):
         w[i] += t / inertia[i] * dt
 
 
+def _contact_list(pi, pj, xa, xb, point, force, positions, radii, walls, kw, include_walls) -> Contacts:
+    """Particle-particle contacts plus, optionally, the particle-wall ones (walls in the order
+    axis 0 low, axis 0 high, axis 1 low, ...; a wall contact has particle_b = -1 and its contact
+    point as centroid_b)."""
+    a, b, ca, cb, cp, f = [pi], [pj], [xa], [xb], [point], [force]
+    if include_walls:
+        dim = positions.shape[1]
+        for side in range(2 * dim):
+            axis, sign = side // 2, (-1 if side % 2 == 0 else 1)
+            overlap = radii - (positions[:, axis] - walls[side]) * -sign
+            hit = np.nonzero(overlap > 0)[0]
+            if hit.size == 0:
+                continue
+            contact_point = positions[hit].copy()
+            contact_point[:, axis] = walls[side]
+            wall_force = np.zeros((hit.size, dim))
+            wall_force[:, axis] = -sign * kw * overlap[hit]
+            a.append(hit)
+            b.append(-np.ones(hit.size, dtype=np.int64))
+            ca.append(positions[hit])
+            cb.append(contact_point)
+            cp.append(contact_point)
+            f.append(wall_force)
+    return Contacts(np.concatenate(a), np.concatenate(b), np.concatenate(ca), np.concatenate(cb), np.concatenate(cp), np.concatenate(f))
+
+
 class DEM2D:
     """Discs in a walled box. ``step(wall_velocity)`` advances one time step."""
 
@@ -294,26 +320,8 @@ class DEM2D:
         xa, xb = p.positions[pi], p.positions[pj]
         unit = (xb - xa) / np.linalg.norm(xb - xa, axis=1)[:, None]
         point = xa + p.radii[pi][:, None] * unit
-        a, b, ca, cb, cp, f = [pi], [pj], [xa], [xb], [point], [self.contact_force]
-        if include_walls:
-            kw = self.law.wall_stiffness or self.law.normal_stiffness
-            for side, (axis, sign) in enumerate(((0, -1), (0, 1), (1, -1), (1, 1))):
-                gap = (p.positions[:, axis] - p.walls[side]) * -sign
-                overlap = p.radii - gap
-                hit = np.nonzero(overlap > 0)[0]
-                if hit.size == 0:
-                    continue
-                contact_point = p.positions[hit].copy()
-                contact_point[:, axis] = p.walls[side]
-                force = np.zeros((hit.size, 2))
-                force[:, axis] = -sign * kw * overlap[hit]
-                a.append(hit)
-                b.append(-np.ones(hit.size, dtype=np.int64))
-                ca.append(p.positions[hit])
-                cb.append(contact_point)
-                cp.append(contact_point)
-                f.append(force)
-        return Contacts(np.concatenate(a), np.concatenate(b), np.concatenate(ca), np.concatenate(cb), np.concatenate(cp), np.concatenate(f))
+        kw = self.law.wall_stiffness or self.law.normal_stiffness
+        return _contact_list(pi, pj, xa, xb, point, self.contact_force, p.positions, p.radii, p.walls, kw, include_walls)
 
     @property
     def volume(self) -> float:
@@ -594,26 +602,9 @@ class DEM3D:
         touch = np.linalg.norm(xb - xa, axis=1) < self.r[pi] + self.r[pj]
         pi, pj, xa, xb = pi[touch], pj[touch], xa[touch], xb[touch]
         unit = (xb - xa) / np.linalg.norm(xb - xa, axis=1)[:, None]
-        a, b, ca, cb, cp, f = [pi], [pj], [xa], [xb], [xa + self.r[pi][:, None] * unit], [self.contact_force[touch]]
-        if include_walls:
-            kw = self.law.wall_stiffness or self.law.normal_stiffness
-            for side in range(6):
-                axis, sign = side // 2, (-1 if side % 2 == 0 else 1)
-                overlap = self.r - (self.x[:, axis] - self.walls[side]) * -sign
-                hit = np.nonzero(overlap > 0)[0]
-                if hit.size == 0:
-                    continue
-                point = self.x[hit].copy()
-                point[:, axis] = self.walls[side]
-                force = np.zeros((hit.size, 3))
-                force[:, axis] = -sign * kw * overlap[hit]
-                a.append(hit)
-                b.append(-np.ones(hit.size, dtype=np.int64))
-                ca.append(self.x[hit])
-                cb.append(point)
-                cp.append(point)
-                f.append(force)
-        return Contacts(np.concatenate(a), np.concatenate(b), np.concatenate(ca), np.concatenate(cb), np.concatenate(cp), np.concatenate(f))
+        kw = self.law.wall_stiffness or self.law.normal_stiffness
+        return _contact_list(pi, pj, xa, xb, xa + self.r[pi][:, None] * unit, self.contact_force[touch],
+                             self.x, self.r, self.walls, kw, include_walls)
 
     def relax(self, tolerance: float = 1e-5, max_steps: int = 200_000) -> int:
         """Hold the walls and step until the mean net force falls below ``tolerance`` times the
