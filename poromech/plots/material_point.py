@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .style import new_figure
+from .style import labelled_curves, new_figure
 
 Curves = list[tuple[str, dict[str, np.ndarray]]]
 
@@ -36,39 +36,21 @@ def yield_curve(material, law, cols) -> dict:
     return {"initial": None, "final": None, "line": None}
 
 
-def _label(label: str) -> str:
-    return label or None
-
-
 def q_axial_strain(curves: Curves, title: str):
-    fig, ax = new_figure()
-    for label, cols in curves:
-        ax.plot(cols["axial_strain"] * 100, cols["q_Pa"] / 1e3, label=_label(label))
-    ax.set_xlabel("axial strain $\\varepsilon_a$ [%]")
-    ax.set_ylabel("deviatoric stress $q$ [kPa]")
-    ax.set_title(title)
-    if any(label for label, _ in curves):
-        ax.legend(fontsize="small")
-    return fig
+    return labelled_curves(curves, lambda c: c["axial_strain"] * 100, lambda c: c["q_Pa"] / 1e3,
+                           "axial strain $\\varepsilon_a$ [%]", "deviatoric stress $q$ [kPa]", title)
 
 
 def e_lnp(curves: Curves, title: str):
-    fig, ax = new_figure()
-    for label, cols in curves:
-        ax.semilogx(cols["p_eff_Pa"] / 1e3, cols["void_ratio"], label=_label(label))
-    ax.set_xlabel("mean effective stress $p'$ [kPa] (log scale)")
-    ax.set_ylabel("void ratio $e$ [-]")
-    ax.set_title(title)
-    if any(label for label, _ in curves):
-        ax.legend(fontsize="small")
-    return fig
+    return labelled_curves(curves, lambda c: c["p_eff_Pa"] / 1e3, lambda c: c["void_ratio"],
+                           "mean effective stress $p'$ [kPa] (log scale)", "void ratio $e$ [-]", title, log_x=True)
 
 
 def stress_path(curves: Curves, yields: list[dict], title: str):
     fig, ax = new_figure()
     p_top = 0.0
     for (label, cols), yc in zip(curves, yields):
-        (line,) = ax.plot(cols["p_eff_Pa"] / 1e3, cols["q_Pa"] / 1e3, label=_label(label) or "stress path")
+        (line,) = ax.plot(cols["p_eff_Pa"] / 1e3, cols["q_Pa"] / 1e3, label=label or "stress path")
         color = line.get_color()
         if yc["initial"] is not None:
             ax.plot(yc["initial"][0] / 1e3, yc["initial"][1] / 1e3, ":", color=color, lw=1, label="initial yield surface" if label == curves[0][0] else None)
@@ -92,8 +74,8 @@ def stress_path(curves: Curves, yields: list[dict], title: str):
 def suction_path(curves: Curves, title: str):
     fig, (ax1, ax2) = new_figure(ncols=2)
     for label, cols in curves:
-        ax1.plot(cols["suction_Pa"] / 1e3, cols["volumetric_strain"] * 100, label=_label(label))
-        ax2.plot(cols["suction_Pa"] / 1e3, cols["degree_of_saturation"], label=_label(label))
+        ax1.plot(cols["suction_Pa"] / 1e3, cols["volumetric_strain"] * 100, label=label or None)
+        ax2.plot(cols["suction_Pa"] / 1e3, cols["degree_of_saturation"], label=label or None)
     ax1.set_xlabel("suction $s$ [kPa]")
     ax1.set_ylabel("volumetric strain [%] (compression positive)")
     ax1.invert_xaxis()

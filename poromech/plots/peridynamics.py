@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .style import new_figure
+from .style import labelled_curves, new_figure
 
 LABELS = {
     "specific_volume": "specific volume $v$ [-]",
@@ -16,15 +16,8 @@ LABELS = {
 
 
 def load_curves(curves: list[tuple[str, dict[str, np.ndarray]]], title: str):
-    fig, ax = new_figure()
-    for label, curve in curves:
-        ax.plot(curve["axial_strain"] * 100, curve["axial_stress_Pa"] / 1e3, label=label or None)
-    ax.set_xlabel("axial strain [%]")
-    ax.set_ylabel("axial stress (platen) [kPa]")
-    ax.set_title(title)
-    if any(label for label, _ in curves):
-        ax.legend(fontsize="small")
-    return fig
+    return labelled_curves(curves, lambda c: c["axial_strain"] * 100, lambda c: c["axial_stress_Pa"] / 1e3,
+                           "axial strain [%]", "axial stress (platen) [kPa]", title)
 
 
 def contour_panels(panels: list[tuple[str, np.ndarray, np.ndarray]], name: str, spacing: float):

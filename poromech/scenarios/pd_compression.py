@@ -131,7 +131,6 @@ class Specimen:
     top: np.ndarray  # mask of the top platen layer
     inside: np.ndarray  # mask of the specimen proper
     state0: np.ndarray  # initial material state per point
-    initial_strain: np.ndarray
     v0: float
     area: float  # platen area [m^2]
     height: float
@@ -180,8 +179,10 @@ def build_specimen(scn: PDCompressionScenario) -> Specimen:
         state0[weak, law.state_index("preconsolidation_pressure")] *= imp.preconsolidation_factor
         from ..materials.cam_clay import apparent_preconsolidation
 
+        pc, s_, sr, pbar = (law.state_index(n) for n in ("preconsolidation_pressure", "suction", "degree_of_saturation",
+                                                         "apparent_preconsolidation_pressure"))
         for i in np.nonzero(weak)[0]:
-            state0[i, 10] = apparent_preconsolidation(law.params, state0[i, 6], state0[i, 7], state0[i, 8])[0]
+            state0[i, pbar] = apparent_preconsolidation(law.params, state0[i, pc], state0[i, s_], state0[i, sr])[0]
     initial_strain = np.tile(start.strain, (cloud.size, 1))
 
     families = build_families(cloud, sp.horizon)
@@ -204,7 +205,7 @@ def build_specimen(scn: PDCompressionScenario) -> Specimen:
     shift = np.full(cloud.size, pore_shift(-init.suction, 0.0, saturation, biot))  # passive air, p_w = -s
     problem = Problem(model, constrained, np.zeros((cloud.size, d)), rate, body, shift)
     area = sp.width * sp.thickness
-    return Specimen(model, problem, top, inside, state0, initial_strain, v0, area, sp.height)
+    return Specimen(model, problem, top, inside, state0, v0, area, sp.height)
 
 
 # -- fields ------------------------------------------------------------------------------------
