@@ -170,9 +170,11 @@ def _solve_branch(mode, lo, hi, params, j2_tr, p_tr, ebar_n, flag, onset):
     r_lo = _branch_residual(mode, lo, params, j2_tr, p_tr, ebar_n, flag, onset)[0]
     r_hi = _branch_residual(mode, hi, params, j2_tr, p_tr, ebar_n, flag, onset)[0]
     scale = abs(r_lo) + abs(r_hi)
-    if abs(r_lo) <= 1e-14 * scale:
+    # round-off of the residual is relative to the stresses that cancel in it, not to r itself
+    roundoff = 1e-12 * (abs(j2_tr) + abs(p_tr) + params[3] * params[5])
+    if abs(r_lo) <= max(1e-14 * scale, roundoff):
         return lo, True
-    if abs(r_hi) <= 1e-14 * scale:  # e.g. the root sits where the cohesion reaches its residual
+    if abs(r_hi) <= max(1e-14 * scale, roundoff):  # e.g. the root sits where the cohesion reaches its residual
         return hi, True
     if r_lo * r_hi > 0.0:
         return lo, False

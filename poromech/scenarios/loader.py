@@ -29,6 +29,9 @@ KINDS: dict[str, tuple[str, str]] = {
     "dem-oedometer": ("poromech.scenarios.dem_oedometer", "DEMOedometerScenario"),
     "dem-consolidation": ("poromech.scenarios.dem_consolidation", "DEMConsolidationScenario"),
     "gem": ("poromech.scenarios.gem", "GEMScenario"),
+    "mpm-consolidation": ("poromech.scenarios.mpm_consolidation", "MPMConsolidationScenario"),
+    "mpm-compression": ("poromech.scenarios.mpm_compression", "MPMCompressionScenario"),
+    "mpm-wave": ("poromech.scenarios.mpm_wave", "MPMWaveScenario"),
 }
 
 

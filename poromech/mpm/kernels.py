@@ -1,0 +1,374 @@
+"""Numba kernels of the explicit two-phase (u-U) material point method (seed 001, Eqs. 1-3).
+
+Signs: stress positive in tension (Mandel 6-vectors), pore pressure ``p`` positive in
+compression, so the total stress is ``sigma = sigma'' - alpha p 1``.
+
+Discrete equations at node I (seed 001 Eqs. 3a-3b; N_I, grad N_I evaluated at the solid points,
+which are the integration points of the mixture; the fluid points carry the fluid mass and
+momentum):
+
+    m^s_I a^s_I = -sum_p V_p (sigma''_p - (alpha - n_p) p_p 1) grad N_Ip + f^s_ext + c_I (v^f_I - v^s_I)
+    m^f_I a^f_I =  sum_p V_p n_p p_p grad N_Ip                           + f^f_ext - c_I (v^f_I - v^s_I)
+    c_I = sum_p N_Ip V_p n_p^2 mu / k_p          (drag n^2 gamma_f / K_h = n^2 mu / k, Eq. 1a)
+
+and the pore pressure at the solid points follows Eq. 1c,
+``dp/dt = -Q [(alpha - n) div v^s + n div v^f]`` with ``1/Q = (alpha - n)/K_s + n/K_f`` (the
+usual Biot modulus; seed 001 prints the two moduli swapped, which would make an incompressible
+fluid compressible).
+
+The drag is integrated implicitly at the nodes by default (a 2x2 solve per node and component),
+which removes the explicit drag limit ``dt < 2 / (c (1/m^s + 1/m^f))`` that makes low
+permeabilities expensive; ``explicit_drag`` keeps the textbook explicit form (and its limit, which
+the driver then enforces).
+
+Scheme: MUSL (Sulsky et al. 1995): after the particle velocities are updated, their momentum is
+mapped back to the grid and the strain rate is computed from those nodal velocities; this avoids
+the spurious strain rates of nodes with tiny masses that plague update-stress-last. Particle
+velocities blend FLIP and PIC: ``v = a (v + sum N dv) + (1 - a) sum N v_new``.
+
+Scatters (particle -> grid) run in parallel over as many particle chunks as there are threads,
+each into a private copy of the nodal arrays, which are then summed: no atomics, deterministic
+for a given thread count, and the per-particle body is what a CUDA kernel would run per thread.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+SQRT2 = math.sqrt(2.0)
+
+# columns of the nodal array
+M_S, P_S, F_S, F_F, DRAG, M_F, P_F = 0, 1, 4, 7, 10, 11, 12
+NODE_FIELDS = 15
+
+# plate table columns
+PL_AXIS, PL_SIDE, PL_POSITION, PL_VELOCITY, PL_ROUGH, PL_IMPERMEABLE, PL_BAND, PL_TARGET_VELOCITY = range(8)
+PLATE_FIELDS = 8
+
+# error codes returned by the stepping loop
+ERR_NONE, ERR_OFF_GRID_SOLID, ERR_OFF_GRID_FLUID, ERR_RETURN_MAP, ERR_NOT_FINITE, ERR_TIME_STEP = range(6)
+
+_SMALL_MASS = 1e-300
+
+
+@njit(inline="always")
+def _chunk(c, n_chunks, n):
+    return (c * n) // n_chunks, ((c + 1) * n) // n_chunks
+
+
+@njit(parallel=True, cache=True)
+def scatter_to_grid(n_chunks, s_node, s_weight, s_grad, s_mass, s_vel, s_vol, s_stress, s_pressure, s_porosity,
+                    biot, s_mobility_inv, s_force, load_factor, gravity, two_phase,
+                    f_node, f_weight, f_mass, f_vel, nodes):
+    """Masses, momenta, internal + external forces and drag coefficients into ``nodes``
+    (n_nodes, NODE_FIELDS). ``s_mobility_inv`` = mu / k [Pa s / m^2] per solid point."""
+    n_nodes = nodes.shape[0]
+    buf = np.zeros((n_chunks, n_nodes, NODE_FIELDS))
+    n_s = s_mass.shape[0]
+    n_f = f_mass.shape[0]
+    support = s_node.shape[1]
+    for c in prange(n_chunks):
+        lo, hi = _chunk(c, n_chunks, n_s)
+        for p in range(lo, hi):
+            v = s_vol[p]
+            s = s_stress[p]
+            sxx, syy, szz = s[0], s[1], s[2]
+            syz, sxz, sxy = s[3] / SQRT2, s[4] / SQRT2, s[5] / SQRT2
+            n = s_porosity[p]
+            pr = s_pressure[p]
+            solid_shift = (biot - n) * pr if two_phase else 0.0
+            drag = v * n * n * s_mobility_inv[p] if two_phase else 0.0
+            m = s_mass[p]
+            for k in range(support):
+                w = s_weight[p, k]
+                if w == 0.0 and s_grad[p, k, 0] == 0.0 and s_grad[p, k, 1] == 0.0 and s_grad[p, k, 2] == 0.0:
+                    continue
+                i = s_node[p, k]
+                gx, gy, gz = s_grad[p, k, 0], s_grad[p, k, 1], s_grad[p, k, 2]
+                b = buf[c, i]
+                b[M_S] += w * m
+                b[P_S] += w * m * s_vel[p, 0]
+                b[P_S + 1] += w * m * s_vel[p, 1]
+                b[P_S + 2] += w * m * s_vel[p, 2]
+                b[F_S] += -v * (sxx * gx + sxy * gy + sxz * gz - solid_shift * gx) + w * (m * gravity[0] + load_factor * s_force[p, 0])
+                b[F_S + 1] += -v * (sxy * gx + syy * gy + syz * gz - solid_shift * gy) + w * (m * gravity[1] + load_factor * s_force[p, 1])
+                b[F_S + 2] += -v * (sxz * gx + syz * gy + szz * gz - solid_shift * gz) + w * (m * gravity[2] + load_factor * s_force[p, 2])
+                if two_phase:
+                    b[F_F] += v * n * pr * gx
+                    b[F_F + 1] += v * n * pr * gy
+                    b[F_F + 2] += v * n * pr * gz
+                    b[DRAG] += w * drag
+        lo, hi = _chunk(c, n_chunks, n_f)
+        for p in range(lo, hi):
+            m = f_mass[p]
+            for k in range(f_node.shape[1]):
+                w = f_weight[p, k]
+                if w == 0.0:
+                    continue
+                b = buf[c, f_node[p, k]]
+                b[M_F] += w * m
+                for a in range(3):
+                    b[P_F + a] += w * m * f_vel[p, a]
+                    b[F_F + a] += w * m * gravity[a]
+    for i in prange(n_nodes):
+        for j in range(NODE_FIELDS):
+            acc = 0.0
+            for c in range(n_chunks):
+                acc += buf[c, i, j]
+            nodes[i, j] = acc
+
+
+@njit(inline="always")
+def _plate_of(plates, coord, mass_s):
+    """Index of the first plate in contact with a node, or -1: a node with solid mass within one
+    band (normally one cell) on the material side of the plate, or beyond it."""
+    if mass_s <= _SMALL_MASS:
+        return -1
+    for q in range(plates.shape[0]):
+        axis = int(plates[q, PL_AXIS])
+        depth = plates[q, PL_SIDE] * (coord[axis] - plates[q, PL_POSITION])
+        if depth < plates[q, PL_BAND] * (1.0 - 1e-9):
+            return q
+    return -1
+
+
+@njit(inline="always")
+def _constraint(q, plates, fix, fix_value, i, a, phase):
+    """(constrained, value) of velocity component ``a`` of ``phase`` (0 solid, 1 fluid) at node i."""
+    if q >= 0:
+        axis = int(plates[q, PL_AXIS])
+        if a == axis and (phase == 0 or plates[q, PL_IMPERMEABLE] > 0.0):
+            return True, plates[q, PL_VELOCITY]
+        if a != axis and phase == 0 and plates[q, PL_ROUGH] > 0.0:
+            return True, 0.0
+    if fix[i, 3 * phase + a]:
+        return True, fix_value[i, 3 * phase + a]
+    return False, 0.0
+
+
+@njit(parallel=True, cache=True)
+def grid_solve(nodes, coords, fix, fix_value, plates, dt, explicit_drag, two_phase, damping,
+               vs_old, vs_new, vf_old, vf_new, node_reaction, node_plate):
+    """Nodal velocities at t + dt with the constraints; the force each plate exerts on its
+    contact nodes goes to ``node_reaction`` (summed per plate by the caller via ``node_plate``).
+
+    ``damping`` (0 <= alpha < 1) is Cundall's local damping of the mixture, the force
+    ``-alpha |f| sign(v)`` from the mixture's unbalanced force ``f = f^s + f^f`` (the drag
+    cancels in it) and velocity, applied through the solid. It vanishes at quasi-static
+    equilibrium, so it removes the undrained elastic waves of a suddenly loaded column without
+    slowing its consolidation (a mass-proportional damping would)."""
+    n_nodes = nodes.shape[0]
+    for i in prange(n_nodes):
+        b = nodes[i]
+        ms = b[M_S]
+        mf = b[M_F] if two_phase else 0.0
+        c = b[DRAG] if two_phase else 0.0
+        q = _plate_of(plates, coords[i], ms)
+        node_plate[i] = q
+        for a in range(3):
+            node_reaction[i, a] = 0.0
+            v0s = b[P_S + a] / ms if ms > _SMALL_MASS else 0.0
+            v0f = b[P_F + a] / mf if mf > _SMALL_MASS else 0.0
+            vs_old[i, a] = v0s
+            vf_old[i, a] = v0f
+            if ms <= _SMALL_MASS and mf <= _SMALL_MASS:
+                vs_new[i, a] = 0.0
+                vf_new[i, a] = 0.0
+                continue
+            ai = ms / dt
+            bi = mf / dt
+            cs, vals = _constraint(q, plates, fix, fix_value, i, a, 0)
+            cf, valf = _constraint(q, plates, fix, fix_value, i, a, 1)
+            f_damp = 0.0
+            if damping > 0.0 and not cs:  # a constrained component carries a reaction, not damping
+                f_mix = b[F_S + a] + (b[F_F + a] if two_phase else 0.0)
+                p_mix = b[P_S + a] + (b[P_F + a] if two_phase else 0.0)
+                if p_mix != 0.0:
+                    f_damp = -damping * abs(f_mix) * (1.0 if p_mix > 0.0 else -1.0)
+            rs = ai * v0s + b[F_S + a] + f_damp
+            rf = bi * v0f + b[F_F + a] if two_phase else 0.0
+            if explicit_drag and two_phase:
+                d = c * (v0f - v0s)
+                rs += d
+                rf -= d
+                c_imp = 0.0
+            else:
+                c_imp = c
+            if cs and cf:
+                vs, vf = vals, valf
+            elif cs:
+                vs = vals
+                vf = (rf + c_imp * vs) / (bi + c_imp) if bi + c_imp > 0.0 else 0.0
+            elif cf:
+                vf = valf
+                vs = (rs + c_imp * vf) / (ai + c_imp) if ai + c_imp > 0.0 else 0.0
+            else:
+                det = ai * bi + c_imp * (ai + bi)
+                if det > 0.0:
+                    vs = ((bi + c_imp) * rs + c_imp * rf) / det
+                    vf = (c_imp * rs + (ai + c_imp) * rf) / det
+                elif ai > 0.0:
+                    vs = rs / ai
+                    vf = 0.0
+                else:
+                    vs = 0.0
+                    vf = rf / bi
+            if not two_phase:
+                vf = 0.0
+            vs_new[i, a] = vs
+            vf_new[i, a] = vf
+            if q >= 0:
+                # momentum change minus the forces it did not come from = the plate's force
+                drag = 0.0 if explicit_drag else c_imp * (vf - vs)
+                r = ai * (vs - v0s) - b[F_S + a] - f_damp - drag
+                if two_phase and cf:
+                    r += bi * (vf - v0f) - b[F_F + a] + drag
+                node_reaction[i, a] = r
+
+
+@njit(parallel=True, cache=True)
+def gather_velocities(node, weight, velocity, position, v_new, v_old, flip, dt):
+    """FLIP/PIC velocity update and position update from the nodal velocities."""
+    for p in prange(velocity.shape[0]):
+        vg0 = 0.0
+        vg1 = 0.0
+        vg2 = 0.0
+        dv0 = 0.0
+        dv1 = 0.0
+        dv2 = 0.0
+        for k in range(node.shape[1]):
+            w = weight[p, k]
+            if w == 0.0:
+                continue
+            i = node[p, k]
+            vg0 += w * v_new[i, 0]
+            vg1 += w * v_new[i, 1]
+            vg2 += w * v_new[i, 2]
+            dv0 += w * (v_new[i, 0] - v_old[i, 0])
+            dv1 += w * (v_new[i, 1] - v_old[i, 1])
+            dv2 += w * (v_new[i, 2] - v_old[i, 2])
+        velocity[p, 0] = flip * (velocity[p, 0] + dv0) + (1.0 - flip) * vg0
+        velocity[p, 1] = flip * (velocity[p, 1] + dv1) + (1.0 - flip) * vg1
+        velocity[p, 2] = flip * (velocity[p, 2] + dv2) + (1.0 - flip) * vg2
+        position[p, 0] += dt * vg0
+        position[p, 1] += dt * vg1
+        position[p, 2] += dt * vg2
+
+
+@njit(parallel=True, cache=True)
+def remap_velocity(n_chunks, node, weight, mass, velocity, nodes, mass_column, coords, fix, fix_value, plates, phase, v_out):
+    """MUSL: nodal velocities from the updated particle momenta, constraints re-applied."""
+    n_nodes = nodes.shape[0]
+    buf = np.zeros((n_chunks, n_nodes, 3))
+    n = mass.shape[0]
+    for c in prange(n_chunks):
+        lo, hi = _chunk(c, n_chunks, n)
+        for p in range(lo, hi):
+            for k in range(node.shape[1]):
+                w = weight[p, k]
+                if w == 0.0:
+                    continue
+                i = node[p, k]
+                for a in range(3):
+                    buf[c, i, a] += w * mass[p] * velocity[p, a]
+    for i in prange(n_nodes):
+        m = nodes[i, mass_column]
+        q = _plate_of(plates, coords[i], nodes[i, M_S])
+        for a in range(3):
+            acc = 0.0
+            for c in range(n_chunks):
+                acc += buf[c, i, a]
+            v = acc / m if m > _SMALL_MASS else 0.0
+            fixed, value = _constraint(q, plates, fix, fix_value, i, a, phase)
+            v_out[i, a] = value if fixed else v
+
+
+@njit(parallel=True, cache=True)
+def update_pressure(n_chunks, node, weight, rate, volume, porosity, biot, inv_grain_modulus, inv_fluid_modulus,
+                    dt, project, n_nodes, pressure):
+    """Eq. 1c at the solid points: p += -Q rate dt, ``rate = (alpha - n) div v^s + n div v^f``.
+
+    With ``project`` the rate is first projected onto the nodes (volume-weighted) and
+    interpolated back, a nodal mixed approximation of the volumetric rate that removes the
+    checkerboard pressure oscillations (and the volumetric locking they come with) of nearly
+    incompressible undrained response with one pressure per point."""
+    if project:
+        buf = np.zeros((n_chunks, n_nodes, 2))
+        n = rate.shape[0]
+        for c in prange(n_chunks):
+            lo, hi = _chunk(c, n_chunks, n)
+            for p in range(lo, hi):
+                for k in range(node.shape[1]):
+                    w = weight[p, k]
+                    if w == 0.0:
+                        continue
+                    i = node[p, k]
+                    buf[c, i, 0] += w * volume[p] * rate[p]
+                    buf[c, i, 1] += w * volume[p]
+        nodal = np.zeros(n_nodes)
+        for i in prange(n_nodes):
+            num = 0.0
+            den = 0.0
+            for c in range(n_chunks):
+                num += buf[c, i, 0]
+                den += buf[c, i, 1]
+            nodal[i] = num / den if den > 0.0 else 0.0
+    else:
+        nodal = np.zeros(1)
+    for p in prange(pressure.shape[0]):
+        r = rate[p]
+        if project:
+            r = 0.0
+            for k in range(node.shape[1]):
+                w = weight[p, k]
+                if w != 0.0:
+                    r += w * nodal[node[p, k]]
+        n = porosity[p]
+        inv_q = (biot - n) * inv_grain_modulus + n * inv_fluid_modulus
+        pressure[p] -= r * dt / inv_q
+
+
+@njit(parallel=True, cache=True)
+def critical_time_step(spacing, dim, s_velocity, f_velocity, porosity, solid_density, fluid_density,
+                       drained_modulus, tangent, biot, inv_grain_modulus, inv_fluid_modulus, two_phase):
+    """Courant limit min_p h / (c_p + |v_p|) with c_p the fastest compression wave: the undrained
+    mixture wave, the solid skeleton wave with the (alpha - n)^2 Q term, and the fluid wave
+    sqrt(n Q / rho_f) (the last two bound the fast Biot wave of the u-U equations). The skeleton's
+    modulus is the largest normal diagonal entry of the point's tangent, not below
+    ``drained_modulus``."""
+    h = spacing[0]
+    for a in range(1, dim):
+        h = min(h, spacing[a])
+    n_s = s_velocity.shape[0]
+    limits = np.empty(n_s)
+    for p in prange(n_s):
+        vs = math.sqrt(s_velocity[p, 0] ** 2 + s_velocity[p, 1] ** 2 + s_velocity[p, 2] ** 2)
+        m_d = max(drained_modulus, tangent[p, 0, 0], tangent[p, 1, 1], tangent[p, 2, 2])
+        if two_phase:
+            n = porosity[p]
+            q = 1.0 / ((biot - n) * inv_grain_modulus + n * inv_fluid_modulus)
+            rho_s = (1.0 - n) * solid_density
+            rho_f = n * fluid_density
+            c2 = (m_d + biot * biot * q) / (rho_s + rho_f)
+            c2 = max(c2, (m_d + (biot - n) ** 2 * q) / rho_s)
+            c2 = max(c2, n * q / fluid_density)
+            vf = math.sqrt(f_velocity[p, 0] ** 2 + f_velocity[p, 1] ** 2 + f_velocity[p, 2] ** 2)
+            vs = max(vs, vf)
+        else:
+            c2 = m_d / solid_density
+        limits[p] = h / (math.sqrt(c2) + vs)
+    return np.min(limits) if n_s > 0 else np.inf
+
+
+@njit(cache=True)
+def explicit_drag_limit(nodes):
+    """dt < 2 / (c (1/m^s + 1/m^f)) over the nodes carrying both phases."""
+    best = np.inf
+    for i in range(nodes.shape[0]):
+        ms, mf, c = nodes[i, M_S], nodes[i, M_F], nodes[i, DRAG]
+        if ms > _SMALL_MASS and mf > _SMALL_MASS and c > 0.0:
+            best = min(best, 2.0 / (c * (1.0 / ms + 1.0 / mf)))
+    return best

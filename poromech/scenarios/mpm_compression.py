@@ -1,0 +1,271 @@
+"""``kind = "mpm-compression"``: plane-strain panel compressed between rigid plates under
+displacement control (seed 001 Fig. 2), single-phase or saturated two-phase u-U MPM.
+
+Geometry: a panel ``width x height``. ``model = "quarter"`` (seed 001, gravity neglected) keeps
+the quarter ``[0, W/2] x [0, H/2]`` with symmetry planes x = 0 and y = 0 and the top plate at
+y = H/2 moving down at ``plate_velocity`` (each of the two plates of the full panel moves at that
+speed toward the other); ``model = "full"`` keeps the whole panel on a fixed rough base with the
+top plate moving. The plates are rough or smooth and impermeable or drained (two-phase).
+
+``force_N`` is the force on the full plate per metre of thickness (twice the quarter's reaction
+in the quarter model); ``displacement_m`` is the travel of one plate. Decohesion: with a
+Drucker-Prager material whose ``softening_on_localization`` is true, softening starts where the
+bifurcation check first fires (seed 001's strong decohesion); the band normal's angle is
+recorded per point. An optional weak zone (``imperfection``) starts pre-softened.
+
+Files: ``load_curve.csv`` (``case``, ``time_s``, ``displacement_m``, ``force_N``,
+``mean_pore_pressure_Pa``); ``fields/CASE`` and ``fields/CASE_fluid`` VTU series (solid points:
+displacement, stresses, plastic shear strain, decohesion flag, pore pressure, porosity; fluid
+points: velocity); ``figures/load_displacement.png`` (all meshes in one figure, seed Fig. 2b),
+``figures/plastic_shear_strain.png`` and ``figures/pore_pressure_Pa.png`` (contours at the
+snapshot displacements). Key figures: ``peak_force_N``, ``displacement_at_peak_m``,
+``final_force_N``, ``softening_ratio`` (final / peak force), ``decohesion_points``,
+``band_normal_angle_deg`` (median over the decohesion points, from x), ``points``, ``steps``,
+``time_step_s``, ``case_wall_time_s`` (per case with a sweep).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from ..io.results import ResultWriter
+from ..mpm import Grid, MPMModel, block_points
+from ..progress import Progress
+from .base import StrictModel, SweepSpec
+from .materials import DruckerPragerSpec, MaterialSpec, build_law
+from .mpm_common import (GridSpec, MPMNumericsSpec, PoreFluidSpec, checkpoint_path, load_checkpoint,
+                         remove_checkpoints, save_checkpoint, write_frame)
+from .sweep import expand_sweep, pretty_label
+
+
+class PanelSpec(StrictModel):
+    width: float = Field(gt=0, description="panel width W along x [m]")
+    height: float = Field(gt=0, description="panel height H along y [m]")
+    model: Literal["quarter", "full"] = Field("quarter", description="quarter model by symmetry, or the full panel on a fixed base")
+    density: float | None = Field(None, gt=0, description="single phase: density rho [kg/m^3] (absent with [fluid])")
+
+
+class PlateSpec(StrictModel):
+    plate_velocity: float = Field(gt=0, description="speed of the top plate toward the panel [m/s]")
+    final_displacement: float = Field(gt=0, description="plate travel at the end [m]")
+    ramp_time: float = Field(0.0, ge=0, description="time over which the plate speed rises linearly [s]")
+    surface: Literal["rough", "smooth"] = Field("rough", description="rough: no slip at the plates; smooth: free slip")
+    drainage: Literal["impermeable", "drained"] = Field("impermeable", description="two-phase: may fluid cross the plates")
+
+
+class ImperfectionSpec(StrictModel):
+    """A square zone whose Drucker-Prager cohesion starts softened (pre-existing plastic strain)."""
+
+    center: tuple[float, float] = Field(description="zone centre (x, y) [m], in the model's coordinates")
+    size: float = Field(gt=0, description="side of the square zone [m]")
+    plastic_strain: float = Field(gt=0, description="initial accumulated plastic strain in the zone [-]")
+
+
+class CompressionOutputSpec(StrictModel):
+    records: int = Field(200, ge=2, description="rows of the load curve per case [-]")
+    frames: int = Field(10, ge=1, description="VTU frames per case [-]")
+    snapshot_displacements: list[float] = Field([], description="plate travels of the contour figures [m]; default the end")
+    checkpoint_every: int = Field(20, ge=1, description="records between checkpoints [-]")
+
+
+class MPMCompressionScenario(StrictModel):
+    kind: Literal["mpm-compression"]
+    title: str = Field("MPM plane-strain compression", description="free text shown in figures")
+    panel: PanelSpec
+    grid: GridSpec
+    material: MaterialSpec
+    fluid: PoreFluidSpec | None = None
+    plates: PlateSpec
+    imperfection: ImperfectionSpec | None = None
+    numerics: MPMNumericsSpec = MPMNumericsSpec()
+    output: CompressionOutputSpec = CompressionOutputSpec()
+    sweep: SweepSpec | None = None
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "MPMCompressionScenario":
+        if (self.fluid is None) == (self.panel.density is None):
+            raise ValueError("give panel.density for a single-phase panel, or a [fluid] table for a saturated one (not both)")
+        w, h = self.model_extent()
+        for name, length in (("width", w), ("height", h)):
+            cells = length / self.grid.spacing
+            if abs(cells - round(cells)) > 1e-6:
+                raise ValueError(f"the model's {name} {length} m is not a whole number of grid.spacing = {self.grid.spacing} m")
+        if self.imperfection is not None and not isinstance(self.material, DruckerPragerSpec):
+            raise ValueError("imperfection needs a Drucker-Prager material (it pre-softens its cohesion)")
+        return self
+
+    def model_extent(self) -> tuple[float, float]:
+        if self.panel.model == "quarter":
+            return 0.5 * self.panel.width, 0.5 * self.panel.height
+        return self.panel.width, self.panel.height
+
+
+def build_panel(scn: MPMCompressionScenario) -> tuple[MPMModel, float]:
+    """The model and the factor from its plate reaction to the full plate's force."""
+    w, h = scn.model_extent()
+    dx = scn.grid.spacing
+    pos, vol = block_points([0.0, 0.0], [w, h], dx, scn.grid.points_per_cell)
+    grid = Grid.covering([0.0, 0.0], [w, h], dx, padding=scn.grid.padding)
+    law = build_law(scn.material)
+    model = MPMModel(grid, law, pos, vol, density=scn.panel.density, fluid=scn.fluid.build() if scn.fluid else None,
+                     shape=scn.grid.shape_functions, points_per_cell=scn.grid.points_per_cell)
+    rough = scn.plates.surface == "rough"
+    impermeable = scn.plates.drainage == "impermeable"
+    if scn.panel.model == "quarter":
+        model.symmetry_plane(0, 0.0, side=-1)
+        model.symmetry_plane(1, 0.0, side=-1)
+        factor = 2.0
+    else:
+        model.fixed_face(1, 0.0, side=-1, rough=rough, phases=("solid", "fluid") if impermeable else ("solid",))
+        factor = 1.0
+    model.add_plate(1, h, -scn.plates.plate_velocity, side=-1, rough=rough, impermeable=impermeable)
+    model.ramp_time = scn.plates.ramp_time
+    imp = scn.imperfection
+    if imp is not None:
+        x, y = model.solid.position[:, 0], model.solid.position[:, 1]
+        zone = (np.abs(x - imp.center[0]) <= 0.5 * imp.size) & (np.abs(y - imp.center[1]) <= 0.5 * imp.size)
+        if not zone.any():
+            raise ValueError(f"imperfection: no material point within {imp.size} m around {imp.center}")
+        state = model.solid.state
+        state[zone, law.state_index("accumulated_plastic_strain")] = imp.plastic_strain
+        state[zone, law.state_index("decohesion_active")] = 1.0  # softening counts from zero plastic strain
+        state[zone, law.state_index("plastic_strain_at_decohesion")] = 0.0
+    return model, factor
+
+
+@dataclass
+class CaseResult:
+    label: str
+    curve: dict[str, np.ndarray]
+    snapshots: list[tuple[float, np.ndarray, dict[str, np.ndarray]]]
+    summary: dict
+
+
+def _travel(model: MPMModel, h: float) -> float:
+    return h - float(model.plates[0, 2])
+
+
+def run_case(scn: MPMCompressionScenario, writer: ResultWriter, progress: Progress, label: str, resume: bool) -> CaseResult:
+    tic = time.perf_counter()
+    model, factor = build_panel(scn)
+    dt = scn.numerics.apply(model)
+    _, h = scn.model_extent()
+    v = scn.plates.plate_velocity
+    ramp = scn.plates.ramp_time
+    # plate travel x(t) = v (t - ramp/2) after the ramp
+    t_end = scn.plates.final_displacement / v + 0.5 * ramp
+    total = int(math.ceil(t_end / dt))
+    records = scn.output.records
+    per_record = max(total // records, 1)
+    frame_every = max(records // scn.output.frames, 1)
+    snaps = sorted(scn.output.snapshot_displacements) or [scn.plates.final_displacement]
+    series = label or "single"
+    curve = {k: [] for k in ("time_s", "displacement_m", "force_N", "mean_pore_pressure_Pa")}
+    snapshots: list = []
+    record = 0
+    steps = 0
+    ckpt = checkpoint_path(writer, label)
+    if resume and ckpt.exists():
+        data = load_checkpoint(ckpt, model)
+        record, steps = int(data["record"]), int(data["steps"])
+        for k in curve:
+            curve[k] = list(data[f"curve_{k}"])
+        for k in range(int(data["n_snapshots"])):
+            names = [str(n) for n in data[f"snap{k}_names"]]
+            snapshots.append((float(data[f"snap{k}_travel"]), data[f"snap{k}_xy"], {n: data[f"snap{k}_{n}"] for n in names}))
+        for s in ("", "_fluid"):
+            if f"frames{s}_times" in data:
+                writer.restore_frames(series + s, list(zip(data[f"frames{s}_times"], [str(f) for f in data[f"frames{s}_files"]])))
+    else:
+        write_frame(writer, model, series)
+
+    def save() -> None:
+        extra = {"record": record, "steps": steps, "n_snapshots": len(snapshots)}
+        extra.update({f"curve_{k}": np.asarray(c) for k, c in curve.items()})
+        for k, (travel, xy, flds) in enumerate(snapshots):
+            extra[f"snap{k}_travel"] = travel
+            extra[f"snap{k}_xy"] = xy
+            extra[f"snap{k}_names"] = np.array(list(flds))
+            extra.update({f"snap{k}_{n}": f for n, f in flds.items()})
+        for s in ("", "_fluid"):
+            frames = writer.frames(series + s)
+            if frames:
+                extra[f"frames{s}_times"] = np.array([t for t, _ in frames])
+                extra[f"frames{s}_files"] = np.array([f for _, f in frames])
+        save_checkpoint(ckpt, model, extra)
+
+    with progress.task(f"MPM compression {label}".strip(), total=records) as advance:
+        advance(record)
+        while record < records:
+            n = per_record if record < records - 1 else max(total - steps, 1)
+            rep = model.advance(n, dt)
+            steps += rep.steps
+            record += 1
+            travel = _travel(model, h)
+            force = -factor * rep.reaction[0, 1]
+            curve["time_s"].append(model.time)
+            curve["displacement_m"].append(travel)
+            curve["force_N"].append(force)
+            curve["mean_pore_pressure_Pa"].append(float(np.mean(model.solid.pressure)))
+            while len(snapshots) < len(snaps) and travel >= snaps[len(snapshots)] - 0.5 * v * per_record * dt:
+                fields = {"plastic_shear_strain": model.solid.state[:, 6].copy() if model.law.name == "drucker-prager"
+                          else np.zeros(model.solid.size)}
+                if model.two_phase:
+                    fields["pore_pressure_Pa"] = model.solid.pressure.copy()
+                snapshots.append((travel, model.solid.position[:, :2].copy(), fields))
+            if record % frame_every == 0 or record == records:
+                write_frame(writer, model, series)
+            if record % scn.output.checkpoint_every == 0 and record < records:
+                save()
+            advance(1, info=f"{travel * 1e3:.2f} mm, {force / 1e3:.1f} kN")
+    data = {k: np.asarray(c) for k, c in curve.items()}
+    peak = int(np.argmax(data["force_N"]))
+    flagged = model.solid.state[:, 7] > 0 if model.law.name == "drucker-prager" else np.zeros(model.solid.size, bool)
+    angles = model.solid.band_angle[flagged & np.isfinite(model.solid.band_angle)]
+    summary = {
+        "case": label or "single",
+        "peak_force_N": float(data["force_N"][peak]),
+        "displacement_at_peak_m": float(data["displacement_m"][peak]),
+        "final_force_N": float(data["force_N"][-1]),
+        "softening_ratio": float(data["force_N"][-1] / data["force_N"][peak]),
+        "decohesion_points": int(np.count_nonzero(flagged)),
+        "band_normal_angle_deg": float(np.degrees(np.median(angles))) if angles.size else None,
+        "points": int(model.solid.size),
+        "steps": steps,
+        "time_step_s": dt,
+        "case_wall_time_s": time.perf_counter() - tic,
+    }
+    return CaseResult(label, data, snapshots, summary)
+
+
+def run(scenario: MPMCompressionScenario, writer: ResultWriter, progress: Progress, resume: bool = False) -> dict:
+    from ..plots.mpm import load_displacement
+    from ..plots.peridynamics import contour_panels
+
+    results = [run_case(variant, writer, progress, label, resume) for label, variant in expand_sweep(scenario)]
+    merged: dict[str, np.ndarray] = {}
+    for r in results:
+        cols = {"case": np.array([r.label or "single"] * len(r.curve["time_s"])), **r.curve}
+        for k, v in cols.items():
+            merged[k] = np.concatenate([merged[k], v]) if k in merged else v
+    if not any(r.label for r in results):
+        merged.pop("case")
+    writer.csv("load_curve.csv", merged)
+    writer.figure("figures/load_displacement.png",
+                  load_displacement([(pretty_label(r.label), r.curve) for r in results], scenario.title))
+    for name in ("plastic_shear_strain", "pore_pressure_Pa"):
+        panels = [(f"{pretty_label(r.label) + ', ' if r.label else ''}plate travel {travel * 1e3:.1f} mm", xy, f[name])
+                  for r in results for travel, xy, f in r.snapshots if name in f]
+        if panels:
+            spacing = min(variant.grid.spacing for _, variant in expand_sweep(scenario)) / scenario.grid.points_per_cell
+            writer.figure(f"figures/{name}.png", contour_panels(panels, name, spacing))
+    remove_checkpoints(writer)
+    if len(results) == 1:
+        return {k: v for k, v in results[0].summary.items() if k != "case"}
+    return {"cases": [r.summary for r in results], "peak_force_N": max(r.summary["peak_force_N"] for r in results)}

@@ -1,0 +1,193 @@
+"""``kind = "mpm-consolidation"``: 1-D consolidation of a saturated column by the two-phase u-U
+material point method (seed 001), against Terzaghi's solution.
+
+Set-up: a column one cell wide and ``column.height`` tall in plane strain, fixed and impermeable
+at the base, laterally confined by symmetry planes (no lateral motion or flow), loaded on the top
+by a total stress ramped up over ``load.ramp_time`` and drained there (the load acts on the
+solid; the fluid sees p = 0). The first undrained waves are damped by the mixture's local
+damping (``numerics.damping`` until ``numerics.damping_end``), which vanishes at equilibrium.
+
+Reference: Terzaghi with the Biot storage of a compressible fluid, alpha = 1, incompressible
+grains: the instantaneous pore pressure is ``p0 = sigma Q / (Q + E_oed)`` and
+``c_v = (k / mu) / (1 / E_oed + 1 / Q)``; the ramp is superposed exactly (16-point Gauss
+quadrature of the step response over the ramp).
+
+Files: ``consolidation.csv`` (``time_s``, ``time_factor``, ``settlement_m``,
+``settlement_analytic_m`` (of the top point, positive downward), ``pore_pressure_base_Pa``,
+``pore_pressure_base_analytic_Pa``); ``isochrones.csv`` (``case``-free: ``time_factor``, ``y_m``,
+``pore_pressure_Pa``, ``pore_pressure_analytic_Pa`` per solid point); ``fields/solid`` and
+``fields/solid_fluid`` VTU series; ``figures/consolidation.png`` (isochrones and settlement
+against the analytical solution in one figure). Key figures: ``relative_l2_error_Tv=...``
+(``||p - p_ref|| / ||p_ref||`` over the points at each output time factor),
+``consolidation_coefficient_m2_per_s``, ``initial_pore_pressure_Pa``, ``points``, ``steps``,
+``time_step_s``.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from ..analytic.terzaghi import Terzaghi
+from ..io.results import ResultWriter
+from ..mpm import Grid, MPMModel, block_points
+from ..progress import Progress
+from .base import StrictModel
+from .materials import ElasticSpec, build_law
+from .mpm_common import GridSpec, MPMNumericsSpec, PoreFluidSpec, p_wave_modulus, write_frame
+
+
+class ColumnSpec(StrictModel):
+    height: float = Field(gt=0, description="column height L [m] (drainage path: drained top, impermeable base)")
+
+
+class ConsolidationLoadSpec(StrictModel):
+    stress: float = Field(gt=0, description="applied total vertical stress, compression positive [Pa]")
+    ramp_time: float = Field(0.002, ge=0, description="time over which the load rises linearly [s]")
+
+
+class ConsolidationOutputSpec(StrictModel):
+    time_factors: list[float] = Field([0.05, 0.1, 0.2, 0.5, 1.0], min_length=1, description="T_v of the isochrones and error norms [-]")
+    records: int = Field(100, ge=2, description="rows of consolidation.csv [-]")
+
+
+class MPMConsolidationScenario(StrictModel):
+    kind: Literal["mpm-consolidation"]
+    title: str = Field("MPM two-phase consolidation", description="free text shown in figures")
+    column: ColumnSpec
+    grid: GridSpec
+    material: ElasticSpec
+    fluid: PoreFluidSpec
+    load: ConsolidationLoadSpec
+    numerics: MPMNumericsSpec = MPMNumericsSpec(damping=0.8, damping_end=0.02)
+    output: ConsolidationOutputSpec = ConsolidationOutputSpec()
+
+    @model_validator(mode="after")
+    def _whole_cells(self) -> "MPMConsolidationScenario":
+        cells = self.column.height / self.grid.spacing
+        if abs(cells - round(cells)) > 1e-6:
+            raise ValueError(f"column.height = {self.column.height} m is not a whole number of grid.spacing = {self.grid.spacing} m")
+        return self
+
+
+def build_column(scn: MPMConsolidationScenario) -> MPMModel:
+    h, height = scn.grid.spacing, scn.column.height
+    pos, vol = block_points([0.0, 0.0], [h, height], h, scn.grid.points_per_cell)
+    grid = Grid.covering([0.0, 0.0], [h, height], h, padding=scn.grid.padding)
+    model = MPMModel(grid, build_law(scn.material), pos, vol, fluid=scn.fluid.build(), shape=scn.grid.shape_functions,
+                     points_per_cell=scn.grid.points_per_cell)
+    model.symmetry_plane(0, 0.0, side=-1)
+    model.symmetry_plane(0, h, side=+1)
+    model.fixed_face(1, 0.0, side=-1, rough=True)
+    d = h / scn.grid.points_per_cell
+    top = model.solid.position[:, 1] > height - d
+    model.add_traction(top, [0.0, -scn.load.stress], d)
+    model.ramp_time = scn.load.ramp_time
+    return model
+
+
+def reference(scn: MPMConsolidationScenario) -> tuple[Terzaghi, float, float]:
+    """(Terzaghi solution for the excess pressure p0, p0 [Pa], c_v [m^2/s])."""
+    modulus = p_wave_modulus(scn.material.young_modulus, scn.material.poisson_ratio)
+    q = scn.fluid.build().biot_modulus()
+    mobility = scn.fluid.permeability / scn.fluid.fluid_viscosity
+    cv = mobility / (1.0 / modulus + 1.0 / q)
+    p0 = scn.load.stress * q / (q + modulus)
+    return Terzaghi(scn.column.height, cv, modulus, p0), p0, cv
+
+
+_GAUSS = np.polynomial.legendre.leggauss(16)
+
+
+def ramp_average(fn, time: float, ramp: float):
+    """Response to a load ramped over ``ramp``: the step response averaged over the ramp."""
+    if ramp <= 0.0:
+        return fn(time)
+    x, w = _GAUSS
+    shifts = 0.5 * ramp * (x + 1.0)
+    return sum(0.5 * wi * fn(time - si) for wi, si in zip(w, shifts) if time - si > 0.0)
+
+
+def run(scenario: MPMConsolidationScenario, writer: ResultWriter, progress: Progress) -> dict:
+    from ..plots.mpm import consolidation_figure
+
+    model = build_column(scenario)
+    dt = scenario.numerics.apply(model)
+    sol, p0, cv = reference(scenario)
+    height, load, ramp = scenario.column.height, scenario.load.stress, scenario.load.ramp_time
+    modulus = sol.constrained_modulus
+    y0 = model.solid.position[:, 1].copy()
+    top = int(np.argmax(y0))
+    base = int(np.argmin(y0))
+
+    def analytic_pressure(y, t):
+        return ramp_average(lambda s: sol.pore_pressure(height - y, s) if s > 0 else np.zeros_like(y), t, ramp)
+
+    y_top = float(y0[top])
+
+    def analytic_settlement(t):
+        """Settlement of the top point (at y_top, a quarter point spacing below the surface):
+        the shortening of [0, y_top], the part of the column below the drained layer above it."""
+        immediate = (load - p0) * y_top / modulus
+
+        def step(s):
+            if s <= 0:
+                return 0.0
+            u = np.ravel(sol.displacement(np.array([height, height - y_top]), s))
+            return immediate + float(u[0] - u[1])
+
+        return ramp_average(step, t, ramp)
+
+    t_end = max(scenario.output.time_factors) * height**2 / cv
+    record_times = np.linspace(0.0, t_end, scenario.output.records)
+    iso_times = {tv: tv * height**2 / cv for tv in sorted(scenario.output.time_factors)}
+    stops = sorted(set(record_times.tolist()) | set(iso_times.values()))
+    rows = {k: [] for k in ("time_s", "time_factor", "settlement_m", "settlement_analytic_m",
+                            "pore_pressure_base_Pa", "pore_pressure_base_analytic_Pa")}
+    iso = {k: [] for k in ("time_factor", "y_m", "pore_pressure_Pa", "pore_pressure_analytic_Pa")}
+    errors: dict[str, float] = {}
+    steps = 0
+    write_frame(writer, model, "solid")
+    with progress.task("MPM consolidation", total=len(stops)) as advance:
+        for t_stop in stops:
+            n = int(round((t_stop - model.time) / dt))
+            if n > 0:
+                steps += model.advance(n, dt).steps
+            t = model.time
+            y = model.solid.position[:, 1]
+            rows["time_s"].append(t)
+            rows["time_factor"].append(cv * t / height**2)
+            rows["settlement_m"].append(y0[top] - y[top])
+            rows["settlement_analytic_m"].append(analytic_settlement(t))
+            rows["pore_pressure_base_Pa"].append(model.solid.pressure[base])
+            rows["pore_pressure_base_analytic_Pa"].append(float(analytic_pressure(np.array([y[base]]), t)[0]) if t > 0 else 0.0)
+            for tv, t_iso in iso_times.items():
+                if abs(t_iso - t_stop) < 1e-12 * max(t_end, 1.0):
+                    ref = analytic_pressure(y, t)
+                    errors[f"relative_l2_error_Tv={tv:g}"] = float(np.linalg.norm(model.solid.pressure - ref) / np.linalg.norm(ref))
+                    order = np.argsort(y)
+                    iso["time_factor"] += [tv] * len(y)
+                    iso["y_m"] += list(y[order])
+                    iso["pore_pressure_Pa"] += list(model.solid.pressure[order])
+                    iso["pore_pressure_analytic_Pa"] += list(ref[order])
+                    write_frame(writer, model, "solid")
+            advance(1, info=f"t = {t:.3g} s")
+    data = {k: np.asarray(v) for k, v in rows.items()}
+    writer.csv("consolidation.csv", data)
+    isochrones = {k: np.asarray(v) for k, v in iso.items()}
+    writer.csv("isochrones.csv", isochrones)
+    fine = np.linspace(0.0, height, 201)
+    analytic_lines = {tv: (analytic_pressure(fine, t), fine) for tv, t in iso_times.items()}
+    writer.figure("figures/consolidation.png", consolidation_figure(isochrones, analytic_lines, data, p0, scenario.title))
+    return {
+        **errors,
+        "consolidation_coefficient_m2_per_s": cv,
+        "initial_pore_pressure_Pa": p0,
+        "final_settlement_m": float(data["settlement_m"][-1]),
+        "final_settlement_analytic_m": float(data["settlement_analytic_m"][-1]),
+        "points": int(model.solid.size),
+        "steps": steps,
+        "time_step_s": dt,
+    }

@@ -1,0 +1,259 @@
+"""Material point method: shape functions, conservation, an elastic bar's frequency, two-phase
+consolidation against Terzaghi (with refinement), wave speeds of the u-U equations, rigid-plate
+reactions, the seed 001 panel's softening band, failure messages, checkpoint and resume."""
+
+import json
+
+import numpy as np
+import pytest
+
+from poromech.cli import main
+from poromech.errors import SolverError
+from poromech.io.results import read_csv
+from poromech.mpm import Grid, MPMModel, PoreFluid, block_points
+from poromech.mpm.grid import SHAPE_KINDS, shape_functions
+from poromech.scenarios import loader
+from poromech.scenarios.materials import ElasticSpec, build_law
+
+ELASTIC = build_law(ElasticSpec(model="elastic", young_modulus=1e6, poisson_ratio=0.0))
+
+
+@pytest.mark.parametrize("shape", ["linear", "gimp"])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_shape_functions_partition_unity_and_reproduce_linear_fields(shape, dim, rng):
+    h = 0.1
+    grid = Grid.covering(np.zeros(dim), np.ones(dim), h, padding=2)
+    x = np.zeros((200, 3))
+    x[:, :dim] = rng.uniform(0.0, 1.0, size=(200, dim))
+    kind = SHAPE_KINDS[shape]
+    support = grid.support_size(kind)
+    node, w, g = np.zeros((200, support), np.int64), np.zeros((200, support)), np.zeros((200, support, 3))
+    assert shape_functions(x, grid.origin, grid.spacing, np.array(grid.shape), dim, kind, np.full(3, h / 4), node, w, g) == -1
+    coords = grid.node_coordinates()
+    assert np.allclose(w.sum(axis=1), 1.0, atol=1e-12)
+    assert np.allclose(g.sum(axis=1), 0.0, atol=1e-9)
+    # sum N_I x_I = x and sum x_I (x) grad N_I = identity (linear completeness)
+    assert np.allclose(np.einsum("pk,pka->pa", w, coords[node]), x, atol=1e-12)
+    grad_x = np.einsum("pka,pkb->pab", coords[node], g)
+    eye = np.zeros((3, 3))
+    eye[:dim, :dim] = np.eye(dim)
+    assert np.allclose(grad_x, eye, atol=1e-9)
+
+
+def test_point_off_the_grid_is_reported():
+    grid = Grid.covering([0.0, 0.0], [1.0, 1.0], 0.1, padding=2)
+    pos, vol = block_points([0.0, 0.0], [1.0, 1.0], 0.1, 2)
+    model = MPMModel(grid, ELASTIC, pos, vol, density=1000.0)
+    model.solid.velocity[:, 0] = 50.0  # drifts out of the padding within a few steps
+    with pytest.raises(SolverError, match=r"a solid point left the grid .* at point \d+ \(x = "):
+        model.advance(400, 1e-4)
+
+
+def _free_two_phase_block(rng):
+    grid = Grid.covering([0.0, 0.0], [0.4, 0.4], 0.05, padding=4)
+    pos, vol = block_points([0.0, 0.0], [0.4, 0.4], 0.05, 2)
+    fluid = PoreFluid(porosity=0.3, solid_density=2600.0, fluid_density=1000.0, fluid_bulk_modulus=5e7, permeability=1e-9)
+    model = MPMModel(grid, ELASTIC, pos, vol, fluid=fluid)
+    model.solid.velocity[:, :2] = rng.normal(scale=0.05, size=(model.solid.size, 2))
+    model.fluid_points.velocity[:, :2] = rng.normal(scale=0.05, size=(model.solid.size, 2))
+    return model
+
+
+def test_mass_exact_and_momentum_of_a_free_body_conserved(rng):
+    model = _free_two_phase_block(rng)
+    masses = model.total_mass()
+    p0 = model.momentum()
+    dt = 0.5 * model.critical_time_step()
+    model.advance(300, dt)
+    assert model.total_mass() == masses  # masses are carried by the points: exact
+    scale = np.sum(model.solid.mass) * 0.05
+    assert np.max(np.abs(model.momentum() - p0)) < 1e-12 * scale
+    assert np.any(model.solid.pressure != 0.0)  # the phases did interact
+
+
+def test_time_step_above_the_stable_step_stops_with_the_limit(rng):
+    model = _free_two_phase_block(rng)
+    limit = model.critical_time_step()
+    with pytest.raises(SolverError, match=r"exceeds the stable step .* at step 1 "):
+        model.advance(5, 1.5 * limit)
+
+
+@pytest.mark.parametrize("shape", ["linear", "gimp"])
+def test_elastic_bar_vibrates_at_its_analytical_frequency(shape):
+    """Fixed-free bar released with the first mode's velocity: omega = pi c / (2 L)."""
+    length, h, density, modulus = 1.0, 0.05, 1000.0, 1e6
+    pos, vol = block_points([0.0, 0.0], [length, h], h / 2, 1)
+    grid = Grid.covering([0.0, 0.0], [length, h], h, padding=2)
+    model = MPMModel(grid, ELASTIC, pos, vol, density=density, shape=shape, flip=1.0)
+    model.fixed_face(0, 0.0, side=-1, phases=("solid",), rough=False)
+    model.fix(np.ones(grid.node_count, bool), 1, ("solid",))
+    model.solid.velocity[:, 0] = 0.01 * np.sin(np.pi * model.solid.position[:, 0] / (2 * length))
+    period = 4 * length / np.sqrt(modulus / density)
+    dt = 0.1 * model.critical_time_step()
+    x0 = model.solid.position[:, 0].copy()
+    times, mean_u = [], []
+    for _ in range(int(2.6 * period / dt)):
+        model.advance(1, dt)
+        times.append(model.time)
+        mean_u.append(np.mean(model.solid.position[:, 0] - x0))
+    u = np.array(mean_u)
+    crossings = np.nonzero(np.diff(np.sign(u[5:])) != 0)[0] + 5
+    # interpolate each zero crossing of the mean displacement
+    t = np.array(times)
+    tc = t[crossings] - u[crossings] * (t[crossings + 1] - t[crossings]) / (u[crossings + 1] - u[crossings])
+    measured = 2 * np.mean(np.diff(tc))
+    assert measured == pytest.approx(period, rel=0.01)
+
+
+def _consolidation(tmp_path, name, *overrides):
+    out = tmp_path / name
+    args = ["run", "mpm-consolidation", "--out", str(out), "--quiet"]
+    for item in overrides:
+        args += ["--set", item]
+    assert main(args) == 0
+    return out, json.loads((out / "summary.json").read_text())
+
+
+def test_consolidation_matches_terzaghi_and_improves_under_refinement(tmp_path):
+    """Relative L2 error of p below 3 % for T_v >= 0.05 (issue), smaller on the finer grid."""
+    times = "output.time_factors=[0.05, 0.1, 0.2, 0.5]"
+    fine_dir, fine = _consolidation(tmp_path, "fine", times)
+    _, coarse = _consolidation(tmp_path, "coarse", times, "grid.spacing=0.1")
+    keys = [f"relative_l2_error_Tv={tv:g}" for tv in (0.05, 0.1, 0.2, 0.5)]
+    assert max(fine[k] for k in keys) < 0.03
+    assert sum(fine[k] for k in keys) < sum(coarse[k] for k in keys)
+    curve = read_csv(fine_dir / "consolidation.csv")
+    late = curve["time_factor"] > 0.2
+    assert np.allclose(curve["settlement_m"][late], curve["settlement_analytic_m"][late], rtol=0.03)
+    assert (fine_dir / "figures" / "consolidation.png").exists()
+    assert (fine_dir / "fields" / "solid_fluid" / "series.pvd").exists()
+
+
+@pytest.mark.parametrize("permeability, regime", [(1e-13, "undrained"), (1e-6, "fast")])
+def test_wave_speed_matches_the_limits_of_the_u_U_equations(tmp_path, permeability, regime):
+    out = tmp_path / regime
+    assert main(["run", "mpm-wave", "--out", str(out), "--quiet", "--set", f"fluid.permeability={permeability}"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    predicted = s["undrained_wave_speed_m_per_s" if regime == "undrained" else "fast_wave_speed_m_per_s"]
+    assert s[f"measured_speed_{regime}_threshold_m_per_s"] == pytest.approx(predicted, rel=0.02)
+
+
+def test_smooth_plate_reaction_balances_the_stress_and_the_plane_strain_stiffness():
+    """Quarter panel between smooth plates, slowly compressed: the plate force equals the
+    stress resultant of the points, and E / (1 - nu^2) eps W up to the plate's rigid band."""
+    young, nu = 1e6, 0.3
+    law = build_law(ElasticSpec(model="elastic", young_modulus=young, poisson_ratio=nu))
+    w, h, dx = 0.5, 1.0, 0.05
+    pos, vol = block_points([0.0, 0.0], [w, h], dx, 2)
+    model = MPMModel(Grid.covering([0.0, 0.0], [w, h], dx, padding=3), law, pos, vol, density=1000.0, damping=0.5)
+    model.symmetry_plane(0, 0.0)
+    model.symmetry_plane(1, 0.0)
+    model.add_plate(1, h, -0.01, rough=False)
+    model.ramp_time = 0.05
+    dt = 0.5 * model.critical_time_step()
+    model.advance(int(0.3 / dt), dt)
+    before = h - model.plates[0, 2]
+    rep = model.advance(10, dt)
+    strain = 0.5 * (before + h - model.plates[0, 2]) / h  # at the middle of the averaging window
+    force = -2.0 * rep.reaction[0, 1]  # both halves of the full plate
+    resultant = -2.0 * w * np.mean(model.solid.stress[:, 1])  # uniform stress: its mean
+    assert force == pytest.approx(resultant, rel=0.02)
+    # the band (half a cell) moves with the plate: at most ~dx / (2 h) stiffer
+    assert abs(force / (young / (1 - nu**2) * strain * 2 * w) - 1.0) < 0.5 * dx / h
+
+
+def test_drucker_prager_return_at_the_residual_cohesion_within_round_off():
+    """A state met in the panel: the cone root sits where the cohesion reaches its residual
+    value and the residual there is round-off (it used to be reported as a failure)."""
+    from poromech.materials import drucker_prager
+
+    strain = np.array([0.02787044918721154, -0.031169848672914783, 0.0, 0.0, 0.0, -0.00253001660837263])
+    state = np.array([0.027124390709505154, -0.028652912467059928, 0.0015285217575547235, 0.0, 0.0,
+                      -0.0021890537664840384, 0.051719271172694724, 0.0, 0.0])
+    k, g = 1e7 / (3 * 0.4), 1e7 / 2.6
+    params = drucker_prager.params(k, g, 20.0, 20e3, dilatancy_angle=0.0, softening="linear",
+                                   softening_modulus=-320e3, residual_cohesion=4e3)
+    stress, new, tangent = np.zeros(6), np.zeros(9), np.zeros((6, 6))
+    assert drucker_prager.update(params, strain, state, stress, new, tangent) == 1
+    dev = stress.copy()
+    dev[:3] -= stress[:3].mean()
+    sqrt_j2 = np.linalg.norm(dev) / np.sqrt(2)
+    assert sqrt_j2 + params[2] * stress[:3].mean() == pytest.approx(params[3] * 4e3, rel=1e-9)
+
+
+COARSE_PANEL = ["sweep.values=[0.05]", "output.records=40", "output.frames=2", "output.checkpoint_every=10",
+                "output.snapshot_displacements=[0.02]"]
+
+
+def _panel(tmp_path, name, *overrides, status=0):
+    out = tmp_path / name
+    args = ["run", "mpm-compression", "--out", str(out), "--quiet"]
+    for item in (*COARSE_PANEL, *overrides):
+        args += ["--set", item]
+    assert main(args) == status
+    return out
+
+
+def _read_case_csv(path):
+    import csv
+
+    with open(path, newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    return {k: np.array([r[k] for r in rows]) if k == "case" else np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+def test_seed_panel_softens_into_a_band(tmp_path):
+    out = _panel(tmp_path, "panel")
+    s = json.loads((out / "summary.json").read_text())
+    curve = _read_case_csv(out / "load_curve.csv")
+    assert {"case", "displacement_m", "force_N"} <= set(curve)
+    assert s["peak_force_N"] == pytest.approx(np.max(curve["force_N"]))
+    assert s["softening_ratio"] < 0.8  # the force falls well below the peak after it
+    assert 0.0 < s["displacement_at_peak_m"] < 0.015
+    assert s["decohesion_points"] > 0
+    # the plastic strain concentrates in a band: most of it on a small part of the panel
+    import meshio
+
+    frames = sorted((out / "fields" / "spacing=0.05").glob("*.vtu"))
+    mesh = meshio.read(frames[-1])
+    eps = mesh.point_data["plastic_shear_strain"]
+    top = np.sort(eps)[::-1]
+    share = np.cumsum(top) / top.sum()
+    assert np.searchsorted(share, 0.7) < 0.35 * eps.size  # 70 % of it in under 35 % of the points
+    assert "pore_pressure_Pa" in mesh.point_data
+    assert (out / "fields" / "spacing=0.05_fluid" / "series.pvd").exists()
+    assert 30.0 < s["band_normal_angle_deg"] % 90.0 < 60.0 or s["band_normal_angle_deg"] is None
+
+
+def test_panel_resume_continues_to_the_same_result(tmp_path, monkeypatch):
+    reference = _panel(tmp_path, "reference", "plates.final_displacement=0.006")
+    original = MPMModel.advance
+    calls = {"n": 0}
+
+    def dying_advance(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 25:  # after the checkpoint of record 20
+            raise SolverError("simulated crash")
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(MPMModel, "advance", dying_advance)
+    out = _panel(tmp_path, "interrupted", "plates.final_displacement=0.006", status=3)
+    assert (out / "checkpoints").exists() and not (out / "summary.json").exists()
+    monkeypatch.setattr(MPMModel, "advance", original)
+    assert main(["run", "--resume", str(out), "--quiet"]) == 0
+    assert (out / "load_curve.csv").read_text() == (reference / "load_curve.csv").read_text()
+
+
+@pytest.mark.parametrize(
+    "kind, override, message",
+    [
+        ("mpm-compression", "fluid.permeability=-1", "fluid.permeability = -1"),
+        ("mpm-compression", "grid.spacing=0.03", "not a whole number of grid.spacing"),
+        ("mpm-compression", "panel.density=2000", "give panel.density for a single-phase panel"),
+        ("mpm-consolidation", "fluid.porosity=1.5", "fluid.porosity = 1.5"),
+        ("mpm-wave", "column.probe_depths=[3.0, 1.0]", "must increase"),
+    ],
+)
+def test_bad_mpm_scenarios_are_rejected_before_any_work(kind, override, message, capsys):
+    with pytest.raises(loader.ScenarioError, match=message.replace("(", r"\(").replace("[", r"\[")):
+        loader.load(kind, [override])
