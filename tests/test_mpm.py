@@ -148,7 +148,7 @@ def test_smooth_plate_reaction_balances_the_stress_and_the_plane_strain_stiffnes
     model = MPMModel(Grid.covering([0.0, 0.0], [w, h], dx, padding=3), law, pos, vol, density=1000.0, damping=0.5)
     model.symmetry_plane(0, 0.0)
     model.symmetry_plane(1, 0.0)
-    model.add_plate(1, h, -0.01, rough=False)
+    model.add_plate(1, h, -0.01, friction=0.0)
     model.ramp_time = 0.05
     dt = 0.5 * model.critical_time_step()
     model.advance(int(0.3 / dt), dt)
@@ -160,6 +160,54 @@ def test_smooth_plate_reaction_balances_the_stress_and_the_plane_strain_stiffnes
     assert force == pytest.approx(resultant, rel=0.02)
     # the band (half a cell) moves with the plate: at most ~dx / (2 h) stiffer
     assert abs(force / (young / (1 - nu**2) * strain * 2 * w) - 1.0) < 0.5 * dx / h
+
+
+def test_coulomb_plate_slides_at_mu_times_the_normal_reaction():
+    """A block pressed on a moving frictional base by gravity: the base drags it with mu m g."""
+    mu, density, g = 0.3, 1000.0, 9.81
+    pos, vol = block_points([0.0, 0.0], [0.4, 0.2], 0.05, 2)
+    law = build_law(ElasticSpec(model="elastic", young_modulus=1e7, poisson_ratio=0.2))
+    model = MPMModel(Grid.covering([-1.0, 0.0], [1.4, 0.2], 0.05, padding=3), law, pos, vol, density=density,
+                     gravity=(0.0, -g, 0.0), damping=0.7)
+    model.add_plate(1, 0.0, 0.0, side=+1, friction=mu)
+    dt = 0.5 * model.critical_time_step()
+    model.advance(int(0.1 / dt), dt)  # settle on the base (damped)
+    model.damping = 0.0
+    model.solid.velocity[:, 0] = 0.5  # then slide
+    v0 = np.average(model.solid.velocity[:, 0], weights=model.solid.mass)
+    rep = model.advance(int(0.05 / dt), dt)
+    v1 = np.average(model.solid.velocity[:, 0], weights=model.solid.mass)
+    weight = model.solid.mass.sum() * g
+    assert -rep.reaction[0, 0] == pytest.approx(mu * weight, rel=0.05)  # friction opposes the slip
+    assert (v0 - v1) / (0.05 - 0.0) == pytest.approx(mu * g, rel=0.05)
+
+
+def test_column_under_gravity_reaches_the_geostatic_stress():
+    density, g, height = 2000.0, 9.81, 1.0
+    law = build_law(ElasticSpec(model="elastic", young_modulus=5e6, poisson_ratio=0.0))
+    pos, vol = block_points([0.0, 0.0], [0.1, height], 0.05, 2)
+    model = MPMModel(Grid.covering([0.0, 0.0], [0.1, height], 0.05, padding=3), law, pos, vol, density=density,
+                     gravity=(0.0, -g, 0.0), damping=0.7)
+    model.symmetry_plane(0, 0.0)
+    model.symmetry_plane(0, 0.1, side=+1)
+    model.fixed_face(1, 0.0, rough=True)
+    dt = 0.5 * model.critical_time_step()
+    model.advance(int(0.5 / dt), dt)
+    y0 = pos[:, 1]
+    expected = -density * g * (height - y0)
+    inner = y0 < 0.9 * height
+    assert np.allclose(model.solid.stress[inner, 1], expected[inner], atol=0.02 * density * g * height)
+
+
+def test_three_dimensional_free_block_conserves_momentum(rng):
+    law = build_law(ElasticSpec(model="elastic", young_modulus=1e6, poisson_ratio=0.25))
+    pos, vol = block_points([0.0, 0.0, 0.0], [0.2, 0.2, 0.2], 0.05, 2)
+    model = MPMModel(Grid.covering([0.0] * 3, [0.2] * 3, 0.05, padding=3), law, pos, vol, density=1500.0)
+    model.solid.velocity[:] = rng.normal(scale=0.02, size=(model.solid.size, 3))
+    p0 = model.momentum()
+    model.advance(100, 0.5 * model.critical_time_step())
+    assert np.max(np.abs(model.momentum() - p0)) < 1e-12 * model.solid.mass.sum()
+    assert np.any(model.solid.stress[:, 2] != 0.0) and np.any(model.solid.stress[:, 3] != 0.0)
 
 
 def test_drucker_prager_return_at_the_residual_cohesion_within_round_off():

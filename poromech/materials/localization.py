@@ -33,19 +33,36 @@ def _mandel_to_index(i, j):
 
 
 @njit(cache=True)
-def _acoustic_det(tangent, nx, ny, nz):
+def _full_tensor(tangent):
+    """C_ijkl (3, 3, 3, 3) of a Mandel 6x6 tangent (shear entries carry 1/sqrt2 per index)."""
+    c = np.empty((3, 3, 3, 3))
+    for i in range(3):
+        for j in range(3):
+            ij = _mandel_to_index(i, j)
+            wi = 1.0 if i == j else 1.0 / math.sqrt(2.0)
+            for k in range(3):
+                for l in range(3):
+                    kl = _mandel_to_index(k, l)
+                    wk = 1.0 if k == l else 1.0 / math.sqrt(2.0)
+                    c[i, j, k, l] = wi * wk * tangent[ij, kl]
+    return c
+
+
+@njit(cache=True)
+def _acoustic_det(c, nx, ny, nz):
+    """det A(n), A_jk = n_i C_ijkl n_l, from the full tensor (built once per point)."""
     n = (nx, ny, nz)
     a = np.zeros((3, 3))
-    for j in range(3):
-        for k in range(3):
-            s = 0.0
-            for i in range(3):
-                for l in range(3):
-                    ij = _mandel_to_index(i, j)
-                    kl = _mandel_to_index(k, l)
-                    w = (1.0 if i == j else 1.0 / math.sqrt(2.0)) * (1.0 if k == l else 1.0 / math.sqrt(2.0))
-                    s += n[i] * tangent[ij, kl] * w * n[l]
-            a[j, k] = s
+    for i in range(3):
+        if n[i] == 0.0:
+            continue
+        for l in range(3):
+            if n[l] == 0.0:
+                continue
+            w = n[i] * n[l]
+            for j in range(3):
+                for k in range(3):
+                    a[j, k] += w * c[i, j, k, l]
     return (a[0, 0] * (a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1])
             - a[0, 1] * (a[1, 0] * a[2, 2] - a[1, 2] * a[2, 0])
             + a[0, 2] * (a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0]))
@@ -75,6 +92,7 @@ def localization_direction(tangent, plane_strain, angles):
     ``angles`` directions are scanned per angular coordinate (theta in [0, pi); phi in [0, pi/2]
     in 3-D). Bifurcation is possible where the indicator is <= 0."""
     ref = _isotropic_reference_det(tangent)
+    c = _full_tensor(tangent)
     best = np.inf
     best_theta = 0.0
     best_phi = 0.5 * math.pi
@@ -83,7 +101,10 @@ def localization_direction(tangent, plane_strain, angles):
         theta = math.pi * a / angles
         for b in range(n_phi):
             phi = 0.5 * math.pi if plane_strain else 0.5 * math.pi * b / max(n_phi - 1, 1)
-            d = _acoustic_det(tangent, math.cos(theta) * math.sin(phi), math.sin(theta) * math.sin(phi), math.cos(phi))
+            if plane_strain:
+                d = _acoustic_det(c, math.cos(theta), math.sin(theta), 0.0)
+            else:
+                d = _acoustic_det(c, math.cos(theta) * math.sin(phi), math.sin(theta) * math.sin(phi), math.cos(phi))
             if d < best:
                 best = d
                 best_theta = theta

@@ -45,7 +45,7 @@ M_S, P_S, F_S, F_F, DRAG, M_F, P_F = 0, 1, 4, 7, 10, 11, 12
 NODE_FIELDS = 15
 
 # plate table columns
-PL_AXIS, PL_SIDE, PL_POSITION, PL_VELOCITY, PL_ROUGH, PL_IMPERMEABLE, PL_BAND, PL_TARGET_VELOCITY = range(8)
+PL_AXIS, PL_SIDE, PL_POSITION, PL_VELOCITY, PL_FRICTION, PL_IMPERMEABLE, PL_BAND, PL_TARGET_VELOCITY = range(8)
 PLATE_FIELDS = 8
 
 # error codes returned by the stepping loop
@@ -142,7 +142,7 @@ def _constraint(q, plates, fix, fix_value, i, a, phase):
         axis = int(plates[q, PL_AXIS])
         if a == axis and (phase == 0 or plates[q, PL_IMPERMEABLE] > 0.0):
             return True, plates[q, PL_VELOCITY]
-        if a != axis and phase == 0 and plates[q, PL_ROUGH] > 0.0:
+        if a != axis and phase == 0 and plates[q, PL_FRICTION] == np.inf:  # rough: no slip
             return True, 0.0
     if fix[i, 3 * phase + a]:
         return True, fix_value[i, 3 * phase + a]
@@ -227,6 +227,24 @@ def grid_solve(nodes, coords, fix, fix_value, plates, dt, explicit_drag, two_pha
                 if two_phase and cf:
                     r += bi * (vf - v0f) - b[F_F + a] + drag
                 node_reaction[i, a] = r
+        mu = plates[q, PL_FRICTION] if q >= 0 else 0.0
+        if q >= 0 and 0.0 < mu < np.inf and ms > _SMALL_MASS:
+            # Coulomb friction: the tangential force that would stop the solid's slip, capped at
+            # mu times the compressive normal reaction (the drag's share of it is neglected)
+            axis = int(plates[q, PL_AXIS])
+            normal = node_reaction[i, axis] * plates[q, PL_SIDE]  # > 0 when the plate pushes
+            stick = 0.0
+            for a in range(3):
+                if a != axis:
+                    stick += (ms * vs_new[i, a] / dt) ** 2
+            stick = math.sqrt(stick)
+            cap = mu * max(normal, 0.0)
+            scale = 1.0 if stick <= cap else (cap / stick if stick > 0.0 else 0.0)
+            for a in range(3):
+                if a != axis:
+                    force = -scale * ms * vs_new[i, a] / dt
+                    vs_new[i, a] += force * dt / ms
+                    node_reaction[i, a] = force
 
 
 @njit(parallel=True, cache=True)

@@ -403,24 +403,27 @@ class MPMModel:
             if a == axis or rough:
                 self.fix(mask, a, [p for p in phases if p == "solid" or a == axis])
 
-    def add_plate(self, axis: int, position: float, velocity: float, side: int = -1, rough: bool = True,
+    def add_plate(self, axis: int, position: float, velocity: float, side: int = -1, friction: float = np.inf,
                   impermeable: bool = True, band: float | None = None) -> int:
         """A rigid plate normal to ``axis`` at ``position`` moving at ``velocity`` [m/s] along the
         axis, with the material on side ``side`` of it (-1: the material lies below). Nodes with
         solid mass within ``band`` (default half a cell) of the plate, or beyond it, move with
-        the plate (normal component; tangential too if ``rough``; the fluid's normal component too
-        if ``impermeable``); the reaction is the force these nodes need beyond their internal and
-        external forces. Half a cell keeps at least one node row under the points next to the
-        plate at every position; the material within the band moves rigidly with the plate, so a
-        specimen of height L compresses as if it were about band / 2 shorter (0.25 % of the
-        seed panel's quarter height at dx = 2.5 cm). Returns the plate's index into the
-        reaction forces."""
+        the plate in the normal direction (the fluid too if ``impermeable``); tangentially the
+        solid sticks (``friction = inf``, rough), slides freely (0, smooth) or slides under
+        Coulomb friction with that coefficient. The reaction is the force these nodes need beyond
+        their internal and external forces. Half a cell keeps at least one node row under the
+        points next to the plate at every position; the material within the band moves rigidly
+        with the plate, so a specimen of height L compresses as if it were about band / 2 shorter
+        (0.25 % of the seed panel's quarter height at dx = 2.5 cm). Returns the plate's index
+        into the reaction forces."""
+        if not friction >= 0:
+            raise ValueError(f"friction must be non-negative (inf for a rough plate), got {friction!r}")
         row = np.zeros(K.PLATE_FIELDS)
         row[K.PL_AXIS] = axis
         row[K.PL_SIDE] = side
         row[K.PL_POSITION] = position
         row[K.PL_TARGET_VELOCITY] = velocity
-        row[K.PL_ROUGH] = 1.0 if rough else 0.0
+        row[K.PL_FRICTION] = friction
         row[K.PL_IMPERMEABLE] = 1.0 if (impermeable and self.two_phase) else 0.0
         row[K.PL_BAND] = 0.5 * self.grid.spacing[axis] if band is None else band
         self.plates = np.vstack([self.plates, row])
@@ -522,6 +525,11 @@ class MPMModel:
         return f"MPM: {reason}{where} {when}"
 
     # -- output helpers ----------------------------------------------------------------------
+    @property
+    def last_status(self) -> np.ndarray:
+        """Return-map status of every point in the last step (0 elastic, > 0 plastic)."""
+        return self._status
+
     def total_mass(self) -> tuple[float, float]:
         return float(self.solid.mass.sum()), float(self.fluid_points.mass.sum()) if self.fluid_points else 0.0
 

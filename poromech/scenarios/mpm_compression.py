@@ -5,7 +5,7 @@ Geometry: a panel ``width x height``. ``model = "quarter"`` (seed 001, gravity n
 the quarter ``[0, W/2] x [0, H/2]`` with symmetry planes x = 0 and y = 0 and the top plate at
 y = H/2 moving down at ``plate_velocity`` (each of the two plates of the full panel moves at that
 speed toward the other); ``model = "full"`` keeps the whole panel on a fixed rough base with the
-top plate moving. The plates are rough or smooth and impermeable or drained (two-phase).
+top plate moving. The plates are rough, smooth or frictional (Coulomb) and impermeable or drained (two-phase).
 
 ``force_N`` is the force on the full plate per metre of thickness (twice the quarter's reaction
 in the quarter model); ``displacement_m`` is the travel of one plate. Decohesion: with a
@@ -55,8 +55,21 @@ class PlateSpec(StrictModel):
     plate_velocity: float = Field(gt=0, description="speed of the top plate toward the panel [m/s]")
     final_displacement: float = Field(gt=0, description="plate travel at the end [m]")
     ramp_time: float = Field(0.0, ge=0, description="time over which the plate speed rises linearly [s]")
-    surface: Literal["rough", "smooth"] = Field("rough", description="rough: no slip at the plates; smooth: free slip")
+    surface: Literal["rough", "smooth", "frictional"] = Field(
+        "rough", description="rough: no slip at the plates; smooth: free slip; frictional: Coulomb slip"
+    )
+    friction_coefficient: float | None = Field(None, gt=0, description="frictional plates: Coulomb coefficient mu [-]")
     drainage: Literal["impermeable", "drained"] = Field("impermeable", description="two-phase: may fluid cross the plates")
+
+
+    @model_validator(mode="after")
+    def _friction(self) -> "PlateSpec":
+        if (self.surface == "frictional") != (self.friction_coefficient is not None):
+            raise ValueError("friction_coefficient is given exactly when surface = 'frictional'")
+        return self
+
+    def friction(self) -> float:
+        return {"rough": np.inf, "smooth": 0.0}.get(self.surface, self.friction_coefficient)
 
 
 class ImperfectionSpec(StrictModel):
@@ -115,16 +128,16 @@ def build_panel(scn: MPMCompressionScenario) -> tuple[MPMModel, float]:
     law = build_law(scn.material)
     model = MPMModel(grid, law, pos, vol, density=scn.panel.density, fluid=scn.fluid.build() if scn.fluid else None,
                      shape=scn.grid.shape_functions, points_per_cell=scn.grid.points_per_cell)
-    rough = scn.plates.surface == "rough"
+    friction = scn.plates.friction()
     impermeable = scn.plates.drainage == "impermeable"
+    model.add_plate(1, h, -scn.plates.plate_velocity, side=-1, friction=friction, impermeable=impermeable)
     if scn.panel.model == "quarter":
         model.symmetry_plane(0, 0.0, side=-1)
         model.symmetry_plane(1, 0.0, side=-1)
         factor = 2.0
-    else:
-        model.fixed_face(1, 0.0, side=-1, rough=rough, phases=("solid", "fluid") if impermeable else ("solid",))
+    else:  # the base is a fixed plate of the same surface
+        model.add_plate(1, 0.0, 0.0, side=+1, friction=friction, impermeable=impermeable)
         factor = 1.0
-    model.add_plate(1, h, -scn.plates.plate_velocity, side=-1, rough=rough, impermeable=impermeable)
     model.ramp_time = scn.plates.ramp_time
     imp = scn.imperfection
     if imp is not None:
