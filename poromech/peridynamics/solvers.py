@@ -40,16 +40,19 @@ class Problem:
     pore_shift: np.ndarray | None = None
     mirrors: list[tuple[np.ndarray, np.ndarray, int]] = field(default_factory=list)
 
-    def add_symmetry_plane(self, axis: int, coordinate: float) -> None:
-        """Mirror symmetry about the plane x[axis] = coordinate: the points beyond it become
-        ghosts whose displacement mirrors their partner's (u_n -> -u_n, tangential components
-        kept). The ghost layer must be two horizons thick, so that the ghosts bonded to real
-        points have complete families and carry the mirrored stress."""
+    def add_symmetry_plane(self, axis: int, coordinate: float, side: int = +1) -> None:
+        """Mirror symmetry about the plane x[axis] = coordinate: the points beyond it (on the
+        side ``side``, +1 above, -1 below) become ghosts whose displacement mirrors their
+        partner's (u_n -> -u_n, tangential components kept). The ghost layer must be two horizons
+        thick, so that the ghosts bonded to real points have complete families and carry the
+        mirrored stress."""
+        if side not in (-1, 1):
+            raise ValueError(f"side must be +1 or -1, got {side!r}")
         pos = self.model.cloud.positions
-        beyond = np.nonzero(pos[:, axis] > coordinate)[0]
+        beyond = np.nonzero(side * (pos[:, axis] - coordinate) > 0)[0]
         if beyond.size == 0:
             raise ValueError("no points beyond the symmetry plane to act as ghosts")
-        depth = float(np.max(pos[beyond, axis]) - coordinate) + 0.5 * self.model.cloud.spacing
+        depth = float(np.max(side * (pos[beyond, axis] - coordinate))) + 0.5 * self.model.cloud.spacing
         if depth < 2.0 * self.model.families.horizon - 1e-9:
             raise ValueError(
                 f"the ghost layer beyond the symmetry plane is {depth:.4g} m thick; it needs two horizons "

@@ -1,4 +1,4 @@
-"""Figures of the material point scenarios: consolidation against Terzaghi, load-displacement
+"""Figures of the material point (and coupled peridynamic) scenarios: consolidation against Terzaghi, load-displacement
 curves of the compressed panel on several meshes (seed 001 Fig. 2b), wave arrivals."""
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ from .style import labelled_curves, new_figure
 
 
 def consolidation_figure(isochrones: dict[str, np.ndarray], analytic: dict[float, tuple[np.ndarray, np.ndarray]],
-                         curve: dict[str, np.ndarray], p0: float, title: str):
-    """Left: pore pressure isochrones (points: MPM solid points; lines: Terzaghi). Right:
-    settlement against time, MPM and Terzaghi."""
+                         curve: dict[str, np.ndarray], p0: float, title: str, drained: str = "top", method: str = "MPM"):
+    """Left: pore pressure isochrones (dots: the simulation's points; lines: Terzaghi). Right:
+    settlement against time, simulation and Terzaghi."""
     fig, (left, right) = new_figure(ncols=2)
     colors = iter(f"C{k}" for k in range(10))
     for tv, (p_ref, y_ref) in analytic.items():
@@ -20,11 +20,11 @@ def consolidation_figure(isochrones: dict[str, np.ndarray], analytic: dict[float
         left.plot(isochrones["pore_pressure_Pa"][rows] / p0, isochrones["y_m"][rows], ".", color=color, ms=4)
         left.plot(p_ref / p0, y_ref, "-", color=color, lw=1, label=f"$T_v$ = {tv:g}")
     left.set_xlabel("excess pore pressure $p / p_0$ [-]")
-    left.set_ylabel("height $y$ [m] (drained at the top)")
-    left.legend(fontsize="small", title="dots MPM, lines Terzaghi", title_fontsize="small")
+    left.set_ylabel(f"height $y$ [m] (drained at the {drained})")
+    left.legend(fontsize="small", title=f"dots {method}, lines Terzaghi", title_fontsize="small")
     left.set_title(f"{title}: isochrones", fontsize="medium")
     right.plot(curve["time_s"], curve["settlement_analytic_m"] * 1e3, "k-", lw=1, label="Terzaghi")
-    right.plot(curve["time_s"], curve["settlement_m"] * 1e3, "o", ms=3, mfc="none", label="MPM")
+    right.plot(curve["time_s"], curve["settlement_m"] * 1e3, "o", ms=3, mfc="none", label=method, markevery=max(len(curve["time_s"]) // 60, 1))
     right.set_xlabel("time [s]")
     right.set_ylabel("settlement [mm]")
     right.invert_yaxis()

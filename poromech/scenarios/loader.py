@@ -26,6 +26,7 @@ KINDS: dict[str, tuple[str, str]] = {
     "consolidation-fit": ("poromech.scenarios.consolidation_fit", "ConsolidationFitScenario"),
     "material-point": ("poromech.scenarios.material_point", "MaterialPointScenario"),
     "pd-compression": ("poromech.scenarios.pd_compression", "PDCompressionScenario"),
+    "pd-consolidation": ("poromech.scenarios.pd_consolidation", "PDConsolidationScenario"),
     "dem-oedometer": ("poromech.scenarios.dem_oedometer", "DEMOedometerScenario"),
     "dem-consolidation": ("poromech.scenarios.dem_consolidation", "DEMConsolidationScenario"),
     "gem": ("poromech.scenarios.gem", "GEMScenario"),

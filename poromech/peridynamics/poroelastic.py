@@ -1,0 +1,283 @@
+"""Coupled flow and deformation of a saturated peridynamic body (Biot), backward Euler in time.
+
+Unknowns per point: the displacement ``u`` [m] and the pore pressure ``p`` [Pa, compression
+positive]. With the correspondence force of the total stress ``sigma' - alpha p 1`` (seed 000
+Eq. 78 with B = alpha, psi_w = 1) and the peridynamic water balance (Eqs. 43, 123):
+
+    mechanics   f(u, p) + b = 0,        f = -K u + alpha C p      (force density, N/m^3)
+    flow        S dp/dt + alpha d(eps_v)/dt + L p = 0,  eps_v = V u = tr(grad u)
+
+``K`` (the force's stiffness about the reference state) and ``C`` (its response to the pore
+shift) are assembled from the force kernel itself by coloured central differences (points of
+one colour are four bond lengths apart, so their perturbations never meet), which keeps them
+consistent with every detail of the force state (stabilisation, plane strain, fictitious
+layers); ``V`` is the trace of the nonlocal deformation gradient, ``L`` the blended Darcy
+operator of :class:`poromech.peridynamics.flow.FlowSolver` and ``S = (alpha - n)/K_s + n/K_f``
+the storage. The mechanics is linear here (elastic skeleton, small strain).
+
+Two strategies, chosen by the caller:
+
+* ``monolithic``: one sparse LU per step size of the 2x2 block system. It is the default: the
+  linear system is small and sparse, the factorisation is reused across equal steps, and it is
+  unconditionally stable and exact per step.
+* ``fixed-stress``: the flow is solved with the stabilisation ``beta = alpha^2 / K_dr`` times the
+  pressure change between iterations, then the mechanics with the new pressure, until the
+  pressure changes by less than ``tolerance`` (relative); it converges to the monolithic answer
+  (tested) and is what a nonlinear mechanics solver would be coupled with.
+
+Boundary conditions: constrained displacement DOFs and symmetry mirrors of
+:class:`poromech.peridynamics.solvers.Problem`; pressures held at a value (drained points) and
+mirror ghosts of the flow solver (no flux, or p = 0 on a plane). No flux by default.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import splu
+from scipy.spatial import cKDTree
+
+from .flow import FlowSolver, gradient_operator
+from .solvers import Problem
+
+
+def colouring(positions: np.ndarray, separation: float) -> list[np.ndarray]:
+    """Greedy colouring: points of one colour are more than ``separation`` apart."""
+    tree = cKDTree(positions)
+    near = tree.query_ball_point(positions, separation)
+    colour = -np.ones(len(positions), dtype=np.int64)
+    for i in range(len(positions)):
+        used = {colour[j] for j in near[i] if colour[j] >= 0}
+        c = 0
+        while c in used:
+            c += 1
+        colour[i] = c
+    return [np.nonzero(colour == c)[0] for c in range(colour.max() + 1)]
+
+
+def linearise(problem: Problem, state: np.ndarray, step: float | None = None) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """(K, C): ``-d f / d u`` (N d x N d) and ``d f / d shift`` (N d x N) at u = 0, shift = 0,
+    by central differences of steps ``step`` [m] (default 1e-7 spacing) and 1 Pa."""
+    model = problem.model
+    n, d = model.size, model.dim
+    pos = model.cloud.positions
+    bond = float(np.max(model.families.lengths))  # the horizon plus partial-volume neighbours
+    h = step if step is not None else 1e-7 * model.cloud.spacing
+    reach = cKDTree(pos).query_ball_point(pos, 2.0 * bond * (1 + 1e-9))
+    colours = colouring(pos, 4.0 * bond * (1 + 1e-9))
+    zero_u, zero_p = np.zeros((n, d)), np.zeros(n)
+
+    def force(u, shift):
+        return model.evaluate(u, state, shift).force.copy()
+
+    def columns(perturb, count):
+        rows, cols, vals = [], [], []
+        for members in colours:
+            for a in range(count):
+                plus, minus = perturb(members, a, h), perturb(members, a, -h)
+                df = (force(*plus) - force(*minus)) / (2.0 * h)
+                for j in members:
+                    near = np.asarray(reach[j])
+                    block = df[near]  # (m, d)
+                    keep = block != 0.0
+                    r = (d * near[:, None] + np.arange(d))[keep]
+                    rows.append(r)
+                    cols.append(np.full(r.size, count * j + a if count > 1 else j))
+                    vals.append(block[keep])
+        return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+
+    def perturb_u(members, a, eps):
+        u = zero_u.copy()
+        u[members, a] = eps
+        return u, zero_p
+
+    def perturb_p(members, a, eps):
+        p = zero_p.copy()
+        p[members] = eps / h  # 1 Pa
+        return zero_u, p
+
+    r, c, v = columns(perturb_u, d)
+    stiffness = -sp.csr_matrix((v, (r, c)), shape=(n * d, n * d))
+    r, c, v = columns(perturb_p, 1)
+    coupling = sp.csr_matrix((v * h, (r, c)), shape=(n * d, n))
+    return stiffness, coupling
+
+
+def volumetric_operator(problem: Problem) -> sp.csr_matrix:
+    """V with (V u)_i = tr(grad u)_i = sum_a (G u_a)_a, for u flattened point-major (N d)."""
+    model = problem.model
+    n, d = model.size, model.dim
+    grad = gradient_operator(model).tocoo()  # rows d*i + b, cols j: (grad_i p)_b
+    point, comp = np.divmod(grad.row, d)
+    # (grad u_a)_a at i picks row d*i + a of G applied to component a
+    return sp.csr_matrix((grad.data, (point, d * grad.col + comp)), shape=(n, n * d))
+
+
+@dataclass
+class CoupledStep:
+    u: np.ndarray  # (N, d) [m]
+    p: np.ndarray  # (N,) [Pa]
+    iterations: int  # fixed-stress iterations (1 for monolithic)
+
+
+class PoroelasticSolver:
+    """Backward-Euler Biot consolidation on a peridynamic body; see the module docstring.
+
+    ``problem`` carries the mechanics (constraints, mirrors, body force at full load),
+    ``flow`` the Darcy operator, the storage S [1/Pa] and the pressure conditions. ``biot`` is
+    alpha [-], ``drained_bulk_modulus`` K_dr [Pa] sets the fixed-stress stabilisation."""
+
+    def __init__(self, problem: Problem, flow: FlowSolver, state: np.ndarray, biot: float = 1.0,
+                 strategy: str = "monolithic", drained_bulk_modulus: float | None = None,
+                 tolerance: float = 1e-10, max_iterations: int = 200) -> None:
+        if strategy not in ("monolithic", "fixed-stress"):
+            raise ValueError(f"strategy must be 'monolithic' or 'fixed-stress', got {strategy!r}")
+        if strategy == "fixed-stress" and not (drained_bulk_modulus and drained_bulk_modulus > 0):
+            raise ValueError("the fixed-stress split needs a positive drained_bulk_modulus")
+        if not 0.0 < biot <= 1.0:
+            raise ValueError(f"biot must lie in (0, 1], got {biot!r}")
+        self.problem, self.flow, self.biot, self.strategy = problem, flow, biot, strategy
+        self.tolerance, self.max_iterations = tolerance, max_iterations
+        self.beta = biot * biot / drained_bulk_modulus if drained_bulk_modulus else 0.0
+        model = problem.model
+        n, d = model.size, model.dim
+        self.n, self.d = n, d
+        self.stiffness, self.coupling = linearise(problem, state)
+        self.volumetric = volumetric_operator(problem)
+        # displacement expansion: u_full = E_u u_free + u_prescribed (mirror ghosts follow partners)
+        constrained = problem.constrained.ravel()
+        ghost_of = {}
+        for ghosts, partners, axis in problem.mirrors:
+            for g, q in zip(ghosts, partners):
+                for a in range(d):
+                    ghost_of[d * g + a] = (d * q + a, -1.0 if a == axis else 1.0)
+        self.u_free = np.nonzero(~constrained)[0]
+        index = -np.ones(n * d, dtype=np.int64)
+        index[self.u_free] = np.arange(self.u_free.size)
+        rows, cols, vals = list(self.u_free), list(range(self.u_free.size)), [1.0] * self.u_free.size
+        for g, (q, sign) in ghost_of.items():
+            for _ in range(8):  # a corner ghost's partner may itself be a ghost of another plane
+                if q not in ghost_of or index[q] >= 0:
+                    break
+                q, extra = ghost_of[q]
+                sign *= extra
+            if index[q] >= 0:  # ghosts of prescribed DOFs keep the prescribed value
+                rows.append(g)
+                cols.append(index[q])
+                vals.append(sign)
+        self.expand_u = sp.csr_matrix((vals, (rows, cols)), shape=(n * d, self.u_free.size))
+        self.p_free = flow._free
+        self.expand_p = flow._expand
+        self._lu = None
+        self._dt = None
+
+    # -- pieces --------------------------------------------------------------------------------
+    def _u_full(self, u_free: np.ndarray, load: float) -> np.ndarray:
+        base = np.zeros(self.n * self.d)
+        prescribed = self.problem.prescribed(load).ravel()
+        mask = self.problem.constrained.ravel()
+        base[mask] = prescribed[mask]
+        for ghosts, partners, axis in self.problem.mirrors:  # ghosts of free partners come from E_u
+            for a in range(self.d):
+                base[self.d * ghosts + a] = 0.0
+        return self.expand_u @ u_free + base
+
+    def _p_full(self, p_free: np.ndarray) -> np.ndarray:
+        fixed = np.where(self.flow.fixed, self.flow.fixed_value, 0.0)
+        return self.expand_p @ p_free + fixed
+
+    def _mechanics_rhs(self, load: float, p_full: np.ndarray | None) -> np.ndarray:
+        """Right-hand side of K_ff u_free = b_f - K_fc u_c (+ alpha C p)."""
+        body = (load * self.problem.body_force).ravel()
+        prescribed_part = self._u_full(np.zeros(self.u_free.size), load)
+        rhs = body - self.stiffness @ prescribed_part
+        if p_full is not None:
+            rhs = rhs + self.biot * (self.coupling @ p_full)
+        return rhs[self.u_free]
+
+    def _fixed_p_part(self) -> np.ndarray:
+        return np.where(self.flow.fixed, self.flow.fixed_value, 0.0)
+
+    # -- steps ---------------------------------------------------------------------------------
+    def equilibrium(self, p: np.ndarray, load: float) -> CoupledStep:
+        """Displacements in equilibrium with the pore pressures ``p`` under ``load``: e.g. the
+        classical start of a consolidation analysis, p = p0 with the skeleton carrying the rest."""
+        free_u = self.u_free
+        kuu = (self.stiffness[free_u] @ self.expand_u).tocsc()
+        p_full = self.flow.complete(p)
+        u = self._u_full(splu(kuu).solve(self._mechanics_rhs(load, p_full)), load)
+        return CoupledStep(u.reshape(self.n, self.d), p_full, 1)
+
+    def undrained_start(self, load: float) -> CoupledStep:
+        """The instantaneous (undrained) response to ``load``: one step of zero length, in which
+        the fluid cannot flow, from the unloaded state. With a nearly incompressible fluid this
+        equal-order u-p system is not inf-sup stable and the pressure checkerboards; prefer
+        :meth:`equilibrium` with the known undrained pressure there."""
+        return self.step(np.zeros((self.n, self.d)), np.zeros(self.n), 0.0, load)
+
+    def step(self, u: np.ndarray, p: np.ndarray, dt: float, load: float) -> CoupledStep:
+        """(u, p) at t + dt (dt = 0: undrained) under the load factor ``load`` (body force and
+        prescribed displacements scale with it)."""
+        if self.strategy == "monolithic":
+            return self._monolithic(u, p, dt, load)
+        return self._fixed_stress(u, p, dt, load)
+
+    def _flow_blocks(self, dt: float):
+        free = self.p_free
+        s = self.flow.storage[free]
+        lap = self.flow.laplacian[free] @ self.expand_p
+        return s, lap
+
+    def _monolithic(self, u, p, dt, load) -> CoupledStep:
+        free_u, free_p = self.u_free, self.p_free
+        s, lap = self._flow_blocks(dt)
+        vol = self.volumetric[free_p]
+        if self._dt != dt or self._lu is None:
+            kuu = self.stiffness[free_u] @ self.expand_u
+            kup = -self.biot * (self.coupling[free_u] @ self.expand_p)
+            kpu = self.biot * (vol @ self.expand_u)
+            kpp = sp.diags(s) + dt * lap
+            system = sp.bmat([[kuu, kup], [kpu, kpp]], format="csc")
+            self._lu = splu(system)
+            self._dt = dt
+        u_old = u.ravel()
+        p_old = self.flow.complete(p)
+        fixed_p = self._fixed_p_part()
+        rhs_u = self._mechanics_rhs(load, fixed_p)
+        prescribed = self._u_full(np.zeros(free_u.size), load)
+        rhs_p = (s * p_old[free_p] + self.biot * (vol @ u_old) - self.biot * (vol @ prescribed)
+                 - dt * (self.flow.laplacian[free_p] @ fixed_p))
+        sol = self._lu.solve(np.concatenate([rhs_u, rhs_p]))
+        u_new = self._u_full(sol[: free_u.size], load).reshape(self.n, self.d)
+        p_new = self.flow.complete(self._p_full(sol[free_u.size:]))
+        return CoupledStep(u_new, p_new, 1)
+
+    def _fixed_stress(self, u, p, dt, load) -> CoupledStep:
+        free_u, free_p = self.u_free, self.p_free
+        s, lap = self._flow_blocks(dt)
+        vol = self.volumetric[free_p]
+        if self._dt != dt or self._lu is None:
+            self._lu_mech = splu((self.stiffness[free_u] @ self.expand_u).tocsc())
+            kpp = sp.diags(s + self.beta) + dt * lap
+            self._lu = splu(kpp.tocsc())
+            self._dt = dt
+        fixed_p = self._fixed_p_part()
+        u_old = u.ravel()
+        p_old = self.flow.complete(p)
+        u_k, p_k = u_old.copy(), p_old.copy()
+        for iteration in range(1, self.max_iterations + 1):
+            rhs_p = (s * p_old[free_p] + self.beta * p_k[free_p] - self.biot * (vol @ (u_k - u_old))
+                     - dt * (self.flow.laplacian[free_p] @ fixed_p))
+            p_next = self.flow.complete(self._p_full(self._lu.solve(rhs_p)))
+            u_next = self._u_full(self._lu_mech.solve(self._mechanics_rhs(load, p_next)), load)
+            change = np.linalg.norm(p_next - p_k) / max(np.linalg.norm(p_next), 1e-300)
+            u_k, p_k = u_next, p_next
+            if change < self.tolerance:
+                break
+        return CoupledStep(u_k.reshape(self.n, self.d), p_k, iteration)
+
+    # -- diagnostics ----------------------------------------------------------------------------
+    def volumetric_strain(self, u: np.ndarray) -> np.ndarray:
+        return self.volumetric @ u.ravel()

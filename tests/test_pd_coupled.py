@@ -1,0 +1,124 @@
+"""Coupled peridynamic flow and deformation: the linearised force against the kernel, the
+volumetric operator, fixed-stress against monolithic, mass balance, Terzaghi with refinement,
+checkpoint and resume."""
+
+import json
+
+import numpy as np
+import pytest
+
+from poromech.cli import main
+from poromech.io.results import read_csv
+from poromech.peridynamics.poroelastic import PoroelasticSolver
+from poromech.scenarios import loader
+from poromech.scenarios.pd_consolidation import build_column, reference
+
+
+def column(*overrides):
+    scn = loader.load("pd-consolidation", ["column.spacing=0.01", "column.width=0.04", *overrides]).model
+    problem, flow, inside, top, modulus = build_column(scn)
+    return scn, problem, flow, inside, top, modulus
+
+
+def test_linearised_force_is_the_kernel_and_the_volumetric_operator_is_exact(rng):
+    scn, problem, flow, inside, top, modulus = column()
+    model = problem.model
+    state = np.zeros((model.size, 0))
+    solver = PoroelasticSolver(problem, flow, state)
+    du = rng.normal(size=(model.size, 2)) * 1e-9
+    shift = rng.normal(size=model.size)
+    direct = model.evaluate(du, state, shift).force.ravel()
+    linear = -solver.stiffness @ du.ravel() + solver.coupling @ shift
+    assert np.max(np.abs(direct - linear)) < 1e-6 * np.max(np.abs(direct))
+    slope = rng.normal(size=(2, 2)) * 1e-3
+    u = model.cloud.positions @ slope.T
+    assert np.allclose(solver.volumetric_strain(u), np.trace(slope), rtol=1e-9)
+
+
+def test_fixed_stress_iteration_converges_to_the_monolithic_step():
+    scn, problem, flow, inside, top, modulus = column()
+    sol, p0, cv = reference(scn, modulus)
+    state = np.zeros((problem.model.size, 0))
+    mono = PoroelasticSolver(problem, flow, state)
+    split = PoroelasticSolver(problem, flow, state, strategy="fixed-stress", drained_bulk_modulus=modulus, tolerance=1e-12)
+    start = mono.equilibrium(np.where(inside, p0, 0.0), 1.0)
+    u_m, p_m, u_s, p_s = start.u, start.p, start.u, start.p
+    dt = 0.01 * scn.column.height**2 / cv
+    for _ in range(5):
+        m, s = mono.step(u_m, p_m, dt, 1.0), split.step(u_s, p_s, dt, 1.0)
+        u_m, p_m, u_s, p_s = m.u, m.p, s.u, s.p
+        assert 1 < s.iterations < split.max_iterations
+    assert np.max(np.abs(p_s - p_m)) < 1e-8 * p0
+    assert np.max(np.abs(u_s - u_m)) < 1e-8 * np.max(np.abs(u_m))
+
+
+def test_water_stored_plus_expelled_balances_every_step():
+    scn, problem, flow, inside, top, modulus = column()
+    sol, p0, cv = reference(scn, modulus)
+    solver = PoroelasticSolver(problem, flow, np.zeros((problem.model.size, 0)))
+    start = solver.equilibrium(np.where(inside, p0, 0.0), 1.0)
+    u, p = start.u, start.p
+    vol = problem.model.cloud.volumes
+    storage = scn.fluid.storage()
+    dt = 0.002 * scn.column.height**2 / cv
+    for _ in range(5):
+        new = solver.step(u, p, dt, 1.0)
+        stored = np.sum(vol[inside] * (storage * (new.p - p)[inside]
+                                       + (solver.volumetric_strain(new.u) - solver.volumetric_strain(u))[inside]))
+        expelled = dt * flow.outflow_across(new.p, inside)
+        assert expelled > 0 and stored < 0
+        assert abs(stored + expelled) < 1e-9 * abs(stored)
+        u, p = new.u, new.p
+
+
+def run(tmp_path, name, *overrides, status=0):
+    out = tmp_path / name
+    args = ["run", "pd-consolidation", "--out", str(out), "--quiet"]
+    for item in overrides:
+        args += ["--set", item]
+    assert main(args) == status
+    return out
+
+
+def test_terzaghi_within_two_percent_and_converging_under_refinement(tmp_path):
+    fine = json.loads((run(tmp_path, "fine") / "summary.json").read_text())
+    coarse = json.loads((run(tmp_path, "coarse", "column.spacing=0.01", "column.width=0.04") / "summary.json").read_text())
+    keys = [f"relative_l2_error_Tv={tv:g}" for tv in (0.05, 0.1, 0.2, 0.5, 1.0)]
+    assert max(fine[k] for k in keys) < 0.02
+    assert all(fine[k] < coarse[k] for k in keys)
+    curve = read_csv(tmp_path / "fine" / "settlement.csv")
+    later = curve["time_factor"] >= 0.05
+    assert np.allclose(curve["settlement_m"][later], curve["settlement_analytic_m"][later], rtol=0.03)
+    assert (tmp_path / "fine" / "figures" / "consolidation.png").exists()
+
+
+def test_resume_after_a_crash_gives_the_same_isochrones(tmp_path, monkeypatch):
+    fast = ["column.spacing=0.01", "column.width=0.04", "time_factors=[0.05, 0.1, 0.2]"]
+    reference_dir = run(tmp_path, "reference", *fast)
+    original = PoroelasticSolver.step
+    calls = {"n": 0}
+
+    def dying_step(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 120:  # between the checkpoint of T_v = 0.1 and T_v = 0.2 (about 140 steps)
+            from poromech.errors import SolverError
+
+            raise SolverError("simulated crash")
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(PoroelasticSolver, "step", dying_step)
+    out = run(tmp_path, "interrupted", *fast, status=3)
+    assert (out / "checkpoints" / "column.npz").exists()
+    monkeypatch.setattr(PoroelasticSolver, "step", original)
+    assert main(["run", "--resume", str(out), "--quiet"]) == 0
+    assert (out / "isochrones.csv").read_text() == (reference_dir / "isochrones.csv").read_text()
+
+
+@pytest.mark.parametrize("override, message", [
+    ("fluid.permeability=-1e-12", "fluid.permeability = -1e-12"),
+    ("column.height=0.203", "not a whole number of spacing"),
+    ("numerics.strategy='sequential'", "numerics.strategy"),
+])
+def test_bad_coupled_scenarios_are_rejected(override, message):
+    with pytest.raises(loader.ScenarioError, match=message):
+        loader.load("pd-consolidation", [override])
