@@ -122,3 +122,40 @@ def test_resume_after_a_crash_gives_the_same_isochrones(tmp_path, monkeypatch):
 def test_bad_coupled_scenarios_are_rejected(override, message):
     with pytest.raises(loader.ScenarioError, match=message):
         loader.load("pd-consolidation", [override])
+
+
+def test_richards_reference_converges_under_refinement():
+    """The finite-volume reference against itself on a 16x finer grid: first order, as its
+    half-cell Dirichlet face makes it."""
+    from poromech.analytic.richards import VanGenuchtenSoil, richards_column
+
+    soil = VanGenuchtenSoil(10e3, 2.0, 0.5, 0.4, 1e-12)
+    kwargs = dict(time_step_start=1e-3, growth=1.05, time_step_max=2.0)
+    fine = richards_column(soil, 0.2, 1600, 5e3, 30e3, [200.0], **kwargs)[200.0]
+    x_fine = (np.arange(1600) + 0.5) * 0.2 / 1600
+    errors = []
+    for cells in (25, 50, 100):
+        coarse = richards_column(soil, 0.2, cells, 5e3, 30e3, [200.0], **kwargs)[200.0]
+        x = (np.arange(cells) + 0.5) * 0.2 / cells
+        errors.append(np.max(np.abs(coarse - np.interp(x, x_fine, fine))))
+    rates = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(rates > 0.8)
+    assert errors[-1] < 0.02 * 25e3
+
+
+def test_pd_unsaturated_drying_follows_the_reference_and_improves_with_the_horizon(tmp_path):
+    out = tmp_path / "fine"
+    assert main(["run", "pd-unsaturated-drying", "--out", str(out), "--quiet", "--set", "numerics.reference_cells=400"]) == 0
+    fine = json.loads((out / "summary.json").read_text())
+    coarse_dir = tmp_path / "coarse"
+    assert main(["run", "pd-unsaturated-drying", "--out", str(coarse_dir), "--quiet", "--set", "numerics.reference_cells=400",
+                 "--set", "column.spacing=0.01"]) == 0
+    coarse = json.loads((coarse_dir / "summary.json").read_text())
+    # measured at dx = 0.5 cm, delta = 1 cm: 22 %, 13 %, 7 % (the nonlocal flux averages the
+    # conductivity over the horizon across the drying front); stated tolerances just above
+    for t, tol in ((50, 0.25), (200, 0.15), (1000, 0.08)):
+        key = f"relative_l2_error_t={t}"
+        assert fine[key] < tol
+        assert fine[key] < coarse[key]
+    profiles = read_csv(out / "profiles.csv")
+    assert np.all(np.diff(profiles["suction_Pa"][profiles["time_s"] == 1000.0]) < 0)  # drier toward x = 0

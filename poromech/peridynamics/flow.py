@@ -77,6 +77,16 @@ def bond_operator(model: CorrespondenceModel, conductivity: np.ndarray) -> sp.cs
     return (off + sp.diags(diag)).tocsr()
 
 
+def blended_laplacian(model: CorrespondenceModel, conductivity: np.ndarray, bond_fraction: float,
+                      gradient: sp.csr_matrix | None = None, divergence: sp.csr_matrix | None = None) -> sp.csr_matrix:
+    """L(c) p ~ -div(c grad p): the convex blend of the correspondence operator div(c grad p)
+    with the bond-based one (see :class:`FlowSolver` for why)."""
+    grad = gradient_operator(model) if gradient is None else gradient
+    div = divergence_operator(model) if divergence is None else divergence
+    flux = -sp.diags(np.repeat(conductivity, model.dim)) @ grad
+    return ((1.0 - bond_fraction) * (div @ flux) + bond_fraction * bond_operator(model, conductivity)).tocsr()
+
+
 @dataclass
 class FlowSolver:
     """Backward Euler for S dp/dt = div((k/mu) grad p) with Dirichlet points.
@@ -93,6 +103,7 @@ class FlowSolver:
     partners: np.ndarray | None = None  # their mirror images (free points)
     signs: np.ndarray | None = None  # +1: no-flux plane; -1: p = 0 on the plane
     bond_fraction: float = 0.3  # share of the bond-based operator in the blend (see below)
+    offsets: np.ndarray | None = None  # p_ghost = sign p_partner + offset (2 p_b: p = p_b on the plane)
 
     def __post_init__(self) -> None:
         if np.any(self.conductivity < 0) or np.any(self.storage <= 0):
@@ -142,7 +153,17 @@ class FlowSolver:
         p[self.fixed] = self.fixed_value
         if self.ghosts is not None:
             p[self.ghosts] = (self.signs if self.signs is not None else 1.0) * p[self.partners]
+            if self.offsets is not None:
+                p[self.ghosts] += self.offsets
         return p
+
+    def constant_part(self) -> np.ndarray:
+        """The part of the completed pressure that does not depend on the free pressures
+        (fixed values and ghost offsets): p_full = E p_free + constant_part."""
+        c = np.where(self.fixed, self.fixed_value, 0.0)
+        if self.ghosts is not None and self.offsets is not None:
+            c[self.ghosts] += self.offsets
+        return c
 
     def step(self, p: np.ndarray, dt: float) -> np.ndarray:
         """p at t + dt from p at t."""
@@ -152,8 +173,7 @@ class FlowSolver:
             self._lu = splu(system.tocsc())
             self._dt = dt
         p = self.complete(p)
-        fixed_part = np.where(self.fixed, p, 0.0)
-        rhs = self.storage[free] / dt * p[free] - self.laplacian[free] @ fixed_part
+        rhs = self.storage[free] / dt * p[free] - self.laplacian[free] @ self.constant_part()
         p[free] = self._lu.solve(rhs)
         return self.complete(p)
 
@@ -213,3 +233,62 @@ def mirror_ghosts(positions: np.ndarray, inside: np.ndarray, planes: list[tuple[
         partners.append(inside_index[k])
         signs.append(sign)
     return np.array(ghosts, dtype=np.int64), np.array(partners, dtype=np.int64), np.array(signs)
+
+
+@dataclass
+class UnsaturatedFlowSolver:
+    """Richards' equation on a rigid peridynamic body (passive air, no gravity):
+    ``n dS_r/dt + S_s dp_w/dt = div(k k_r(S_e)/mu grad p_w)`` (seed 000 Eqs. 43, 118-123 with the
+    retention curve's ``(1 - phi^s) dpsi/dt``), backward Euler with the modified Picard
+    iteration of ``poromech.analytic.richards`` (the same iteration as the finite-volume
+    reference, on the peridynamic operator rebuilt with the current conductivity). ``flow``
+    supplies the body, the ghosts and their offsets (a prescribed suction s_b on a plane is an
+    anti-mirror with offset -2 s_b)."""
+
+    flow: FlowSolver
+    soil: object  # poromech.analytic.richards.VanGenuchtenSoil
+    tolerance: float = 1e-9
+    max_iterations: int = 60
+
+    def __post_init__(self) -> None:
+        self._grad = gradient_operator(self.flow.model)
+        self._div = divergence_operator(self.flow.model)
+
+    def _solve(self, conductivity_free, diag, rhs):
+        flow = self.flow
+        free = flow._free
+        conductivity = np.zeros(flow.model.size)
+        conductivity[free] = conductivity_free
+        if flow.ghosts is not None:
+            # a no-flux mirror ghost carries its partner's conductivity; a ghost holding a
+            # prescribed pressure on its plane carries the conductivity of that pressure (its own
+            # extrapolated pressure would choke or flood the boundary)
+            conductivity[flow.ghosts] = conductivity[flow.partners]
+            held = flow.signs < 0 if flow.signs is not None else np.zeros(len(flow.ghosts), bool)
+            held_pressure = 0.5 * flow.offsets[held] if flow.offsets is not None else np.zeros(int(held.sum()))
+            conductivity[flow.ghosts[held]] = self.soil.conductivity(-held_pressure)
+        lap = blended_laplacian(flow.model, conductivity, flow.bond_fraction, self._grad, self._div)
+        system = sp.diags(diag) + lap[free] @ flow._expand
+        b = rhs - lap[free] @ flow.constant_part()
+        p_free = splu(system.tocsc()).solve(b)
+        self._last = p_free
+        return p_free
+
+    def _p_free_to_full(self, p_free):
+        p = np.zeros(self.flow.model.size)
+        p[self.flow._free] = p_free
+        return p
+
+    def step(self, p: np.ndarray, dt: float) -> tuple[np.ndarray, float]:
+        """(p_w at t + dt', dt') with dt' <= dt (halved until the iteration converges) [Pa]."""
+        from ..analytic.richards import cut_until_converged
+
+        free = self.flow._free
+        p_free = self.flow.complete(p)[free]
+        self._last = p_free
+
+        def solve(conductivity, diag, rhs):
+            return self._solve(conductivity, diag, rhs)
+
+        new_free, taken = cut_until_converged(self.soil, p_free, dt, solve, self.tolerance, self.max_iterations)
+        return self.flow.complete(self._p_free_to_full(new_free)), taken

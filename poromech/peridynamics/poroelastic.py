@@ -185,8 +185,7 @@ class PoroelasticSolver:
         return self.expand_u @ u_free + base
 
     def _p_full(self, p_free: np.ndarray) -> np.ndarray:
-        fixed = np.where(self.flow.fixed, self.flow.fixed_value, 0.0)
-        return self.expand_p @ p_free + fixed
+        return self.expand_p @ p_free + self.flow.constant_part()
 
     def _mechanics_rhs(self, load: float, p_full: np.ndarray | None) -> np.ndarray:
         """Right-hand side of K_ff u_free = b_f - K_fc u_c (+ alpha C p)."""
@@ -198,7 +197,7 @@ class PoroelasticSolver:
         return rhs[self.u_free]
 
     def _fixed_p_part(self) -> np.ndarray:
-        return np.where(self.flow.fixed, self.flow.fixed_value, 0.0)
+        return self.flow.constant_part()
 
     # -- steps ---------------------------------------------------------------------------------
     def equilibrium(self, p: np.ndarray, load: float) -> CoupledStep:

@@ -27,6 +27,7 @@ KINDS: dict[str, tuple[str, str]] = {
     "material-point": ("poromech.scenarios.material_point", "MaterialPointScenario"),
     "pd-compression": ("poromech.scenarios.pd_compression", "PDCompressionScenario"),
     "pd-consolidation": ("poromech.scenarios.pd_consolidation", "PDConsolidationScenario"),
+    "pd-unsaturated-flow": ("poromech.scenarios.pd_unsaturated_flow", "PDUnsaturatedFlowScenario"),
     "dem-oedometer": ("poromech.scenarios.dem_oedometer", "DEMOedometerScenario"),
     "dem-consolidation": ("poromech.scenarios.dem_consolidation", "DEMConsolidationScenario"),
     "gem": ("poromech.scenarios.gem", "GEMScenario"),

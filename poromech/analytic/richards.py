@@ -1,0 +1,128 @@
+"""Reference solution of Richards' equation in a horizontal column (no gravity), by finite
+volumes: the independent check of the peridynamic unsaturated flow.
+
+Equation (rigid skeleton, passive air at p_a = 0, water pressure p_w = -s)::
+
+    n dS_r/dt + S_s dp_w/dt = d/dx ( k k_r(S_e) / mu  dp_w/dx ),   0 < x < L
+
+with van Genuchten retention and Mualem relative permeability (``poromech.hydraulics``),
+``S_s`` a small storage of the water and skeleton that keeps the saturated zone parabolic.
+Boundary conditions: the suction ``boundary_suction`` held at x = 0 from t = 0+, no flux at
+x = L; initial suction uniform.
+
+Discretisation: ``cells`` equal cells, unknowns at their centres, face conductivities the
+arithmetic mean of the two cells' (at x = 0, of the cell and the boundary value half a cell
+away), backward Euler with the modified Picard iteration of Celia, Bouloutas & Zarba (1990,
+Water Resour. Res. 26: 1483-1496) -- the saturation is linearised about the last iterate,
+``S^{m+1} ~ S^m + C^m (p^{m+1} - p^m)``, which conserves mass exactly at convergence -- and a
+tridiagonal solve per iteration. Time steps grow geometrically from ``time_step_start`` and
+are halved when the iteration does not converge.
+Second order in space, first order in time; its own convergence under refinement is tested.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import solve_banded
+
+from ..hydraulics import retention as rt
+
+
+@dataclass(frozen=True)
+class VanGenuchtenSoil:
+    air_entry_pressure: float  # s_a [Pa]
+    n: float  # van Genuchten n [-]
+    m: float  # van Genuchten m [-]
+    porosity: float  # [-]
+    permeability: float  # intrinsic k [m^2]
+    viscosity: float = 1.0e-3  # mu [Pa s]
+    residual_saturation: float = 0.0  # S_res [-]
+    storage: float = 1.0e-8  # S_s [1/Pa]
+    regularisation: float = 1.0e-3  # Mualem linear cap above S_e = 1 - delta
+
+    def saturation(self, suction):
+        return rt.degree_of_saturation(np.asarray(suction, dtype=float), self.air_entry_pressure, self.n, self.m, self.residual_saturation)
+
+    def capacity(self, suction):
+        """n dS_r/dp_w = -n dS_r/ds [1/Pa] (>= 0)."""
+        ds = rt.effective_saturation_derivative(np.asarray(suction, dtype=float), self.air_entry_pressure, self.n, self.m)
+        return -self.porosity * (1.0 - self.residual_saturation) * ds
+
+    def conductivity(self, suction):
+        """k k_r / mu [m^2 / (Pa s)]."""
+        se = rt.effective_saturation(np.asarray(suction, dtype=float), self.air_entry_pressure, self.n, self.m)
+        return self.permeability * rt.relative_permeability(se, self.m, self.regularisation) / self.viscosity
+
+
+def picard_step(soil: VanGenuchtenSoil, p_old: np.ndarray, dt: float, apply_operator, tol: float, max_iterations: int):
+    """One backward-Euler step of ``n dS/dt + S_s dp/dt + A(c) p = 0`` by modified Picard;
+    ``apply_operator(conductivity, diag, rhs)`` solves ``(diag + A(conductivity)) p = rhs`` with
+    the boundary conditions (shared by the finite-volume reference and the peridynamic solver).
+    Returns (p_new, iterations); raises RuntimeError without convergence."""
+    sat_old = soil.saturation(-p_old)
+    p = p_old.copy()
+    scale = max(float(np.max(np.abs(p_old))), 1.0)
+    for iteration in range(1, max_iterations + 1):
+        s = -p
+        cap = soil.capacity(s)
+        # (C + S_s)/dt p^{m+1} + A p^{m+1} = C/dt p^m - n (S^m - S^n)/dt + S_s/dt p^n
+        diag = (cap + soil.storage) / dt
+        rhs = cap / dt * p - soil.porosity * (soil.saturation(s) - sat_old) / dt + soil.storage / dt * p_old
+        p_new = apply_operator(soil.conductivity(s), diag, rhs)
+        change = float(np.max(np.abs(p_new - p)))
+        p = p_new
+        if change <= tol * scale:
+            return p, iteration
+    raise RuntimeError(f"Picard iteration did not converge in {max_iterations} iterations (last change {change:.3g} Pa)")
+
+
+def cut_until_converged(soil, p, dt, solve, tol, max_iterations, cuts: int = 30):
+    """picard_step, halving the step until it converges; returns (p_new, step taken)."""
+    for _ in range(cuts):
+        try:
+            return picard_step(soil, p, dt, solve, tol, max_iterations)[0], dt
+        except RuntimeError:
+            dt *= 0.5
+    raise RuntimeError(f"Picard iteration did not converge even with a step of {dt:.3g} s")
+
+
+def richards_column(soil: VanGenuchtenSoil, length: float, cells: int, initial_suction: float, boundary_suction: float,
+                    times, time_step_start: float = 1e-3, growth: float = 1.1, time_step_max: float | None = None,
+                    tol: float = 1e-9, max_iterations: int = 60) -> dict[float, np.ndarray]:
+    """Suction profiles [Pa] at the cell centres ``(np.arange(cells) + 0.5) * length / cells``
+    for each requested time [s]."""
+    if cells < 2 or length <= 0:
+        raise ValueError("need at least two cells and a positive length")
+    h = length / cells
+    p = np.full(cells, -float(initial_suction))
+    p_b = -float(boundary_suction)
+    out: dict[float, np.ndarray] = {}
+    t = 0.0
+    dt = time_step_start
+    dt_max = time_step_max if time_step_max is not None else np.inf
+
+    def solve(conductivity, diag, rhs):
+        k_face = 0.5 * (conductivity[1:] + conductivity[:-1]) / h**2  # interior faces
+        k_bnd = 0.5 * (conductivity[0] + soil.conductivity(np.array([boundary_suction]))[0]) / (0.5 * h * h)
+        main = diag.copy()
+        main[:-1] += k_face
+        main[1:] += k_face
+        main[0] += k_bnd
+        banded = np.zeros((3, cells))
+        banded[0, 1:] = -k_face
+        banded[1] = main
+        banded[2, :-1] = -k_face
+        b = rhs.copy()
+        b[0] += k_bnd * p_b
+        return solve_banded((1, 1), banded, b)
+
+    for target in sorted(times):
+        while t < target * (1 - 1e-12):
+            step = min(dt, target - t)
+            p, step = cut_until_converged(soil, p, step, solve, tol, max_iterations)
+            t += step
+            dt = min(step * growth, dt_max)
+        out[float(target)] = -p.copy()
+    return out
