@@ -38,7 +38,7 @@ def reference_panel(threads: int) -> MPMModel:
     model = MPMModel(Grid.covering([0.0, 0.0], [1.0, 2.0], DX, padding=3), build_law(spec), pos, vol, density=RHO,
                      shape="gimp", threads=threads)
     model.fixed_face(1, 0.0, side=-1, rough=True)
-    model.add_plate(1, 2.0, -0.02, rough=True)
+    model.add_plate(1, 2.0, -0.02)  # rough (no slip)
     return model
 
 

@@ -122,3 +122,23 @@ def test_seed_trends_on_a_coarse_cloud(tmp_path):
     ordered = np.sort(shear)[::-1]
     assert ordered[: len(shear) // 10].mean() > 5.0 * ordered[len(shear) // 2:].mean()
     assert ordered[0] > 3.0 * np.median(shear)
+
+
+def test_coupled_saturated_compression_builds_pore_pressure_only_when_fast(tmp_path):
+    """[coupling]: loaded fast the pore water cannot leave and carries part of the load; loaded
+    very slowly the same specimen stays drained."""
+    coupled = ["specimen.spacing=0.01", "specimen.horizon=0.03", "loading.steps=3", "loading.final_axial_strain=0.003",
+               "initial.suction=0", "coupling.permeability=1e-13", "output.snapshot_strains=[0.003]"]
+    fast = run(tmp_path, "fast", *coupled, "loading.platen_velocity=0.05")
+    slow = run(tmp_path, "slow", *coupled, "loading.platen_velocity=1e-8")
+    p_fast = read_csv(fast / "load_curve.csv")["mean_pore_pressure_Pa"][-1]
+    p_slow = read_csv(slow / "load_curve.csv")["mean_pore_pressure_Pa"][-1]
+    sigma_fast = read_csv(fast / "load_curve.csv")["axial_stress_Pa"][-1]
+    assert p_fast > 0.1 * (sigma_fast - 100e3)  # a clear share of the added load
+    assert abs(p_slow) < 0.01 * p_fast
+    iterations = read_csv(fast / "load_curve.csv")["split_iterations"][1:]
+    assert np.all(iterations >= 2)
+    import meshio
+
+    frames = sorted((fast / "fields" / "single").glob("*.vtu"))
+    assert "pore_pressure_Pa" in meshio.read(frames[-1]).point_data

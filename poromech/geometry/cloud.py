@@ -101,3 +101,16 @@ def grid_from_counts(lower, cell_sizes, counts, thickness: float | None = None) 
     positions = np.column_stack([m.ravel() for m in mesh])
     cell = float(np.prod(sizes)) * (thickness if len(lower) == 2 else 1.0)
     return PointCloud(positions, np.full(len(positions), cell), float(np.max(sizes)), thickness)
+
+
+def grid_with_layers(extent, spacing: float, layers: tuple[int, int, int, int], thickness: float | None = None) -> PointCloud:
+    """A 2-D grid of cells ``spacing`` filling [0, extent[0]] x [0, extent[1]] plus fictitious
+    layers of (left, right, bottom, top) cells around it; both extents must be whole numbers
+    of cells."""
+    counts = [int(round(e / spacing)) for e in extent]
+    for e, c in zip(extent, counts):
+        if c < 1 or abs(c * spacing - e) > 1e-9 * max(e, spacing):
+            raise ValueError(f"extent {e} m is not a whole number of cells of {spacing} m")
+    left, right, bottom, top = layers
+    return grid_from_counts([-left * spacing, -bottom * spacing], [spacing, spacing],
+                            [counts[0] + left + right, counts[1] + bottom + top], thickness=thickness)

@@ -30,6 +30,12 @@ def moduli_from_young(young: float, poisson: float) -> tuple[float, float]:
     return young / (3.0 * (1.0 - 2.0 * poisson)), young / (2.0 * (1.0 + poisson))
 
 
+def constrained_modulus(young: float, poisson: float) -> float:
+    """Oedometric (P-wave) modulus K + 4G/3 = E (1 - nu) / ((1 + nu)(1 - 2 nu)) [Pa]."""
+    bulk, shear = moduli_from_young(young, poisson)
+    return bulk + 4.0 * shear / 3.0
+
+
 def params(bulk_modulus: float, shear_modulus: float) -> np.ndarray:
     if not (bulk_modulus > 0 and shear_modulus > 0):
         raise ValueError("bulk and shear moduli must be positive")

@@ -277,11 +277,11 @@ def gather_velocities(node, weight, velocity, position, v_new, v_old, flip, dt):
 
 
 @njit(parallel=True, cache=True)
-def remap_velocity(n_chunks, node, weight, mass, velocity, nodes, mass_column, coords, fix, fix_value, plates, phase, v_out):
-    """MUSL: nodal velocities from the updated particle momenta, constraints re-applied."""
-    n_nodes = nodes.shape[0]
-    buf = np.zeros((n_chunks, n_nodes, 3))
-    n = mass.shape[0]
+def scatter_values(n_chunks, node, weight, values, n_nodes):
+    """sum_p N_Ip values_p for every node: (n_nodes, k) from per-point rows (N, k)."""
+    k_cols = values.shape[1]
+    buf = np.zeros((n_chunks, n_nodes, k_cols))
+    n = values.shape[0]
     for c in prange(n_chunks):
         lo, hi = _chunk(c, n_chunks, n)
         for p in range(lo, hi):
@@ -290,16 +290,32 @@ def remap_velocity(n_chunks, node, weight, mass, velocity, nodes, mass_column, c
                 if w == 0.0:
                     continue
                 i = node[p, k]
-                for a in range(3):
-                    buf[c, i, a] += w * mass[p] * velocity[p, a]
+                for a in range(k_cols):
+                    buf[c, i, a] += w * values[p, a]
+    out = np.zeros((n_nodes, k_cols))
+    for i in prange(n_nodes):
+        for a in range(k_cols):
+            acc = 0.0
+            for c in range(n_chunks):
+                acc += buf[c, i, a]
+            out[i, a] = acc
+    return out
+
+
+@njit(parallel=True, cache=True)
+def remap_velocity(n_chunks, node, weight, mass, velocity, nodes, mass_column, coords, fix, fix_value, plates, phase, v_out):
+    """MUSL: nodal velocities from the updated particle momenta, constraints re-applied."""
+    n_nodes = nodes.shape[0]
+    momentum = np.empty((mass.shape[0], 3))
+    for p in prange(mass.shape[0]):
+        for a in range(3):
+            momentum[p, a] = mass[p] * velocity[p, a]
+    nodal = scatter_values(n_chunks, node, weight, momentum, n_nodes)
     for i in prange(n_nodes):
         m = nodes[i, mass_column]
         q = _plate_of(plates, coords[i], nodes[i, M_S])
         for a in range(3):
-            acc = 0.0
-            for c in range(n_chunks):
-                acc += buf[c, i, a]
-            v = acc / m if m > _SMALL_MASS else 0.0
+            v = nodal[i, a] / m if m > _SMALL_MASS else 0.0
             fixed, value = _constraint(q, plates, fix, fix_value, i, a, phase)
             v_out[i, a] = value if fixed else v
 
@@ -313,29 +329,15 @@ def update_pressure(n_chunks, node, weight, rate, volume, porosity, biot, inv_gr
     interpolated back, a nodal mixed approximation of the volumetric rate that removes the
     checkerboard pressure oscillations (and the volumetric locking they come with) of nearly
     incompressible undrained response with one pressure per point."""
+    nodal = np.zeros(n_nodes)
     if project:
-        buf = np.zeros((n_chunks, n_nodes, 2))
-        n = rate.shape[0]
-        for c in prange(n_chunks):
-            lo, hi = _chunk(c, n_chunks, n)
-            for p in range(lo, hi):
-                for k in range(node.shape[1]):
-                    w = weight[p, k]
-                    if w == 0.0:
-                        continue
-                    i = node[p, k]
-                    buf[c, i, 0] += w * volume[p] * rate[p]
-                    buf[c, i, 1] += w * volume[p]
-        nodal = np.zeros(n_nodes)
+        weighted = np.empty((rate.shape[0], 2))
+        for p in prange(rate.shape[0]):
+            weighted[p, 0] = volume[p] * rate[p]
+            weighted[p, 1] = volume[p]
+        sums = scatter_values(n_chunks, node, weight, weighted, n_nodes)
         for i in prange(n_nodes):
-            num = 0.0
-            den = 0.0
-            for c in range(n_chunks):
-                num += buf[c, i, 0]
-                den += buf[c, i, 1]
-            nodal[i] = num / den if den > 0.0 else 0.0
-    else:
-        nodal = np.zeros(1)
+            nodal[i] = sums[i, 0] / sums[i, 1] if sums[i, 1] > 0.0 else 0.0
     for p in prange(pressure.shape[0]):
         r = rate[p]
         if project:

@@ -105,9 +105,8 @@ def linearise(problem: Problem, state: np.ndarray, step: float | None = None) ->
     return stiffness, coupling
 
 
-def volumetric_operator(problem: Problem) -> sp.csr_matrix:
+def volumetric_operator(model) -> sp.csr_matrix:
     """V with (V u)_i = tr(grad u)_i = sum_a (G u_a)_a, for u flattened point-major (N d)."""
-    model = problem.model
     n, d = model.size, model.dim
     grad = gradient_operator(model).tocoo()  # rows d*i + b, cols j: (grad_i p)_b
     point, comp = np.divmod(grad.row, d)
@@ -145,7 +144,7 @@ class PoroelasticSolver:
         n, d = model.size, model.dim
         self.n, self.d = n, d
         self.stiffness, self.coupling = linearise(problem, state)
-        self.volumetric = volumetric_operator(problem)
+        self.volumetric = volumetric_operator(problem.model)
         # displacement expansion: u_full = E_u u_free + u_prescribed (mirror ghosts follow partners)
         constrained = problem.constrained.ravel()
         ghost_of = {}
@@ -280,3 +279,39 @@ class PoroelasticSolver:
     # -- diagnostics ----------------------------------------------------------------------------
     def volumetric_strain(self, u: np.ndarray) -> np.ndarray:
         return self.volumetric @ u.ravel()
+
+
+class FixedStressFlow:
+    """The flow half of a fixed-stress split around a nonlinear mechanics solver (e.g. the ADR
+    solver of ``poromech.peridynamics.solvers``): given the committed pressure and volumetric
+    strain, and the current iterate of both, the next pressure from
+
+        (S + beta) p^{k+1} + dt L p^{k+1} = S p^n + beta p^k - alpha (eps_v^k - eps_v^n)
+
+    at the free points (``beta = alpha^2 / K_dr``). At convergence (p^{k+1} = p^k) this is the
+    backward-Euler water balance of the coupled step."""
+
+    def __init__(self, flow: FlowSolver, biot: float, drained_bulk_modulus: float) -> None:
+        self.flow = flow
+        self.biot = biot
+        self.beta = biot * biot / drained_bulk_modulus
+        self.volumetric = volumetric_operator(flow.model)
+        self._dt = None
+        self._lu = None
+
+    def volumetric_strain(self, u: np.ndarray) -> np.ndarray:
+        return self.volumetric @ np.ascontiguousarray(u).ravel()
+
+    def solve(self, p_old: np.ndarray, p_iter: np.ndarray, eps_old: np.ndarray, eps_iter: np.ndarray, dt: float) -> np.ndarray:
+        flow = self.flow
+        free = flow._free
+        s = flow.storage[free]
+        if self._dt != dt or self._lu is None:
+            system = sp.diags(s + self.beta) + dt * (flow.laplacian[free] @ flow._expand)
+            self._lu = splu(system.tocsc())
+            self._dt = dt
+        rhs = (s * p_old[free] + self.beta * p_iter[free] - self.biot * (eps_iter - eps_old)[free]
+               - dt * (flow.laplacian[free] @ flow.constant_part()))
+        p = np.zeros(flow.model.size)
+        p[free] = self._lu.solve(rhs)
+        return flow.complete(p)

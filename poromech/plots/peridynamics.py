@@ -20,8 +20,9 @@ def load_curves(curves: list[tuple[str, dict[str, np.ndarray]]], title: str):
                            "axial strain [%]", "axial stress (platen) [kPa]", title)
 
 
-def contour_panels(panels: list[tuple[str, np.ndarray, np.ndarray]], name: str, spacing: float):
-    """One panel per (title, deformed xy, values); square markers about one spacing wide."""
+def contour_panels(panels: list[tuple[str, np.ndarray, np.ndarray]], name: str, spacing):
+    """One panel per (title, deformed xy, values); square markers about one point spacing wide
+    (``spacing`` one value, or one per panel)."""
     n = len(panels)
     ncols = min(n, 3)
     nrows = int(np.ceil(n / ncols))
@@ -32,9 +33,10 @@ def contour_panels(panels: list[tuple[str, np.ndarray, np.ndarray]], name: str, 
     vmin, vmax = float(np.min(values)), float(np.max(values))
     if vmax <= vmin:
         vmax = vmin + 1e-12
-    for ax, (title, xy, v) in zip(axes, panels):
+    spacings = np.broadcast_to(np.asarray(spacing, dtype=float), (n,))
+    for ax, (title, xy, v), dx in zip(axes, panels, spacings):
         extent = np.ptp(xy[:, 1]) or 1.0
-        size = (72.0 * 4.6 * spacing / extent) ** 2  # marker area in points^2 for one spacing
+        size = (72.0 * 4.6 * dx / extent) ** 2  # marker area in points^2 for one spacing
         sc = ax.scatter(xy[:, 0] * 100, xy[:, 1] * 100, c=v * scale, s=size, marker="s", cmap="viridis", vmin=vmin, vmax=vmax, linewidths=0)
         ax.set_aspect("equal")
         ax.set_title(title, fontsize="small")

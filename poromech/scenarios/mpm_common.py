@@ -81,11 +81,6 @@ class MPMNumericsSpec(StrictModel):
         return self.courant * stable
 
 
-def p_wave_modulus(young: float, poisson: float) -> float:
-    """Constrained modulus E (1 - nu) / ((1 + nu)(1 - 2 nu)) [Pa]."""
-    return young * (1.0 - poisson) / ((1.0 + poisson) * (1.0 - 2.0 * poisson))
-
-
 def point_fields(model: MPMModel) -> dict[str, np.ndarray]:
     """Fields of the solid points for VTU output (stress tension positive, p compression positive)."""
     s = model.solid

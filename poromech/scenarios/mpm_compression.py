@@ -272,12 +272,17 @@ def run(scenario: MPMCompressionScenario, writer: ResultWriter, progress: Progre
     writer.csv("load_curve.csv", merged)
     writer.figure("figures/load_displacement.png",
                   load_displacement([(pretty_label(r.label), r.curve) for r in results], scenario.title))
+    variants = dict(expand_sweep(scenario))
     for name in ("plastic_shear_strain", "pore_pressure_Pa"):
-        panels = [(f"{pretty_label(r.label) + ', ' if r.label else ''}plate travel {travel * 1e3:.1f} mm", xy, f[name])
-                  for r in results for travel, xy, f in r.snapshots if name in f]
+        panels, spacings = [], []
+        for r in results:
+            grid = variants[r.label].grid
+            for travel, xy, f in r.snapshots:
+                if name in f:
+                    panels.append((f"{pretty_label(r.label) + ', ' if r.label else ''}plate travel {travel * 1e3:.1f} mm", xy, f[name]))
+                    spacings.append(grid.spacing / grid.points_per_cell)
         if panels:
-            spacing = min(variant.grid.spacing for _, variant in expand_sweep(scenario)) / scenario.grid.points_per_cell
-            writer.figure(f"figures/{name}.png", contour_panels(panels, name, spacing))
+            writer.figure(f"figures/{name}.png", contour_panels(panels, name, spacings))
     remove_checkpoints(writer)
     if len(results) == 1:
         return {k: v for k, v in results[0].summary.items() if k != "case"}

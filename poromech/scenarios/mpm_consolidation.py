@@ -33,10 +33,11 @@ from pydantic import Field, model_validator
 from ..analytic.terzaghi import Terzaghi
 from ..io.results import ResultWriter
 from ..mpm import Grid, MPMModel, block_points
+from ..materials.elastic import constrained_modulus
 from ..progress import Progress
 from .base import StrictModel
 from .materials import ElasticSpec, build_law
-from .mpm_common import GridSpec, MPMNumericsSpec, PoreFluidSpec, p_wave_modulus, write_frame
+from .mpm_common import GridSpec, MPMNumericsSpec, PoreFluidSpec, write_frame
 
 
 class ColumnSpec(StrictModel):
@@ -90,7 +91,7 @@ def build_column(scn: MPMConsolidationScenario) -> MPMModel:
 
 def reference(scn: MPMConsolidationScenario) -> tuple[Terzaghi, float, float]:
     """(Terzaghi solution for the excess pressure p0, p0 [Pa], c_v [m^2/s])."""
-    modulus = p_wave_modulus(scn.material.young_modulus, scn.material.poisson_ratio)
+    modulus = constrained_modulus(scn.material.young_modulus, scn.material.poisson_ratio)
     q = scn.fluid.build().biot_modulus()
     mobility = scn.fluid.permeability / scn.fluid.fluid_viscosity
     cv = mobility / (1.0 / modulus + 1.0 / q)

@@ -37,10 +37,11 @@ from pydantic import Field, model_validator
 
 from ..io.results import ResultWriter
 from ..mpm import Grid, MPMModel, block_points
+from ..materials.elastic import constrained_modulus
 from ..progress import Progress
 from .base import StrictModel
 from .materials import ElasticSpec, build_law
-from .mpm_common import GridSpec, MPMNumericsSpec, PoreFluidSpec, p_wave_modulus
+from .mpm_common import GridSpec, MPMNumericsSpec, PoreFluidSpec
 
 
 class WaveColumnSpec(StrictModel):
@@ -121,7 +122,7 @@ def run(scenario: MPMWaveScenario, writer: ResultWriter, progress: Progress) -> 
     d = h / scenario.grid.points_per_cell
     model.add_traction(model.solid.position[:, 1] > height - d, [0.0, -scenario.load.stress], d)
     dt = scenario.numerics.apply(model)
-    modulus = p_wave_modulus(scenario.material.young_modulus, scenario.material.poisson_ratio)
+    modulus = constrained_modulus(scenario.material.young_modulus, scenario.material.poisson_ratio)
     speeds = wave_speeds(modulus, fluid)
     c_first = max(speeds["fast"], speeds["undrained"])
     depths = scenario.column.probe_depths

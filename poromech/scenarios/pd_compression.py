@@ -90,6 +90,21 @@ class NumericsSpec(StrictModel):
     max_cuts: int = Field(4, ge=0, description="halvings of a load step that does not converge")
 
 
+class CouplingSpec(StrictModel):
+    """Saturated pore water flowing through the specimen while it is loaded (issue: the seed's
+    test made coupled). The pore pressure enters the force state (Eq. 78, B = 1); the water
+    balance (Eqs. 43, 123) is solved by backward Euler in a fixed-stress split around the ADR
+    mechanics, iterated per load step to ``tolerance``."""
+
+    permeability: float = Field(gt=0, description="intrinsic permeability k [m^2]")
+    fluid_viscosity: float = Field(1.0e-3, gt=0, description="dynamic viscosity mu [Pa s]")
+    fluid_bulk_modulus: float = Field(2.2e9, gt=0, description="pore water bulk modulus K_f [Pa]")
+    drainage: Literal["platens", "none"] = Field("platens", description="drained through both platens (p = 0), or closed")
+    tolerance: float = Field(1e-3, gt=0, lt=0.1, description="relative pressure change that ends the split iteration [-]")
+    max_iterations: int = Field(20, ge=1, description="split iterations per load step [-]")
+    bond_fraction: float = Field(0.3, ge=0, le=1, description="share of the bond-based Darcy operator [-]")
+
+
 class PDOutputSpec(StrictModel):
     snapshot_strains: list[float] = Field([0.03, 0.0525, 0.075], description="axial strains of the contour figures [-]")
     frame_every: int = Field(10, ge=1, description="write a VTU frame every N load steps")
@@ -105,12 +120,15 @@ class PDCompressionScenario(StrictModel):
     initial: InitialSpec
     loading: LoadingSpec
     imperfection: ImperfectionSpec | None = None
+    coupling: CouplingSpec | None = None
     numerics: NumericsSpec = NumericsSpec()
     output: PDOutputSpec = PDOutputSpec()
     sweep: SweepSpec | None = None
 
     @model_validator(mode="after")
     def _consistent(self) -> "PDCompressionScenario":
+        if self.coupling is not None and self.initial.suction > 0:
+            raise ValueError("coupling is for saturated specimens (initial.suction = 0); unsaturated coupling is not implemented")
         if self.initial.suction > 0 and self.hydraulics is None:
             raise ValueError("a non-zero suction needs a [hydraulics] retention curve")
         if isinstance(self.material, CamClaySpec):
@@ -138,10 +156,9 @@ class Specimen:
 
 def _p_wave_modulus(spec) -> float:
     """K + 4G/3 of the material's (linear) elasticity [Pa]."""
-    from ..materials.elastic import moduli_from_young
+    from ..materials.elastic import constrained_modulus
 
-    k, g = moduli_from_young(spec.young_modulus, spec.poisson_ratio)
-    return k + 4.0 * g / 3.0
+    return constrained_modulus(spec.young_modulus, spec.poisson_ratio)
 
 
 def build_specimen(scn: PDCompressionScenario) -> Specimen:
@@ -281,13 +298,23 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
     u_prev = u.copy()
     load = 0.0
     step = 0
-    curve = {k: [] for k in ("step", "time_s", "axial_strain", "axial_stress_Pa", "platen_force_N", "iterations")}
+    columns = ["step", "time_s", "axial_strain", "axial_stress_Pa", "platen_force_N", "iterations"]
+    coupled = scn.coupling is not None
+    if coupled:
+        split = coupled_flow(scn, spec)
+        pressure = np.zeros(spec.model.size)
+        eps_committed = np.zeros(spec.model.size)
+        base_shift = np.array(prob.pore_shift, dtype=float, copy=True)
+        columns += ["mean_pore_pressure_Pa", "split_iterations"]
+    curve = {k: [] for k in columns}
     snapshots: list = []
     total_iterations = 0
     ckpt = _checkpoint_path(writer, label)
     if resume and ckpt.exists():
         data = np.load(ckpt, allow_pickle=False)
         u, u_prev, state = data["u"], data["u_prev"], data["state"]
+        if coupled:
+            pressure, eps_committed = data["pressure"], data["eps_committed"]
         load, step, total_iterations = float(data["load"]), int(data["step"]), int(data["total_iterations"])
         solver.fictitious_density = float(data["fictitious_density"])
         for k in curve:
@@ -301,8 +328,10 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
                               spec.model.size, spec.model.families.size, float(data["wall_s"]))
     else:
         ev = prob.model.evaluate(u, state, prob.pore_shift)
-        for k, v in (("step", 0), ("time_s", 0.0), ("axial_strain", 0.0), ("iterations", 0)):
-            curve[k].append(v)
+        for k, v in (("step", 0), ("time_s", 0.0), ("axial_strain", 0.0), ("iterations", 0),
+                     ("mean_pore_pressure_Pa", 0.0), ("split_iterations", 0)):
+            if k in curve:
+                curve[k].append(v)
         force = -prob.reaction(ev.force, spec.top)[1]
         curve["platen_force_N"].append(force)
         curve["axial_stress_Pa"].append(force / spec.area)
@@ -316,6 +345,8 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
                       frame_times=np.array([t for t, _ in writer.frames(series)]),
                       frame_files=np.array([f for _, f in writer.frames(series)]))
         arrays.update({f"curve_{k}": np.asarray(v) for k, v in curve.items()})
+        if coupled:
+            arrays.update(pressure=pressure, eps_committed=eps_committed)
         for k, (s_strain, xy, flds) in enumerate(snapshots):
             arrays[f"snap{k}_strain"] = s_strain
             arrays[f"snap{k}_xy"] = xy
@@ -335,7 +366,11 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
                 trial = load + increment
                 guess = u + (u - u_prev) * (increment / d_load if step > 0 else 0.0)
                 where = f"load step {step + 1} of {n_steps} (axial strain {trial / spec.height:.4%})"
-                res = solver.solve(guess, state, trial, where)
+                if coupled:
+                    res, flow_step = split_step(split, scn.coupling, solver, prob, base_shift, guess, state, trial, where,
+                                                pressure, eps_committed, (trial - load) / scn.loading.platen_velocity)
+                else:
+                    res = solver.solve(guess, state, trial, where)
                 if res.converged:
                     break
                 cuts += 1
@@ -349,6 +384,8 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
             u_prev, u = u, res.u
             state = res.state
             load = trial
+            if coupled:
+                pressure, eps_committed, split_iterations = flow_step
             total_iterations += res.iterations
             if abs(load - target) <= 1e-12 * final_disp:
                 load = target
@@ -361,10 +398,15 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
             curve["axial_stress_Pa"].append(force / spec.area)
             curve["platen_force_N"].append(force)
             curve["iterations"].append(res.iterations)
+            if coupled:
+                curve["mean_pore_pressure_Pa"].append(float(np.mean(pressure[spec.inside])))
+                curve["split_iterations"].append(split_iterations)
             completed = abs(load - target) <= 1e-12 * final_disp
             take_snapshot = completed and step in snapshot_steps
             if completed and (step % scn.output.frame_every == 0 or step == n_steps or take_snapshot):
                 fields = point_fields(spec, u, res.stress, state, res.deformation_gradient)
+                if coupled:
+                    fields["pore_pressure_Pa"] = pressure.copy()
                 writer.field_frame(load / scn.loading.platen_velocity, _points3(spec, u), [("vertex", np.arange(spec.model.size)[:, None])],
                                    fields, series=series)
                 if take_snapshot:
@@ -376,6 +418,52 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
     save(finished=True)  # a resumed sweep skips this case
     return CaseResult(label, {k: np.asarray(v) for k, v in curve.items()}, snapshots, total_iterations,
                       spec.model.size, spec.model.families.size, time.perf_counter() - tic)
+
+
+def coupled_flow(scn: PDCompressionScenario, spec: Specimen):
+    """The fixed-stress flow half for a saturated specimen: drained platen layers (p = 0) or a
+    closed specimen; storage n / K_f; beta from the drained bulk modulus of the elasticity."""
+    from ..materials.elastic import moduli_from_young
+    from ..peridynamics.flow import FlowSolver
+    from ..peridynamics.poroelastic import FixedStressFlow
+
+    cp = scn.coupling
+    n = spec.model.size
+    fixed = ~spec.inside if cp.drainage == "platens" else np.zeros(n, bool)
+    flow = FlowSolver(spec.model, np.full(n, cp.permeability / cp.fluid_viscosity),
+                      np.full(n, scn.initial.porosity / cp.fluid_bulk_modulus), fixed, 0.0, bond_fraction=cp.bond_fraction)
+    bulk, _ = moduli_from_young(scn.material.young_modulus, scn.material.poisson_ratio)
+    return FixedStressFlow(flow, 1.0, bulk)
+
+
+def split_step(split, coupling: CouplingSpec, solver, prob, base_shift, guess, state, load, where, p_old, eps_old, dt):
+    """One coupled load step: ADR mechanics with the current pore pressure in the force state,
+    then the flow, until the pressure settles. Returns (mechanics result, (p, eps_v, iterations))."""
+    scn_tol, max_it = coupling.tolerance, coupling.max_iterations
+    p_k = p_old.copy()
+    res = None
+    floor = 1.0  # [Pa]: pressures this small count as settled
+    omega, r_prev = 1.0, None
+    for iteration in range(1, max_it + 1):
+        prob.pore_shift = base_shift + split.biot * p_k
+        res = solver.solve(guess if res is None else res.u, state, load, where)
+        if not res.converged:
+            return res, None
+        eps_k = split.volumetric_strain(res.u)
+        r = split.solve(p_old, p_k, eps_old, eps_k, dt) - p_k
+        change = np.linalg.norm(r) / max(np.linalg.norm(p_k + r), floor * np.sqrt(r.size))
+        if change < scn_tol:
+            p_k = p_k + r
+            break
+        # Aitken's dynamic relaxation of the split (Irons & Tuck 1969; Kuettler & Wall 2008):
+        # plastic states soften the skeleton, the plain fixed-stress iteration then crawls
+        if r_prev is not None:
+            dr = r - r_prev
+            omega = float(np.clip(-omega * np.dot(r_prev, dr) / max(np.dot(dr, dr), 1e-300), 0.05, 2.0))
+        p_k = p_k + omega * r
+        r_prev = r
+    prob.pore_shift = base_shift + split.biot * p_k
+    return res, (p_k, eps_k, iteration)
 
 
 def _points3(spec: Specimen, u: np.ndarray) -> np.ndarray:

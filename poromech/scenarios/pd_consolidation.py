@@ -37,19 +37,18 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from ..analytic.terzaghi import Terzaghi
-from ..geometry.cloud import grid_from_counts
+from ..geometry.cloud import grid_with_layers
 from ..geometry.families import build_families
 from ..io.atomic import write_with
 from ..io.results import ResultWriter
-from ..materials.elastic import moduli_from_young
 from ..peridynamics.flow import FlowSolver, mirror_ghosts
 from ..peridynamics.model import CorrespondenceModel
 from ..peridynamics.poroelastic import PoroelasticSolver
 from ..peridynamics.solvers import Problem
+from ..materials.elastic import constrained_modulus
 from ..progress import Progress
 from .base import StrictModel
 from .materials import ElasticSpec, build_law
-from .mpm_common import p_wave_modulus
 
 
 class PDColumnSpec(StrictModel):
@@ -114,12 +113,10 @@ def build_column(scn: PDConsolidationScenario):
     dx = col.spacing
     horizon = col.horizon_factor * dx
     layers = int(math.ceil(2.0 * horizon / dx - 1e-9))
-    nx, ny = int(round(col.width / dx)), int(round(col.height / dx))
-    cloud = grid_from_counts([-layers * dx, -layers * dx], [dx, dx], [nx + 2 * layers, ny + layers], thickness=col.thickness)
+    cloud = grid_with_layers([col.width, col.height], dx, (layers, layers, layers, 0), col.thickness)
     mat = scn.material
-    bulk, shear = moduli_from_young(mat.young_modulus, mat.poisson_ratio)
-    modulus = p_wave_modulus(mat.young_modulus, mat.poisson_ratio)
-    model = CorrespondenceModel(cloud, build_families(cloud, horizon), build_law(mat), bulk + 4 * shear / 3,
+    modulus = constrained_modulus(mat.young_modulus, mat.poisson_ratio)
+    model = CorrespondenceModel(cloud, build_families(cloud, horizon), build_law(mat), modulus,
                                 scn.numerics.stabilization)
     n, d = cloud.size, 2
     problem = Problem(model, np.zeros((n, d), bool), np.zeros((n, d)), np.zeros((n, d)), np.zeros((n, d)))

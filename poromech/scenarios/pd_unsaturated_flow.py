@@ -20,10 +20,10 @@ import math
 from typing import Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from ..analytic.richards import VanGenuchtenSoil, richards_column
-from ..geometry.cloud import grid_from_counts
+from ..geometry.cloud import grid_with_layers
 from ..geometry.families import build_families
 from ..io.results import ResultWriter
 from ..peridynamics.flow import FlowSolver, UnsaturatedFlowSolver, mirror_ghosts
@@ -38,6 +38,14 @@ class FlowColumnSpec(StrictModel):
     width: float = Field(gt=0, description="column width along y [m]")
     spacing: float = Field(gt=0, description="grid spacing dx [m]")
     horizon_factor: float = Field(3.0, ge=2.0, le=5.0, description="horizon / spacing [-]")
+
+    @model_validator(mode="after")
+    def _whole(self) -> "FlowColumnSpec":
+        for name in ("length", "width"):
+            cells = getattr(self, name) / self.spacing
+            if abs(cells - round(cells)) > 1e-6 or round(cells) < 1:
+                raise ValueError(f"column.{name} = {getattr(self, name)} m is not a whole number of spacing = {self.spacing} m")
+        return self
 
 
 class UnsaturatedSoilSpec(StrictModel):
@@ -83,10 +91,7 @@ def build(scn: PDUnsaturatedFlowScenario):
     dx = col.spacing
     horizon = col.horizon_factor * dx
     layers = int(math.ceil(2.0 * horizon / dx - 1e-9))
-    nx, ny = int(round(col.length / dx)), int(round(col.width / dx))
-    if abs(nx * dx - col.length) > 1e-9 * col.length or abs(ny * dx - col.width) > 1e-9 * col.width:
-        raise ValueError("column.length and column.width must be whole numbers of column.spacing")
-    cloud = grid_from_counts([-layers * dx, -layers * dx], [dx, dx], [nx + 2 * layers, ny + 2 * layers], thickness=dx)
+    cloud = grid_with_layers([col.length, col.width], dx, (layers,) * 4, dx)
     law = build_law(ElasticSpec(model="elastic", young_modulus=1.0, poisson_ratio=0.0))  # rigid skeleton: unused
     model = CorrespondenceModel(cloud, build_families(cloud, horizon), law, 1.0, 0.0)
     x, y = cloud.positions.T
