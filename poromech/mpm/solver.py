@@ -319,6 +319,8 @@ class MPMModel:
         if self.density is not None and not self.density > 0:
             raise ValueError(f"density must be positive, got {self.density!r}")
         n_pts = self.positions.shape[0]
+        if not (np.all(np.isfinite(self.positions)) and np.all(np.isfinite(self.volumes)) and np.all(np.asarray(self.volumes) > 0)):
+            raise ValueError("material point positions must be finite and volumes finite and positive")
         pos = np.zeros((n_pts, 3))
         pos[:, : self.positions.shape[1]] = self.positions[:, :3]
         if self.grid.dim == 2:
