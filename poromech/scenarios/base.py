@@ -21,3 +21,11 @@ class SweepSpec(StrictModel):
 
     key: str = Field(description="dotted key of the scenario to vary, e.g. 'state.suction'")
     values: list[float | int | str] = Field(min_length=1, description="values the key takes, one run each")
+
+
+def require_whole_cells(lengths: dict[str, float], spacing: float, spacing_name: str) -> None:
+    """Raise ValueError unless every named length [m] is a whole number (>= 1) of ``spacing``."""
+    for name, length in lengths.items():
+        cells = length / spacing
+        if abs(cells - round(cells)) > 1e-6 or round(cells) < 1:
+            raise ValueError(f"{name} = {length:g} m is not a whole number of {spacing_name} = {spacing:g} m")

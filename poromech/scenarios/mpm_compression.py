@@ -37,7 +37,7 @@ from pydantic import Field, model_validator
 from ..io.results import ResultWriter
 from ..mpm import Grid, MPMModel, block_points
 from ..progress import Progress
-from .base import StrictModel, SweepSpec
+from .base import StrictModel, SweepSpec, require_whole_cells
 from .materials import DruckerPragerSpec, MaterialSpec, build_law
 from .mpm_common import (GridSpec, MPMNumericsSpec, PoreFluidSpec, checkpoint_path, load_checkpoint,
                          remove_checkpoints, save_checkpoint, write_frame)
@@ -105,10 +105,7 @@ class MPMCompressionScenario(StrictModel):
         if (self.fluid is None) == (self.panel.density is None):
             raise ValueError("give panel.density for a single-phase panel, or a [fluid] table for a saturated one (not both)")
         w, h = self.model_extent()
-        for name, length in (("width", w), ("height", h)):
-            cells = length / self.grid.spacing
-            if abs(cells - round(cells)) > 1e-6:
-                raise ValueError(f"the model's {name} {length} m is not a whole number of grid.spacing = {self.grid.spacing} m")
+        require_whole_cells({"the model's width": w, "the model's height": h}, self.grid.spacing, "grid.spacing")
         if self.imperfection is not None and not isinstance(self.material, DruckerPragerSpec):
             raise ValueError("imperfection needs a Drucker-Prager material (it pre-softens its cohesion)")
         return self

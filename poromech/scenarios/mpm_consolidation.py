@@ -35,7 +35,7 @@ from ..io.results import ResultWriter
 from ..mpm import Grid, MPMModel, block_points
 from ..materials.elastic import constrained_modulus
 from ..progress import Progress
-from .base import StrictModel
+from .base import StrictModel, require_whole_cells
 from .materials import ElasticSpec, build_law
 from .mpm_common import GridSpec, MPMNumericsSpec, PoreFluidSpec, write_frame
 
@@ -67,9 +67,7 @@ class MPMConsolidationScenario(StrictModel):
 
     @model_validator(mode="after")
     def _whole_cells(self) -> "MPMConsolidationScenario":
-        cells = self.column.height / self.grid.spacing
-        if abs(cells - round(cells)) > 1e-6:
-            raise ValueError(f"column.height = {self.column.height} m is not a whole number of grid.spacing = {self.grid.spacing} m")
+        require_whole_cells({"column.height": self.column.height}, self.grid.spacing, "grid.spacing")
         return self
 
 

@@ -39,7 +39,7 @@ from ..io.results import ResultWriter
 from ..mpm import Grid, MPMModel, block_points
 from ..materials.elastic import constrained_modulus
 from ..progress import Progress
-from .base import StrictModel
+from .base import StrictModel, require_whole_cells
 from .materials import ElasticSpec, build_law
 from .mpm_common import GridSpec, MPMNumericsSpec, PoreFluidSpec
 
@@ -66,9 +66,7 @@ class MPMWaveScenario(StrictModel):
 
     @model_validator(mode="after")
     def _geometry(self) -> "MPMWaveScenario":
-        cells = self.column.height / self.grid.spacing
-        if abs(cells - round(cells)) > 1e-6:
-            raise ValueError(f"column.height = {self.column.height} m is not a whole number of grid.spacing = {self.grid.spacing} m")
+        require_whole_cells({"column.height": self.column.height}, self.grid.spacing, "grid.spacing")
         depths = self.column.probe_depths
         if sorted(depths) != depths or depths[0] <= 0 or depths[-1] >= self.column.height:
             raise ValueError(f"column.probe_depths = {depths} must increase and lie inside (0, height)")

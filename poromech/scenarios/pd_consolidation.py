@@ -47,7 +47,7 @@ from ..peridynamics.poroelastic import PoroelasticSolver
 from ..peridynamics.solvers import Problem
 from ..materials.elastic import constrained_modulus
 from ..progress import Progress
-from .base import StrictModel
+from .base import StrictModel, require_whole_cells
 from .materials import ElasticSpec, build_law
 
 
@@ -60,10 +60,7 @@ class PDColumnSpec(StrictModel):
 
     @model_validator(mode="after")
     def _whole(self) -> "PDColumnSpec":
-        for name in ("height", "width"):
-            cells = getattr(self, name) / self.spacing
-            if abs(cells - round(cells)) > 1e-6:
-                raise ValueError(f"column.{name} = {getattr(self, name)} m is not a whole number of spacing = {self.spacing} m")
+        require_whole_cells({"column.height": self.height, "column.width": self.width}, self.spacing, "spacing")
         return self
 
 

@@ -29,7 +29,7 @@ from ..io.results import ResultWriter
 from ..peridynamics.flow import FlowSolver, UnsaturatedFlowSolver, mirror_ghosts
 from ..peridynamics.model import CorrespondenceModel
 from ..progress import Progress
-from .base import StrictModel
+from .base import StrictModel, require_whole_cells
 from .materials import ElasticSpec, build_law
 
 
@@ -41,10 +41,7 @@ class FlowColumnSpec(StrictModel):
 
     @model_validator(mode="after")
     def _whole(self) -> "FlowColumnSpec":
-        for name in ("length", "width"):
-            cells = getattr(self, name) / self.spacing
-            if abs(cells - round(cells)) > 1e-6 or round(cells) < 1:
-                raise ValueError(f"column.{name} = {getattr(self, name)} m is not a whole number of spacing = {self.spacing} m")
+        require_whole_cells({"column.length": self.length, "column.width": self.width}, self.spacing, "spacing")
         return self
 
 
