@@ -12,6 +12,7 @@ import pytest
 
 from poromech.cli import main
 from poromech.io.results import read_csv, sha256_of_file
+from poromech.scenarios import loader
 
 
 def run_cli(*args):
@@ -184,3 +185,10 @@ def test_result_files_have_ordinary_permissions(tmp_path):
     os.umask(mask)
     mode = stat.S_IMODE((out / "summary.json").stat().st_mode)
     assert mode == 0o666 & ~mask
+
+
+def test_every_built_in_example_validates():
+    """Each shipped TOML passes its schema (a typo in an example would otherwise surface only
+    when someone runs it)."""
+    for name, kind, _title, _path in loader.list_examples():
+        assert loader.load(name).kind == kind
