@@ -22,6 +22,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/materials.py
 	$(BIN)/python benchmarks/peridynamics.py
 	$(BIN)/python benchmarks/dem.py
+	$(BIN)/python benchmarks/mpm.py
+	$(BIN)/python benchmarks/pd_coupled.py
 
 clean:
 	rm -rf $(VENV) results build *.egg-info

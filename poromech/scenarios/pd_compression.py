@@ -16,6 +16,13 @@ halved (``numerics.max_cuts`` times) before the run stops with a message naming 
 axial strain and the worst point. Checkpoints every ``output.checkpoint_every`` steps let
 ``poromech run --resume DIR`` continue a killed run to the same result.
 
+Coupled (``[coupling]``, saturated specimens only): the pore water flows while the specimen is
+loaded; the pore pressure enters the force state (Eq. 78) and the water balance (Eqs. 43, 123)
+is solved by backward Euler in a fixed-stress split around the ADR mechanics (Aitken-relaxed,
+iterated per load step to ``coupling.tolerance``), drained through the platen layers or closed.
+The time axis then matters: ``platen_velocity`` sets how drained the test is. The load curve
+gains ``mean_pore_pressure_Pa`` and ``split_iterations``, the fields ``pore_pressure_Pa``.
+
 Files: ``load_curve.csv`` (``case``, ``step``, ``time_s``, ``axial_strain``, ``axial_stress_Pa``
 (compressive platen stress, positive), ``platen_force_N``, ``iterations``); ``fields/CASE/*.vtu``
 with ``series.pvd`` (displacement, specific volume, plastic volumetric strain (compression
