@@ -248,35 +248,6 @@ def grid_solve(nodes, coords, fix, fix_value, plates, dt, explicit_drag, two_pha
 
 
 @njit(parallel=True, cache=True)
-def gather_velocities(node, weight, velocity, position, v_new, v_old, flip, dt):
-    """FLIP/PIC velocity update and position update from the nodal velocities."""
-    for p in prange(velocity.shape[0]):
-        vg0 = 0.0
-        vg1 = 0.0
-        vg2 = 0.0
-        dv0 = 0.0
-        dv1 = 0.0
-        dv2 = 0.0
-        for k in range(node.shape[1]):
-            w = weight[p, k]
-            if w == 0.0:
-                continue
-            i = node[p, k]
-            vg0 += w * v_new[i, 0]
-            vg1 += w * v_new[i, 1]
-            vg2 += w * v_new[i, 2]
-            dv0 += w * (v_new[i, 0] - v_old[i, 0])
-            dv1 += w * (v_new[i, 1] - v_old[i, 1])
-            dv2 += w * (v_new[i, 2] - v_old[i, 2])
-        velocity[p, 0] = flip * (velocity[p, 0] + dv0) + (1.0 - flip) * vg0
-        velocity[p, 1] = flip * (velocity[p, 1] + dv1) + (1.0 - flip) * vg1
-        velocity[p, 2] = flip * (velocity[p, 2] + dv2) + (1.0 - flip) * vg2
-        position[p, 0] += dt * vg0
-        position[p, 1] += dt * vg1
-        position[p, 2] += dt * vg2
-
-
-@njit(parallel=True, cache=True)
 def scatter_values(n_chunks, node, weight, values, n_nodes):
     """sum_p N_Ip values_p for every node: (n_nodes, k) from per-point rows (N, k)."""
     k_cols = values.shape[1]
@@ -303,19 +274,57 @@ def scatter_values(n_chunks, node, weight, values, n_nodes):
 
 
 @njit(parallel=True, cache=True)
-def remap_velocity(n_chunks, node, weight, mass, velocity, nodes, mass_column, coords, fix, fix_value, plates, phase, v_out):
-    """MUSL: nodal velocities from the updated particle momenta, constraints re-applied."""
+def update_points_and_remap(n_chunks, node, weight, mass, velocity, position, v_new, v_old, flip, dt,
+                            nodes, mass_column, coords, fix, fix_value, plates, phase, v_out):
+    """Particle velocities (FLIP/PIC blend) and positions from the nodal velocities, then MUSL:
+    their momenta mapped back to the nodes (with the same, start-of-step shape functions) give
+    the nodal velocities ``v_out`` of the strain rate, constraints re-applied. One pass over
+    the points does both: a point's update reads only nodal values."""
     n_nodes = nodes.shape[0]
-    momentum = np.empty((mass.shape[0], 3))
-    for p in prange(mass.shape[0]):
-        for a in range(3):
-            momentum[p, a] = mass[p] * velocity[p, a]
-    nodal = scatter_values(n_chunks, node, weight, momentum, n_nodes)
+    n = mass.shape[0]
+    buf = np.zeros((n_chunks, n_nodes, 3))
+    for c in prange(n_chunks):
+        lo, hi = _chunk(c, n_chunks, n)
+        for p in range(lo, hi):
+            vg0 = vg1 = vg2 = 0.0
+            dv0 = dv1 = dv2 = 0.0
+            for k in range(node.shape[1]):
+                w = weight[p, k]
+                if w == 0.0:
+                    continue
+                i = node[p, k]
+                vg0 += w * v_new[i, 0]
+                vg1 += w * v_new[i, 1]
+                vg2 += w * v_new[i, 2]
+                dv0 += w * (v_new[i, 0] - v_old[i, 0])
+                dv1 += w * (v_new[i, 1] - v_old[i, 1])
+                dv2 += w * (v_new[i, 2] - v_old[i, 2])
+            v0 = flip * (velocity[p, 0] + dv0) + (1.0 - flip) * vg0
+            v1 = flip * (velocity[p, 1] + dv1) + (1.0 - flip) * vg1
+            v2 = flip * (velocity[p, 2] + dv2) + (1.0 - flip) * vg2
+            velocity[p, 0] = v0
+            velocity[p, 1] = v1
+            velocity[p, 2] = v2
+            position[p, 0] += dt * vg0
+            position[p, 1] += dt * vg1
+            position[p, 2] += dt * vg2
+            m = mass[p]
+            for k in range(node.shape[1]):
+                w = weight[p, k]
+                if w == 0.0:
+                    continue
+                b = buf[c, node[p, k]]
+                b[0] += w * m * v0
+                b[1] += w * m * v1
+                b[2] += w * m * v2
     for i in prange(n_nodes):
         m = nodes[i, mass_column]
         q = _plate_of(plates, coords[i], nodes[i, M_S])
         for a in range(3):
-            v = nodal[i, a] / m if m > _SMALL_MASS else 0.0
+            acc = 0.0
+            for c in range(n_chunks):
+                acc += buf[c, i, a]
+            v = acc / m if m > _SMALL_MASS else 0.0
             fixed, value = _constraint(q, plates, fix, fix_value, i, a, phase)
             v_out[i, a] = value if fixed else v
 
@@ -362,9 +371,8 @@ def critical_time_step(spacing, dim, s_velocity, f_velocity, porosity, solid_den
     h = spacing[0]
     for a in range(1, dim):
         h = min(h, spacing[a])
-    n_s = s_velocity.shape[0]
-    limits = np.empty(n_s)
-    for p in prange(n_s):
+    best = np.inf
+    for p in prange(s_velocity.shape[0]):
         vs = math.sqrt(s_velocity[p, 0] ** 2 + s_velocity[p, 1] ** 2 + s_velocity[p, 2] ** 2)
         m_d = max(drained_modulus, tangent[p, 0, 0], tangent[p, 1, 1], tangent[p, 2, 2])
         if two_phase:
@@ -379,8 +387,8 @@ def critical_time_step(spacing, dim, s_velocity, f_velocity, porosity, solid_den
             vs = max(vs, vf)
         else:
             c2 = m_d / solid_density
-        limits[p] = h / (math.sqrt(c2) + vs)
-    return np.min(limits) if n_s > 0 else np.inf
+        best = min(best, h / (math.sqrt(c2) + vs))
+    return best
 
 
 @njit(cache=True)

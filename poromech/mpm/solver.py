@@ -246,11 +246,11 @@ def _stepper(update):
                 if q >= 0:
                     for a in range(3):
                         reaction_sum[q, a] += node_reaction[i, a]
-            K.gather_velocities(s_node, s_weight, vs, xs, vs_new, vs_old, flip, dt)
-            K.remap_velocity(n_chunks, s_node, s_weight, ms, vs, nodes, K.M_S, coords, fix, fix_value, plates, 0, vs_remap)
+            K.update_points_and_remap(n_chunks, s_node, s_weight, ms, vs, xs, vs_new, vs_old, flip, dt,
+                                      nodes, K.M_S, coords, fix, fix_value, plates, 0, vs_remap)
             if two_phase:
-                K.gather_velocities(f_node, f_weight, vf, xf, vf_new, vf_old, flip, dt)
-                K.remap_velocity(n_chunks, f_node, f_weight, mf, vf, nodes, K.M_F, coords, fix, fix_value, plates, 1, vf_remap)
+                K.update_points_and_remap(n_chunks, f_node, f_weight, mf, vf, xf, vf_new, vf_old, flip, dt,
+                                          nodes, K.M_F, coords, fix, fix_value, plates, 1, vf_remap)
             check = check_localization and (step % localization_interval == 0)
             solid_update(params, s_node, s_grad, vs_remap, vf_remap, dt, two_phase, biot, strain, stress, state,
                          state_new, tangent, status, F, vol0, vol, n0, porosity, rate,
