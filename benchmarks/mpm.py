@@ -10,7 +10,7 @@
 3. The two-phase version of the panel (the seed 001 example's material; solid and fluid points
    both counted).
 
-    python benchmarks/mpm.py [--steps 300] [--plastic-after 6000] [--seed-panel]
+    python benchmarks/mpm.py [--steps 300] [--plastic-after 4500] [--seed-panel]
 
 ``--seed-panel`` also runs the seed 001 example at its finest mesh (dx = 1.25 cm, 12,800 solid +
 12,800 fluid points) and prints its time to solution (several minutes).
@@ -105,7 +105,8 @@ def numpy_baseline_rate(steps: int, dt: float = 1e-4) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=300, help="timed steps per measurement")
-    parser.add_argument("--plastic-after", type=int, default=6000, help="steps before the plastic-stage measurement")
+    parser.add_argument("--plastic-after", type=int, default=4500,
+                        help="steps before the plastic-stage measurement (4,500: near the peak, half the points plastic)")
     parser.add_argument("--seed-panel", action="store_true", help="also time the seed 001 example at its finest mesh")
     args = parser.parse_args()
     all_threads = numba.config.NUMBA_NUM_THREADS
