@@ -159,3 +159,18 @@ def test_pd_unsaturated_drying_follows_the_reference_and_improves_with_the_horiz
         assert fine[key] < coarse[key]
     profiles = read_csv(out / "profiles.csv")
     assert np.all(np.diff(profiles["suction_Pa"][profiles["time_s"] == 1000.0]) < 0)  # drier toward x = 0
+
+
+def test_coupled_column_with_prescribed_inflow_reaches_the_darcy_pressure():
+    scn, problem, flow, inside, top, modulus = column()
+    y = problem.model.cloud.positions[:, 1]
+    c = scn.fluid.permeability / scn.fluid.fluid_viscosity
+    q, area = 1e-7, scn.column.width * scn.column.thickness
+    flow.set_face_flux(top, q, area)
+    solver = PoroelasticSolver(problem, flow, np.zeros((problem.model.size, 0)))
+    u, p = np.zeros((problem.model.size, 2)), np.zeros(problem.model.size)
+    for _ in range(3):
+        step = solver.step(u, p, 1e6, 1.0)
+        u, p = step.u, step.p
+    below = inside & (y < scn.column.height - 2 * problem.model.families.horizon)
+    assert np.allclose(p[below], q / c * y[below], atol=0.005 * q / c * scn.column.height)

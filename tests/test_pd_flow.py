@@ -99,3 +99,30 @@ def test_pure_correspondence_flow_keeps_an_undecaying_mode():
     blended, _ = terzaghi_column(0.01, steps=200)
     pure, _ = terzaghi_column(0.01, steps=200, bond_fraction=0.0)
     assert pure[1.0] > 10 * blended[1.0]
+
+
+def test_prescribed_inflow_reaches_the_darcy_steady_state_and_leaves_through_the_drain():
+    """Inflow q through the top of a column drained at the base (p = 0): at steady state
+    p(y) = q mu y / k below the injection layer's horizon, and the drain carries q A out."""
+    dx, height, width, horizon_factor = 0.01, 0.2, 0.04, 3.0
+    layers = int(np.ceil(2 * horizon_factor))
+    cloud = grid_from_counts([-layers * dx, -layers * dx], [dx, dx], [int(width / dx) + 2 * layers, int(height / dx) + 2 * layers],
+                             thickness=0.01)
+    model = model_for(cloud, horizon_factor)
+    x, y = cloud.positions.T
+    inside = (x > 0) & (x < width) & (y > 0) & (y < height)
+    ghosts, partners, signs = mirror_ghosts(cloud.positions, inside, [(0, 0.0, 1), (0, width, 1), (1, 0.0, -1), (1, height, 1)], dx)
+    conductivity = 1e-9  # k / mu [m^2/(Pa s)]
+    solver = FlowSolver(model, np.full(cloud.size, conductivity), np.full(cloud.size, 1e-8), np.zeros(cloud.size, dtype=bool),
+                        0.0, ghosts, partners, signs)
+    q, area = 1e-6, width * 0.01
+    solver.set_face_flux(inside & (y > height - dx), q, area)
+    p = np.zeros(cloud.size)
+    for _ in range(3):
+        p = solver.step(p, 1e6)  # steps much longer than the diffusion time: the steady state
+    exact = q / conductivity * y
+    below = inside & (y < height - 2 * horizon_factor * dx)  # the source layer perturbs its horizon
+    assert np.max(np.abs(p[below] - exact[below])) < 0.005 * q / conductivity * height
+    assert np.max(np.abs(p[inside] - exact[inside])) < 0.15 * q / conductivity * height  # measured 10.5 %
+    drained = solver.outflow_across(p, inside)
+    assert drained == pytest.approx(q * area, rel=1e-6)

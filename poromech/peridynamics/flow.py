@@ -13,7 +13,7 @@ to round-off. The gradient is exact for linear fields at points with complete fa
 is the divergence of a constant flux (zero).
 
 ``FlowSolver`` integrates the saturated, rigid-skeleton storage equation
-``S dp/dt = -div q`` by backward Euler (sparse LU, factorised once per step size). Boundary
+``S dp/dt = -div q + source`` by backward Euler (sparse LU, factorised once per step size). Boundary
 conditions act through fictitious layers two horizons thick: points held at a prescribed
 pressure, or mirror ghosts whose pressure copies (no flux, ``sign = +1``) or negates (p = 0 on
 the plane, ``sign = -1``) that of their mirror image inside. The coupled hydro-mechanical solver
@@ -104,6 +104,7 @@ class FlowSolver:
     signs: np.ndarray | None = None  # +1: no-flux plane; -1: p = 0 on the plane
     bond_fraction: float = 0.3  # share of the bond-based operator in the blend (see below)
     offsets: np.ndarray | None = None  # p_ghost = sign p_partner + offset (2 p_b: p = p_b on the plane)
+    source: np.ndarray | None = None  # fluid volume injected per unit volume and time [1/s] (prescribed flux)
 
     def __post_init__(self) -> None:
         if np.any(self.conductivity < 0) or np.any(self.storage <= 0):
@@ -157,6 +158,22 @@ class FlowSolver:
                 p[self.ghosts] += self.offsets
         return p
 
+    def set_face_flux(self, layer: np.ndarray, flux: float, area: float) -> None:
+        """Prescribe an inflow ``flux`` [m/s] (volume per unit area and time; negative draws
+        fluid out) through a face of ``area`` [m^2]: it enters as a uniform source in the points
+        of ``layer``, the layer of points next to the face (the peridynamic counterpart of a flux
+        condition, which has no boundary integral to carry it)."""
+        volume = float(np.sum(self.model.cloud.volumes[layer]))
+        if not volume > 0:
+            raise ValueError("the flux layer holds no points")
+        if self.source is None:
+            self.source = np.zeros(self.model.size)
+        self.source[layer] += flux * area / volume
+
+    def source_part(self) -> np.ndarray:
+        """The source term per point [1/s] (zeros without a prescribed flux)."""
+        return np.zeros(self.model.size) if self.source is None else self.source
+
     def constant_part(self) -> np.ndarray:
         """The part of the completed pressure that does not depend on the free pressures
         (fixed values and ghost offsets): p_full = E p_free + constant_part."""
@@ -173,7 +190,7 @@ class FlowSolver:
             self._lu = splu(system.tocsc())
             self._dt = dt
         p = self.complete(p)
-        rhs = self.storage[free] / dt * p[free] - self.laplacian[free] @ self.constant_part()
+        rhs = self.storage[free] / dt * p[free] - self.laplacian[free] @ self.constant_part() + self.source_part()[free]
         p[free] = self._lu.solve(rhs)
         return self.complete(p)
 
@@ -269,7 +286,7 @@ class UnsaturatedFlowSolver:
             conductivity[flow.ghosts[held]] = self.soil.conductivity(-held_pressure)
         lap = blended_laplacian(flow.model, conductivity, flow.bond_fraction, self._grad, self._div)
         system = sp.diags(diag) + lap[free] @ flow._expand
-        b = rhs - lap[free] @ flow.constant_part()
+        b = rhs - lap[free] @ flow.constant_part() + flow.source_part()[free]
         p_free = splu(system.tocsc()).solve(b)
         self._last = p_free
         return p_free

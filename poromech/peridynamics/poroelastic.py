@@ -26,8 +26,9 @@ Two strategies, chosen by the caller:
   (tested) and is what a nonlinear mechanics solver would be coupled with.
 
 Boundary conditions: constrained displacement DOFs and symmetry mirrors of
-:class:`poromech.peridynamics.solvers.Problem`; pressures held at a value (drained points) and
-mirror ghosts of the flow solver (no flux, or p = 0 on a plane). No flux by default.
+:class:`poromech.peridynamics.solvers.Problem`; pressures held at a value (drained points),
+mirror ghosts of the flow solver (no flux, or a pressure held on a plane) and prescribed fluxes
+(:meth:`FlowSolver.set_face_flux`). No flux by default.
 """
 
 from __future__ import annotations
@@ -246,7 +247,7 @@ class PoroelasticSolver:
         rhs_u = self._mechanics_rhs(load, fixed_p)
         prescribed = self._u_full(np.zeros(free_u.size), load)
         rhs_p = (s * p_old[free_p] + self.biot * (vol @ u_old) - self.biot * (vol @ prescribed)
-                 - dt * (self.flow.laplacian[free_p] @ fixed_p))
+                 - dt * (self.flow.laplacian[free_p] @ fixed_p) + dt * self.flow.source_part()[free_p])
         sol = self._lu.solve(np.concatenate([rhs_u, rhs_p]))
         u_new = self._u_full(sol[: free_u.size], load).reshape(self.n, self.d)
         p_new = self.flow.complete(self._p_full(sol[free_u.size:]))
@@ -267,7 +268,7 @@ class PoroelasticSolver:
         u_k, p_k = u_old.copy(), p_old.copy()
         for iteration in range(1, self.max_iterations + 1):
             rhs_p = (s * p_old[free_p] + self.beta * p_k[free_p] - self.biot * (vol @ (u_k - u_old))
-                     - dt * (self.flow.laplacian[free_p] @ fixed_p))
+                     - dt * (self.flow.laplacian[free_p] @ fixed_p) + dt * self.flow.source_part()[free_p])
             p_next = self.flow.complete(self._p_full(self._lu.solve(rhs_p)))
             u_next = self._u_full(self._lu_mech.solve(self._mechanics_rhs(load, p_next)), load)
             change = np.linalg.norm(p_next - p_k) / max(np.linalg.norm(p_next), 1e-300)
@@ -311,7 +312,7 @@ class FixedStressFlow:
             self._lu = splu(system.tocsc())
             self._dt = dt
         rhs = (s * p_old[free] + self.beta * p_iter[free] - self.biot * (eps_iter - eps_old)[free]
-               - dt * (flow.laplacian[free] @ flow.constant_part()))
+               - dt * (flow.laplacian[free] @ flow.constant_part()) + dt * flow.source_part()[free])
         p = np.zeros(flow.model.size)
         p[free] = self._lu.solve(rhs)
         return flow.complete(p)
