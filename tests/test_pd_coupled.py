@@ -174,3 +174,14 @@ def test_coupled_column_with_prescribed_inflow_reaches_the_darcy_pressure():
         u, p = step.u, step.p
     below = inside & (y < scn.column.height - 2 * problem.model.families.horizon)
     assert np.allclose(p[below], q / c * y[below], atol=0.005 * q / c * scn.column.height)
+
+
+def test_two_sided_drainage_follows_terzaghi_and_converges(tmp_path):
+    """Drained base and top (the top row of points held at p = 0, half a spacing below the
+    surface, which shortens the drainage path by dx / 2: about 2.5 % at dx = 0.5 cm)."""
+    fine = json.loads((run(tmp_path, "fine", "column.drainage='base-and-top'") / "summary.json").read_text())
+    coarse = json.loads((run(tmp_path, "coarse", "column.drainage='base-and-top'", "column.spacing=0.01",
+                             "column.width=0.04") / "summary.json").read_text())
+    keys = [f"relative_l2_error_Tv={tv:g}" for tv in (0.05, 0.1, 0.2, 0.5, 1.0)]
+    assert max(fine[k] for k in keys) < 0.04  # measured 3.7 % at T_v = 0.05, 2.3-2.7 % later
+    assert all(fine[k] < coarse[k] for k in keys)

@@ -3,7 +3,9 @@ peridynamic flow and deformation (seed 000 Eqs. 78, 105, 118-123), against the a
 solution.
 
 Set-up (2-D plane strain): a column ``width x height`` with ``y = 0`` the drained and fixed face,
-as in ``poromech.analytic.terzaghi``. Fictitious layers two horizons thick surround the column
+as in ``poromech.analytic.terzaghi``; with ``column.drainage = "base-and-top"`` the top row of
+points is also held at p = 0 (two-sided drainage, H_dr = L/2, the drained plane half a spacing
+below the top surface). Fictitious layers two horizons thick surround the column
 on the sides and below it: mirror ghosts for the mechanics (lateral confinement, and a smooth
 base whose mirror continues the linear displacement field exactly), mirror ghosts for the flow
 (no flux through the sides; p = 0 on the base plane by the anti-mirror). The top is a free
@@ -57,6 +59,9 @@ class PDColumnSpec(StrictModel):
     spacing: float = Field(gt=0, description="grid spacing dx [m]")
     horizon_factor: float = Field(3.0, ge=2.0, le=5.0, description="horizon / spacing [-]")
     thickness: float = Field(0.01, gt=0, description="out-of-plane thickness of the plane-strain cloud [m]")
+    drainage: Literal["base", "base-and-top"] = Field(
+        "base", description="drained faces: the base (anti-mirror plane), or also the top (its row of points held at p = 0)"
+    )
 
     @model_validator(mode="after")
     def _whole(self) -> "PDColumnSpec":
@@ -128,6 +133,12 @@ def build_column(scn: PDConsolidationScenario):
     flow = FlowSolver(model, np.full(n, fl.permeability / fl.fluid_viscosity), np.full(n, fl.storage()),
                       np.zeros(n, bool), 0.0, ghosts, partners, signs, scn.numerics.bond_fraction)
     top = inside & (y > col.height - dx)
+    if col.drainage == "base-and-top":
+        held = top.copy()
+        mirrored = held[partners]  # lateral ghosts of held points are held too
+        held[ghosts[mirrored]] = True
+        flow = FlowSolver(model, flow.conductivity, flow.storage, held, 0.0, ghosts[~mirrored], partners[~mirrored],
+                          signs[~mirrored], scn.numerics.bond_fraction)
     return problem, flow, inside, top, modulus
 
 
@@ -136,7 +147,8 @@ def reference(scn: PDConsolidationScenario, modulus: float) -> tuple[Terzaghi, f
     a, s = fl.biot_coefficient, fl.storage()
     cv = fl.permeability / fl.fluid_viscosity / (s + a * a / modulus)
     p0 = a * scn.load.stress / (a * a + s * modulus)
-    return Terzaghi(scn.column.height, cv, modulus, p0), p0, cv
+    drainage = "two-sided" if scn.column.drainage == "base-and-top" else "one-sided"
+    return Terzaghi(scn.column.height, cv, modulus, p0, drainage=drainage), p0, cv
 
 
 def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progress, resume: bool = False) -> dict:
@@ -150,7 +162,7 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
     solver = PoroelasticSolver(problem, flow, state, biot=alpha, strategy=scenario.numerics.strategy,
                                drained_bulk_modulus=modulus, tolerance=scenario.numerics.tolerance)
     y = problem.model.cloud.positions[:, 1]
-    t_c = height**2 / cv
+    t_c = sol.drainage_path**2 / cv  # T_v = c_v t / H_dr^2
     num = scenario.numerics
     ckpt = writer.path("checkpoints/column.npz")
     targets = sorted(scenario.time_factors)
