@@ -79,8 +79,12 @@ def bond_operator(model: CorrespondenceModel, conductivity: np.ndarray) -> sp.cs
 
 def blended_laplacian(model: CorrespondenceModel, conductivity: np.ndarray, bond_fraction: float,
                       gradient: sp.csr_matrix | None = None, divergence: sp.csr_matrix | None = None) -> sp.csr_matrix:
-    """L(c) p ~ -div(c grad p): the convex blend of the correspondence operator div(c grad p)
-    with the bond-based one (see :class:`FlowSolver` for why)."""
+    """L(c) p ~ -div(c grad p): the convex blend of the correspondence operator with the
+    bond-based one. The correspondence operator div(c grad p) alone has zero-energy modes (the
+    hourglass pattern has zero nonlocal gradient), so a jump in p would never diffuse away; the
+    bond-based operator -2d sum_b w_b c_ij (p_j - p_i) / m_ij approximates the same
+    -div(c grad p) (since sum_b w_b (p_j - p_i) -> K : grad grad p / 2 and K = m/d 1) and has no
+    such modes, so the blend removes them without losing consistency."""
     grad = gradient_operator(model) if gradient is None else gradient
     div = divergence_operator(model) if divergence is None else divergence
     flux = -sp.diags(np.repeat(conductivity, model.dim)) @ grad
@@ -102,26 +106,20 @@ class FlowSolver:
     ghosts: np.ndarray | None = None  # indices of mirror ghost points
     partners: np.ndarray | None = None  # their mirror images (free points)
     signs: np.ndarray | None = None  # +1: no-flux plane; -1: p = 0 on the plane
-    bond_fraction: float = 0.3  # share of the bond-based operator in the blend (see below)
+    bond_fraction: float = 0.3  # share of the bond-based operator in the blend (see blended_laplacian)
     offsets: np.ndarray | None = None  # p_ghost = sign p_partner + offset (2 p_b: p = p_b on the plane)
     source: np.ndarray | None = None  # fluid volume injected per unit volume and time [1/s] (prescribed flux)
 
     def __post_init__(self) -> None:
         if np.any(self.conductivity < 0) or np.any(self.storage <= 0):
             raise ValueError("conductivity must be non-negative and storage positive")
-        n, d = self.model.size, self.model.dim
-        grad = gradient_operator(self.model)
-        div = divergence_operator(self.model)
-        self.flux_operator = -sp.diags(np.repeat(self.conductivity, d)) @ grad  # q = F p
-        self.divergence = div
         if not 0.0 <= self.bond_fraction <= 1.0:
             raise ValueError("bond_fraction must lie in [0, 1]")
-        # The correspondence operator div(F p) has zero-energy modes (the hourglass pattern has
-        # zero nonlocal gradient), so a jump in p would never diffuse away. A convex blend with
-        # the bond-based operator -2d sum_b w_b c_ij (p_j - p_i) / m_ij, which approximates the
-        # same -div(c grad p) (since sum_b w_b (p_j - p_i) -> K : grad grad p / 2 and K = m/d 1)
-        # and has no such modes, removes them without losing consistency.
-        self.laplacian = ((1.0 - self.bond_fraction) * (div @ self.flux_operator) + self.bond_fraction * bond_operator(self.model, self.conductivity)).tocsr()
+        d = self.model.dim
+        self.gradient = gradient_operator(self.model)
+        self.divergence = divergence_operator(self.model)
+        self.flux_operator = -sp.diags(np.repeat(self.conductivity, d)) @ self.gradient  # q = F p
+        self.laplacian = blended_laplacian(self.model, self.conductivity, self.bond_fraction, self.gradient, self.divergence)
         n = self.model.size
         ghost = np.zeros(n, dtype=bool)
         if self.ghosts is not None:
@@ -267,10 +265,6 @@ class UnsaturatedFlowSolver:
     tolerance: float = 1e-9
     max_iterations: int = 60
 
-    def __post_init__(self) -> None:
-        self._grad = gradient_operator(self.flow.model)
-        self._div = divergence_operator(self.flow.model)
-
     def _solve(self, conductivity_free, diag, rhs):
         flow = self.flow
         free = flow._free
@@ -284,7 +278,7 @@ class UnsaturatedFlowSolver:
             held = flow.signs < 0 if flow.signs is not None else np.zeros(len(flow.ghosts), bool)
             held_pressure = 0.5 * flow.offsets[held] if flow.offsets is not None else np.zeros(int(held.sum()))
             conductivity[flow.ghosts[held]] = self.soil.conductivity(-held_pressure)
-        lap = blended_laplacian(flow.model, conductivity, flow.bond_fraction, self._grad, self._div)
+        lap = blended_laplacian(flow.model, conductivity, flow.bond_fraction, flow.gradient, flow.divergence)
         system = sp.diags(diag) + lap[free] @ flow._expand
         b = rhs - lap[free] @ flow.constant_part() + flow.source_part()[free]
         p_free = splu(system.tocsc()).solve(b)

@@ -106,10 +106,11 @@ def linearise(problem: Problem, state: np.ndarray, step: float | None = None) ->
     return stiffness, coupling
 
 
-def volumetric_operator(model) -> sp.csr_matrix:
-    """V with (V u)_i = tr(grad u)_i = sum_a (G u_a)_a, for u flattened point-major (N d)."""
+def volumetric_operator(model, gradient: sp.csr_matrix | None = None) -> sp.csr_matrix:
+    """V with (V u)_i = tr(grad u)_i = sum_a (G u_a)_a, for u flattened point-major (N d);
+    ``gradient`` is the model's G if already built."""
     n, d = model.size, model.dim
-    grad = gradient_operator(model).tocoo()  # rows d*i + b, cols j: (grad_i p)_b
+    grad = (gradient_operator(model) if gradient is None else gradient).tocoo()  # rows d*i + b, cols j: (grad_i p)_b
     point, comp = np.divmod(grad.row, d)
     # (grad u_a)_a at i picks row d*i + a of G applied to component a
     return sp.csr_matrix((grad.data, (point, d * grad.col + comp)), shape=(n, n * d))
@@ -145,7 +146,7 @@ class PoroelasticSolver:
         n, d = model.size, model.dim
         self.n, self.d = n, d
         self.stiffness, self.coupling = linearise(problem, state)
-        self.volumetric = volumetric_operator(problem.model)
+        self.volumetric = volumetric_operator(problem.model, flow.gradient)
         # displacement expansion: u_full = E_u u_free + u_prescribed (mirror ghosts follow partners)
         constrained = problem.constrained.ravel()
         ghost_of = {}
@@ -196,9 +197,6 @@ class PoroelasticSolver:
             rhs = rhs + self.biot * (self.coupling @ p_full)
         return rhs[self.u_free]
 
-    def _fixed_p_part(self) -> np.ndarray:
-        return self.flow.constant_part()
-
     # -- steps ---------------------------------------------------------------------------------
     def equilibrium(self, p: np.ndarray, load: float) -> CoupledStep:
         """Displacements in equilibrium with the pore pressures ``p`` under ``load``: e.g. the
@@ -243,7 +241,7 @@ class PoroelasticSolver:
             self._dt = dt
         u_old = u.ravel()
         p_old = self.flow.complete(p)
-        fixed_p = self._fixed_p_part()
+        fixed_p = self.flow.constant_part()
         rhs_u = self._mechanics_rhs(load, fixed_p)
         prescribed = self._u_full(np.zeros(free_u.size), load)
         rhs_p = (s * p_old[free_p] + self.biot * (vol @ u_old) - self.biot * (vol @ prescribed)
@@ -262,7 +260,7 @@ class PoroelasticSolver:
             kpp = sp.diags(s + self.beta) + dt * lap
             self._lu = splu(kpp.tocsc())
             self._dt = dt
-        fixed_p = self._fixed_p_part()
+        fixed_p = self.flow.constant_part()
         u_old = u.ravel()
         p_old = self.flow.complete(p)
         u_k, p_k = u_old.copy(), p_old.copy()
@@ -296,7 +294,7 @@ class FixedStressFlow:
         self.flow = flow
         self.biot = biot
         self.beta = biot * biot / drained_bulk_modulus
-        self.volumetric = volumetric_operator(flow.model)
+        self.volumetric = volumetric_operator(flow.model, flow.gradient)
         self._dt = None
         self._lu = None
 
