@@ -44,6 +44,7 @@ class SolidPoints:
     """Solid (or single-phase) material points; the integration points of the mixture."""
 
     position: np.ndarray  # (N, 3) [m]
+    reference_position: np.ndarray  # (N, 3) at t = 0 [m] (displacement = position - reference)
     velocity: np.ndarray  # (N, 3) [m/s]
     mass: np.ndarray  # (N,) [kg] (per metre of thickness in 2-D)
     volume0: np.ndarray  # (N,) [m^3]
@@ -334,7 +335,7 @@ class MPMModel:
             mass = (1.0 - n0) * self.fluid.solid_density * vol
         mobility = np.full(n_pts, self.fluid.fluid_viscosity / self.fluid.permeability if self.fluid else 0.0)
         self.solid = SolidPoints(
-            position=pos, velocity=np.zeros((n_pts, 3)), mass=mass, volume0=vol.copy(), volume=vol,
+            position=pos, reference_position=pos.copy(), velocity=np.zeros((n_pts, 3)), mass=mass, volume0=vol.copy(), volume=vol,
             deformation_gradient=np.repeat(np.eye(3)[None], n_pts, axis=0), strain=np.zeros((n_pts, 6)),
             stress=np.zeros((n_pts, 6)), state=np.repeat(self.law.initial_state[None, :], n_pts, axis=0).copy(),
             porosity0=n0.copy(), porosity=n0.copy(), pressure=np.zeros(n_pts), external_force=np.zeros((n_pts, 3)),

@@ -11,11 +11,11 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..io.atomic import write_with
 from ..io.results import ResultWriter
 from ..mpm import PoreFluid
 from ..mpm.solver import MPMModel
 from .base import StrictModel
+from .cases import save_arrays
 
 
 class GridSpec(StrictModel):
@@ -90,7 +90,7 @@ def point_fields(model: MPMModel) -> dict[str, np.ndarray]:
     dev[:, :3] -= mean[:, None]
     q = np.sqrt(1.5 * np.sum(dev * dev, axis=1))
     fields = {
-        "displacement_m": s.position - _initial_positions(model),
+        "displacement_m": s.position - s.reference_position,
         "velocity_m_per_s": s.velocity,
         "effective_stress_xx_Pa": stress[:, 0],
         "effective_stress_yy_Pa": stress[:, 1],
@@ -108,12 +108,6 @@ def point_fields(model: MPMModel) -> dict[str, np.ndarray]:
     return fields
 
 
-def _initial_positions(model: MPMModel) -> np.ndarray:
-    if not hasattr(model, "initial_positions"):
-        model.initial_positions = model.solid.position.copy()
-    return model.initial_positions
-
-
 def write_frame(writer: ResultWriter, model: MPMModel, series: str) -> None:
     """One VTU frame of the solid points (and of the fluid points, series ``SERIES_fluid``)."""
     n = model.solid.size
@@ -125,28 +119,11 @@ def write_frame(writer: ResultWriter, model: MPMModel, series: str) -> None:
                            {"velocity_m_per_s": f.velocity, "mass_kg": f.mass}, series=f"{series}_fluid")
 
 
-def checkpoint_path(writer: ResultWriter, label: str) -> Path:
-    return writer.path(f"checkpoints/{label or 'single'}.npz")
-
-
 def save_checkpoint(path: Path, model: MPMModel, extra: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    arrays = model.checkpoint_arrays()
-    arrays["initial_positions"] = _initial_positions(model)
-    arrays.update(extra)
-    write_with(path, lambda tmp: np.savez(tmp, **arrays))
+    save_arrays(path, {**model.checkpoint_arrays(), **extra})
 
 
 def load_checkpoint(path: Path, model: MPMModel) -> dict:
     data = dict(np.load(path, allow_pickle=False))
     model.restore(data)
-    model.initial_positions = data["initial_positions"]
     return data
-
-
-def remove_checkpoints(writer: ResultWriter) -> None:
-    folder = writer.path("checkpoints")
-    if folder.exists():
-        for ckpt in folder.glob("*.npz"):
-            ckpt.unlink()
-        folder.rmdir()

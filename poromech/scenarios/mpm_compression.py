@@ -38,9 +38,9 @@ from ..io.results import ResultWriter
 from ..mpm import Grid, MPMModel, block_points
 from ..progress import Progress
 from .base import StrictModel, SweepSpec, require_whole_cells
+from .cases import checkpoint_path, merge_case_curves, remove_checkpoints, snapshot_arrays, snapshots_from
 from .materials import DruckerPragerSpec, MaterialSpec, build_law
-from .mpm_common import (GridSpec, MPMNumericsSpec, PoreFluidSpec, checkpoint_path, load_checkpoint,
-                         remove_checkpoints, save_checkpoint, write_frame)
+from .mpm_common import GridSpec, MPMNumericsSpec, PoreFluidSpec, load_checkpoint, save_checkpoint, write_frame
 from .sweep import expand_sweep, pretty_label
 
 
@@ -186,9 +186,7 @@ def run_case(scn: MPMCompressionScenario, writer: ResultWriter, progress: Progre
         record, steps = int(data["record"]), int(data["steps"])
         for k in curve:
             curve[k] = list(data[f"curve_{k}"])
-        for k in range(int(data["n_snapshots"])):
-            names = [str(n) for n in data[f"snap{k}_names"]]
-            snapshots.append((float(data[f"snap{k}_travel"]), data[f"snap{k}_xy"], {n: data[f"snap{k}_{n}"] for n in names}))
+        snapshots = snapshots_from(data, "travel")
         for s in ("", "_fluid"):
             if f"frames{s}_times" in data:
                 writer.restore_frames(series + s, list(zip(data[f"frames{s}_times"], [str(f) for f in data[f"frames{s}_files"]])))
@@ -196,13 +194,8 @@ def run_case(scn: MPMCompressionScenario, writer: ResultWriter, progress: Progre
         write_frame(writer, model, series)
 
     def save() -> None:
-        extra = {"record": record, "steps": steps, "n_snapshots": len(snapshots)}
+        extra = {"record": record, "steps": steps, **snapshot_arrays(snapshots, "travel")}
         extra.update({f"curve_{k}": np.asarray(c) for k, c in curve.items()})
-        for k, (travel, xy, flds) in enumerate(snapshots):
-            extra[f"snap{k}_travel"] = travel
-            extra[f"snap{k}_xy"] = xy
-            extra[f"snap{k}_names"] = np.array(list(flds))
-            extra.update({f"snap{k}_{n}": f for n, f in flds.items()})
         for s in ("", "_fluid"):
             frames = writer.frames(series + s)
             if frames:
@@ -258,18 +251,12 @@ def run(scenario: MPMCompressionScenario, writer: ResultWriter, progress: Progre
     from ..plots.mpm import load_displacement
     from ..plots.peridynamics import contour_panels
 
-    results = [run_case(variant, writer, progress, label, resume) for label, variant in expand_sweep(scenario)]
-    merged: dict[str, np.ndarray] = {}
-    for r in results:
-        cols = {"case": np.array([r.label or "single"] * len(r.curve["time_s"])), **r.curve}
-        for k, v in cols.items():
-            merged[k] = np.concatenate([merged[k], v]) if k in merged else v
-    if not any(r.label for r in results):
-        merged.pop("case")
-    writer.csv("load_curve.csv", merged)
+    cases = expand_sweep(scenario)
+    results = [run_case(variant, writer, progress, label, resume) for label, variant in cases]
+    writer.csv("load_curve.csv", merge_case_curves([(r.label, r.curve) for r in results]))
     writer.figure("figures/load_displacement.png",
                   load_displacement([(pretty_label(r.label), r.curve) for r in results], scenario.title))
-    variants = dict(expand_sweep(scenario))
+    variants = dict(cases)
     for name in ("plastic_shear_strain", "pore_pressure_Pa"):
         panels, spacings = [], []
         for r in results:

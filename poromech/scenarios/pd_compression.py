@@ -38,7 +38,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -47,7 +46,6 @@ from pydantic import Field, model_validator
 from ..errors import SolverError
 from ..geometry.cloud import grid_from_counts
 from ..geometry.families import build_families
-from ..io.atomic import write_with
 from ..io.results import ResultWriter
 from ..materials.tensors import IDENTITY
 from ..peridynamics.model import CorrespondenceModel, pore_shift
@@ -56,6 +54,7 @@ from ..progress import Progress
 from .base import StrictModel, SweepSpec
 from .material_point import InitialSpec, RetentionSpec, initial_material
 from .materials import CamClaySpec, MaterialSpec
+from .cases import checkpoint_path, merge_case_curves, remove_checkpoints, save_arrays, snapshot_arrays, snapshots_from
 from .sweep import expand_sweep, pretty_label
 
 
@@ -272,15 +271,6 @@ class CaseResult:
     wall_s: float
 
 
-def _checkpoint_path(writer: ResultWriter, label: str) -> Path:
-    return writer.path(f"checkpoints/{label or 'single'}.npz")
-
-
-def _save_checkpoint(path: Path, **arrays) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_with(path, lambda tmp: np.savez(tmp, **arrays))
-
-
 def _midplane(spec: Specimen) -> np.ndarray:
     pos = spec.model.cloud.positions
     if spec.model.dim == 2:
@@ -316,7 +306,7 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
     curve = {k: [] for k in columns}
     snapshots: list = []
     total_iterations = 0
-    ckpt = _checkpoint_path(writer, label)
+    ckpt = checkpoint_path(writer, label)
     if resume and ckpt.exists():
         data = np.load(ckpt, allow_pickle=False)
         u, u_prev, state = data["u"], data["u_prev"], data["state"]
@@ -326,9 +316,7 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
         solver.fictitious_density = float(data["fictitious_density"])
         for k in curve:
             curve[k] = list(data[f"curve_{k}"])
-        for k in range(int(data["n_snapshots"])):
-            names = [str(n) for n in data[f"snap{k}_names"]]
-            snapshots.append((float(data[f"snap{k}_strain"]), data[f"snap{k}_xy"], {n: data[f"snap{k}_{n}"] for n in names}))
+        snapshots = snapshots_from(data, "strain")
         writer.restore_frames(series, list(zip(data["frame_times"], [str(f) for f in data["frame_files"]])))
         if bool(data["finished"]):
             return CaseResult(label, {k: np.asarray(v) for k, v in curve.items()}, snapshots, total_iterations,
@@ -348,18 +336,13 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
     def save(finished: bool) -> None:
         arrays = dict(u=u, u_prev=u_prev, state=state, load=load, step=step, total_iterations=total_iterations,
                       fictitious_density=solver.fictitious_density, finished=finished,
-                      wall_s=time.perf_counter() - tic, n_snapshots=len(snapshots),
+                      wall_s=time.perf_counter() - tic, **snapshot_arrays(snapshots, "strain"),
                       frame_times=np.array([t for t, _ in writer.frames(series)]),
                       frame_files=np.array([f for _, f in writer.frames(series)]))
         arrays.update({f"curve_{k}": np.asarray(v) for k, v in curve.items()})
         if coupled:
             arrays.update(pressure=pressure, eps_committed=eps_committed)
-        for k, (s_strain, xy, flds) in enumerate(snapshots):
-            arrays[f"snap{k}_strain"] = s_strain
-            arrays[f"snap{k}_xy"] = xy
-            arrays[f"snap{k}_names"] = np.array(list(flds))
-            arrays.update({f"snap{k}_{n}": v for n, v in flds.items()})
-        _save_checkpoint(ckpt, **arrays)
+        save_arrays(ckpt, arrays)
 
     snapshot_steps = {min(max(int(round(e / scn.loading.final_axial_strain * n_steps)), 1), n_steps)
                       for e in scn.output.snapshot_strains}
@@ -483,14 +466,7 @@ def run(scenario: PDCompressionScenario, writer: ResultWriter, progress: Progres
     from ..plots import peridynamics as plots
 
     results = [run_case(variant, writer, progress, label, resume) for label, variant in expand_sweep(scenario)]
-    merged: dict[str, np.ndarray] = {}
-    for r in results:
-        cols = {"case": np.array([r.label or "single"] * len(r.curve["step"])), **r.curve}
-        for k, v in cols.items():
-            merged[k] = np.concatenate([merged[k], v]) if k in merged else v
-    if not any(r.label for r in results):
-        merged.pop("case")
-    writer.csv("load_curve.csv", merged)
+    writer.csv("load_curve.csv", merge_case_curves([(r.label, r.curve) for r in results]))
     writer.figure("figures/load_curve.png", plots.load_curves([(pretty_label(r.label), r.curve) for r in results], scenario.title))
     for name in ("specific_volume", "plastic_volumetric_strain", "effective_preconsolidation_pressure_Pa", "plastic_shear_strain"):
         panels = [(f"{pretty_label(r.label) + ', ' if r.label else ''}axial strain {s:.2%}", xy, f[name])
@@ -510,11 +486,7 @@ def run(scenario: PDCompressionScenario, writer: ResultWriter, progress: Progres
             "total_iterations": r.iterations,
             "case_wall_time_s": r.wall_s,
         })
-    folder = writer.path("checkpoints")
-    if folder.exists():  # the run is complete; summary.json marks it so from now on
-        for ckpt in folder.glob("*.npz"):
-            ckpt.unlink()
-        folder.rmdir()
+    remove_checkpoints(writer)
     if len(cases) == 1:
         return {k: v for k, v in cases[0].items() if k != "case"}
     return {"cases": cases}

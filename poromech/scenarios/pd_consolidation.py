@@ -41,7 +41,6 @@ from pydantic import Field, model_validator
 from ..analytic.terzaghi import Terzaghi
 from ..geometry.cloud import grid_with_layers
 from ..geometry.families import build_families
-from ..io.atomic import write_with
 from ..io.results import ResultWriter
 from ..peridynamics.flow import FlowSolver, mirror_ghosts
 from ..peridynamics.model import CorrespondenceModel
@@ -50,6 +49,7 @@ from ..peridynamics.solvers import Problem
 from ..materials.elastic import constrained_modulus
 from ..progress import Progress
 from .base import StrictModel, require_whole_cells
+from .cases import checkpoint_path, remove_checkpoints, save_arrays
 from .materials import ElasticSpec, build_law
 
 
@@ -164,7 +164,7 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
     y = problem.model.cloud.positions[:, 1]
     t_c = sol.drainage_path**2 / cv  # T_v = c_v t / H_dr^2
     num = scenario.numerics
-    ckpt = writer.path("checkpoints/column.npz")
+    ckpt = checkpoint_path(writer, "column")
     targets = sorted(scenario.time_factors)
     iso = {k: [] for k in ("time_factor", "y_m", "pore_pressure_Pa", "pore_pressure_analytic_Pa")}
     curve = {k: [] for k in ("time_s", "time_factor", "settlement_m", "settlement_analytic_m")}
@@ -206,8 +206,7 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
                       error_keys=np.array(list(errors) or [""]), error_values=np.array(list(errors.values()) or [0.0]))
         arrays.update({f"iso_{k}": np.asarray(v) for k, v in iso.items()})
         arrays.update({f"curve_{k}": np.asarray(v) for k, v in curve.items()})
-        ckpt.parent.mkdir(parents=True, exist_ok=True)
-        write_with(ckpt, lambda tmp: np.savez(tmp, **arrays))
+        save_arrays(ckpt, arrays)
 
     errors.pop("", None)
     with progress.task("PD consolidation", total=len(targets)) as advance:
@@ -239,9 +238,7 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
     lines = {tv: (sol.pore_pressure(fine, tv * t_c), fine) for tv in targets}
     writer.figure("figures/consolidation.png", consolidation_figure(iso_data, lines, curve_data, p0, scenario.title,
                                                                      drained="bottom", method="PD"))
-    if ckpt.exists():
-        ckpt.unlink()
-        ckpt.parent.rmdir()
+    remove_checkpoints(writer)
     return {
         **errors,
         "consolidation_coefficient_m2_per_s": cv,
