@@ -93,14 +93,13 @@ def coupled_specimen(steps: int) -> None:
     setup = time.perf_counter() - tic
     n = spec.model.size
     pressure, eps = np.zeros(n), np.zeros(n)
-    base = np.array(prob.pore_shift, dtype=float, copy=True)
     state = spec.state0.copy()
     u = np.zeros((n, spec.model.dim))
     d_load = scn.loading.final_axial_strain * spec.height / scn.loading.steps
     total_split = 0
     tic = time.perf_counter()
     for k in range(steps):
-        res, (pressure, eps, its) = pc.split_step(split, scn.coupling, solver, prob, base, u, state, (k + 1) * d_load,
+        res, (pressure, eps, its) = pc.split_step(split, scn.coupling, solver, prob, u, state, (k + 1) * d_load,
                                                   f"step {k + 1}", pressure, eps, d_load / scn.loading.platen_velocity)
         u, state = res.u, res.state
         total_split += its

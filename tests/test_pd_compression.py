@@ -142,3 +142,58 @@ def test_coupled_saturated_compression_builds_pore_pressure_only_when_fast(tmp_p
 
     frames = sorted((fast / "fields" / "single").glob("*.vtu"))
     assert "pore_pressure_Pa" in meshio.read(frames[-1]).point_data
+
+
+def unsaturated_coupled(*overrides):
+    from poromech.scenarios import loader
+
+    base = ["specimen.spacing=0.01", "specimen.horizon=0.03", "initial.suction=30e3", "coupling.permeability=1e-10",
+            "hydraulics.air_entry_pressure=10e3", "hydraulics.n=2.0", "hydraulics.m=0.5"]
+    return loader.load("pd-coupled-unsaturated-compression", [*base, *overrides]).model.model_copy(update={"sweep": None})
+
+
+def test_unsaturated_split_closes_the_water_balance_of_a_sealed_specimen():
+    """Sealed (no drained face) and loaded in one step: no water leaves, so summed over the
+    points, sum V (n (S_r - S_r0) + S_s (p - p0) + alpha S_r eps_v) = 0 (the backward-Euler water
+    balance of the split at convergence; inside, the water redistributes), and compression
+    lowers the suction."""
+    from poromech.peridynamics.solvers import QuasiStaticSolver
+    from poromech.scenarios import pd_compression as pc
+
+    scn = unsaturated_coupled("coupling.drained_faces=[]", "coupling.tolerance=1e-8", "coupling.max_iterations=60")
+    spec = pc.build_specimen(scn)
+    split = pc.coupled_flow(scn, spec)
+    assert split.soil is not None and not np.any(split.flow.fixed)
+    solver = QuasiStaticSolver(spec.problem, 1e-8, scn.numerics.max_iterations)
+    n = spec.model.size
+    p_old = np.full(n, -30e3)
+    load = 0.002 * spec.height
+    res, (p, eps, iterations) = pc.split_step(split, scn.coupling, solver, spec.problem, np.zeros((n, 2)), spec.state0, load,
+                                              "test", p_old, np.zeros(n), load / scn.loading.platen_velocity)
+    assert res.converged and 1 < iterations < 60
+    soil = split.soil
+    balance = soil.porosity * (soil.saturation(-p) - soil.saturation(-p_old)) + soil.storage * (p - p_old) + split.saturation(p) * eps
+    inside = spec.inside
+    volumes = spec.model.cloud.volumes
+    assert abs(np.sum(volumes * balance)) < 1e-6 * np.sum(volumes * np.abs(split.saturation(p) * eps))
+    assert np.mean(p[inside]) > -30e3  # compressed: wetter
+    suction_index = spec.model.law.state_index("suction")
+    assert np.allclose(res.state[inside, suction_index], -p[inside])  # the law saw the new suction
+
+
+def test_wetting_through_the_platens_weakens_the_specimen(tmp_path):
+    """The platens hold s = 0 while a 30 kPa specimen is loaded slowly: water enters, the
+    suction and with it the apparent preconsolidation pressure fall, and the peak drops below
+    that of the same specimen kept at 30 kPa."""
+    from poromech.cli import main as cli
+
+    out = tmp_path / "wetting"
+    args = ["run", "pd-coupled-unsaturated-compression", "--out", str(out), "--quiet"]
+    for item in ["specimen.spacing=0.01", "specimen.horizon=0.03", "loading.steps=12", "loading.final_axial_strain=0.03",
+                 "loading.platen_velocity=1.5e-5", "coupling.permeability=1e-10", "output.snapshot_strains=[0.03]",
+                 "sweep.values=[30e3, 0.0]"]:
+        args += ["--set", item]
+    assert cli(args) == 0
+    cases = {c["case"]: c for c in json.loads((out / "summary.json").read_text())["cases"]}
+    peaks = {"dry": cases["boundary_suction=30000"]["peak_axial_stress_Pa"], "wetted": cases["boundary_suction=0"]["peak_axial_stress_Pa"]}
+    assert peaks["wetted"] < 0.9 * peaks["dry"]  # measured 401.6 against 489.0 kPa

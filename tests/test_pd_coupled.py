@@ -88,7 +88,7 @@ def test_terzaghi_within_two_percent_and_converging_under_refinement(tmp_path):
     assert all(fine[k] < coarse[k] for k in keys)
     curve = read_csv(tmp_path / "fine" / "settlement.csv")
     later = curve["time_factor"] >= 0.05
-    assert np.allclose(curve["settlement_m"][later], curve["settlement_analytic_m"][later], rtol=0.03)
+    assert np.allclose(curve["settlement_m"][later], curve["settlement_reference_m"][later], rtol=0.03)
     assert (tmp_path / "fine" / "figures" / "consolidation.png").exists()
 
 
@@ -185,3 +185,108 @@ def test_two_sided_drainage_follows_terzaghi_and_converges(tmp_path):
     keys = [f"relative_l2_error_Tv={tv:g}" for tv in (0.05, 0.1, 0.2, 0.5, 1.0)]
     assert max(fine[k] for k in keys) < 0.04  # measured 3.7 % at T_v = 0.05, 2.3-2.7 % later
     assert all(fine[k] < coarse[k] for k in keys)
+
+
+def test_unsaturated_consolidation_reference_converges_and_is_terzaghi_when_linear():
+    """The 1-D finite-volume reference of the coupled unsaturated column: second order under
+    refinement, and for a tiny load (linear regime) Terzaghi's solution with the coefficients
+    linearised about s_0 (the remaining 0.2-0.6 % is backward Euler's time error)."""
+    from poromech.analytic.richards import VanGenuchtenSoil, unsaturated_consolidation_column
+    from poromech.analytic.terzaghi import Terzaghi
+
+    soil = VanGenuchtenSoil(10e3, 2.0, 0.5, 0.4, 1e-12, 1e-3, 0.0, 0.4 / 2.2e9)
+    modulus, s0, height = 2.69e6, 10e3, 0.2
+    sat, cap = float(soil.saturation(s0)), float(soil.capacity(s0))
+    dshift = sat - cap / soil.porosity * s0
+    load = 10.0
+    cv = float(soil.conductivity(s0)) / (cap + soil.storage + sat * dshift / modulus)
+    p0 = sat * load / (modulus * (cap + soil.storage) + sat * dshift)
+    t_c = height**2 / cv
+    times = np.cumsum(np.minimum(1e-5 * 1.05 ** np.arange(2000), 0.002)) * t_c
+    times = times[times <= 1.0 * t_c]
+    profiles, _ = unsaturated_consolidation_column(soil, modulus, 1.0, height, 200, s0, load, times)
+    y = (np.arange(200) + 0.5) * height / 200
+    assert profiles[0, 0] + s0 == pytest.approx(p0, rel=1e-4)
+    terzaghi = Terzaghi(height, cv, modulus, p0)
+    for k in (int(np.searchsorted(times, 0.05 * t_c)), len(times)):
+        ref = terzaghi.pore_pressure(y, times[k - 1])
+        assert np.linalg.norm(profiles[k] + s0 - ref) / np.linalg.norm(ref) < 0.01
+    # strongly nonlinear load (the excess is 40 % of s_0): refinement against 400 cells
+    errors = []
+    fine, _ = unsaturated_consolidation_column(soil, modulus, 1.0, height, 400, s0, 200e3, times[:200])
+    for cells in (50, 100):
+        coarse, _ = unsaturated_consolidation_column(soil, modulus, 1.0, height, cells, s0, 200e3, times[:200])
+        errors.append(np.max(np.abs(coarse[-1] - fine[-1].reshape(cells, -1).mean(axis=1))))
+    assert errors[1] < errors[0] / 3.0  # measured 4.2x
+
+
+def test_pd_unsaturated_consolidation_follows_the_reference_and_converges(tmp_path):
+    fine_dir, coarse_dir = tmp_path / "fine", tmp_path / "coarse"
+    assert main(["run", "pd-unsaturated-consolidation", "--out", str(fine_dir), "--quiet"]) == 0
+    assert main(["run", "pd-unsaturated-consolidation", "--out", str(coarse_dir), "--quiet", "--set", "column.spacing=0.01",
+                 "--set", "column.width=0.04"]) == 0
+    fine = json.loads((fine_dir / "summary.json").read_text())
+    coarse = json.loads((coarse_dir / "summary.json").read_text())
+    keys = [f"relative_l2_error_Tv={tv:g}" for tv in (0.05, 0.2, 1.0)]
+    # measured 0.36 / 0.15 / 0.37 % at dx = 0.5 cm and 1.6 / 0.71 / 1.3 % at 1 cm
+    assert max(fine[k] for k in keys) < 0.006
+    assert all(fine[k] < coarse[k] / 3.0 for k in keys)
+    assert fine["settlement_relative_error_end"] < 1e-4
+    assert fine["fixed_stress_iterations"] > fine["steps"]  # the split iterates
+    fields = sorted((fine_dir / "fields").glob("*.vtu"))
+    assert fields and "degree_of_saturation" in fields[-1].read_text(errors="ignore")
+
+
+def test_adaptive_steps_hold_the_global_error_to_the_tolerance():
+    """The controller on backward Euler for y' = -y to t = 5: the global error falls with the
+    tolerance about in proportion, and every step's estimated ratio respects it."""
+    from poromech.scenarios.pd_consolidation import TimeStepControl
+
+    results = {}
+    for tol in (1e-2, 1e-3):
+        control = TimeStepControl("adaptive", 1e-4, 10.0, 1.0, tol)
+        t, y, steps = 0.0, 1.0, 0
+        while t < 5.0 * (1 - 1e-12):
+            dt = min(control.dt, 5.0 - t)
+            y_new = y / (1.0 + dt)
+            if control.judge(dt, np.array([y_new - y])):
+                t, y, steps = t + dt, y_new, steps + 1
+        results[tol] = (abs(y / np.exp(-5.0) - 1.0), steps)
+    (err_loose, steps_loose), (err_tight, steps_tight) = results[1e-2], results[1e-3]
+    assert err_tight < err_loose / 5.0
+    assert err_loose < 5 * 1e-2 * 5.0  # about tolerance x number of e-folds
+    assert steps_tight > steps_loose
+
+
+def test_adaptive_consolidation_lands_on_the_output_times(tmp_path):
+    coarse = ["column.spacing=0.01", "column.width=0.04"]
+    out = run(tmp_path, "adaptive", *coarse, "numerics.time_stepping='adaptive'", "numerics.time_step_max=0.2",
+              "numerics.error_tolerance=1e-2")
+    summary = json.loads((out / "summary.json").read_text())
+    geometric = json.loads((run(tmp_path, "geometric", *coarse) / "summary.json").read_text())
+    iso = read_csv(out / "isochrones.csv")
+    assert sorted(set(iso["time_factor"])) == [0.05, 0.1, 0.2, 0.5, 1.0]
+    assert summary["relative_l2_error_Tv=1"] < 0.05
+    curve = read_csv(out / "settlement.csv")
+    assert len(curve["time_s"]) == summary["steps"] < geometric["steps"]
+
+
+def test_constant_small_steps_stay_stable():
+    """Backward Euler held at one small step (where a weakly stabilised skeleton, G_s = 0.005,
+    made the undrained storage S + V K^-1 C indefinite and the pressure grow 200-fold per step
+    within 15 steps on this column): the pressure stays bounded and decays. Steps this small
+    (dt < dx^2 / (6 c_v)) show the classical overshoot of equal-order u-p next to the drained
+    face in the first steps (measured 1.29 p0), which then decays."""
+    scn, problem, flow, inside, top, modulus = column()
+    sol, p0, cv = reference(scn, modulus)
+    solver = PoroelasticSolver(problem, flow, np.zeros((problem.model.size, 0)))
+    start = solver.equilibrium(np.where(inside, p0, 0.0), 1.0)
+    u, p = start.u, start.p
+    dt = 3e-4 * scn.column.height**2 / cv
+    peaks = []
+    for _ in range(60):
+        step = solver.step(u, p, dt, 1.0)
+        u, p = step.u, step.p
+        peaks.append(np.max(np.abs(p[inside])))
+    assert max(peaks) < 1.4 * p0
+    assert np.all(np.diff(peaks[5:]) <= 1e-9 * p0)

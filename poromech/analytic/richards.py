@@ -88,6 +88,27 @@ def cut_until_converged(soil, p, dt, solve, tol, max_iterations, cuts: int = 30)
     raise RuntimeError(f"Picard iteration did not converge even with a step of {dt:.3g} s")
 
 
+def _column_solve(conductivity, k_boundary, h, diag, rhs, p_b):
+    """Solve ``(diag + A(c)) p = rhs`` on a column of cells of size ``h``: A the finite-volume
+    -d/dx(c dp/dx) with face conductivities the arithmetic means, the pressure ``p_b`` held on
+    the face x = 0 (half a cell from the first centre, conductivity the mean of the first cell's
+    and ``k_boundary``), no flux at the far end."""
+    cells = len(diag)
+    k_face = 0.5 * (conductivity[1:] + conductivity[:-1]) / h**2  # interior faces
+    k_bnd = 0.5 * (conductivity[0] + k_boundary) / (0.5 * h * h)
+    main = diag.copy()
+    main[:-1] += k_face
+    main[1:] += k_face
+    main[0] += k_bnd
+    banded = np.zeros((3, cells))
+    banded[0, 1:] = -k_face
+    banded[1] = main
+    banded[2, :-1] = -k_face
+    b = rhs.copy()
+    b[0] += k_bnd * p_b
+    return solve_banded((1, 1), banded, b)
+
+
 def richards_column(soil: VanGenuchtenSoil, length: float, cells: int, initial_suction: float, boundary_suction: float,
                     times, time_step_start: float = 1e-3, growth: float = 1.1, time_step_max: float | None = None,
                     tol: float = 1e-9, max_iterations: int = 60) -> dict[float, np.ndarray]:
@@ -103,20 +124,10 @@ def richards_column(soil: VanGenuchtenSoil, length: float, cells: int, initial_s
     dt = time_step_start
     dt_max = time_step_max if time_step_max is not None else np.inf
 
+    k_boundary = soil.conductivity(np.array([boundary_suction]))[0]
+
     def solve(conductivity, diag, rhs):
-        k_face = 0.5 * (conductivity[1:] + conductivity[:-1]) / h**2  # interior faces
-        k_bnd = 0.5 * (conductivity[0] + soil.conductivity(np.array([boundary_suction]))[0]) / (0.5 * h * h)
-        main = diag.copy()
-        main[:-1] += k_face
-        main[1:] += k_face
-        main[0] += k_bnd
-        banded = np.zeros((3, cells))
-        banded[0, 1:] = -k_face
-        banded[1] = main
-        banded[2, :-1] = -k_face
-        b = rhs.copy()
-        b[0] += k_bnd * p_b
-        return solve_banded((1, 1), banded, b)
+        return _column_solve(conductivity, k_boundary, h, diag, rhs, p_b)
 
     for target in sorted(times):
         while t < target * (1 - 1e-12):
@@ -126,3 +137,73 @@ def richards_column(soil: VanGenuchtenSoil, length: float, cells: int, initial_s
             dt = min(step * growth, dt_max)
         out[float(target)] = -p.copy()
     return out
+
+
+def unsaturated_consolidation_column(soil: VanGenuchtenSoil, modulus: float, biot: float, height: float, cells: int,
+                                     initial_suction: float, load: float, step_times, measured_at: float | None = None,
+                                     tol: float = 1e-10, max_iterations: int = 100) -> tuple[np.ndarray, np.ndarray]:
+    """Reference for the coupled unsaturated column: 1-D consolidation (oedometric, no gravity)
+    of an unsaturated soil with passive air, loaded at t = 0 by the total stress ``load``
+    (compression positive) on its impermeable top and drained at its base, which holds the
+    initial suction. Finite volumes in y, backward Euler; the mechanics is eliminated exactly:
+    with the pore shift ``phi(p) = alpha S_r(p) p`` (Bishop, chi = S_r) and the constrained
+    modulus M, equilibrium of the column gives per cell
+
+        M eps = -load + phi(p) - phi(p0)            (eps: vertical = volumetric strain)
+
+    and the water balance ``n dS_r/dt + S_s dp/dt + alpha S_r d(eps)/dt = d/dy(k k_r/mu dp/dy)``
+    is solved for p by a Picard iteration linearised in S_r and eps. The load enters as one
+    step of zero length (undrained) from the unloaded state, then one backward-Euler step ends
+    at each of ``step_times`` [s] (increasing, > 0): given the simulation's own step times, the
+    comparison isolates the spatial discretisation.
+
+    Returns (p_w [Pa] at the cell centres ``y = (i + 1/2) height / cells``, shape
+    (1 + len(step_times), cells), the first row the undrained state; settlement [m], positive
+    down, per row, of the height ``measured_at`` (default the top))."""
+    if cells < 2 or height <= 0 or modulus <= 0:
+        raise ValueError("need at least two cells, a positive height and a positive modulus")
+    step_times = np.asarray(step_times, dtype=float)
+    if np.any(np.diff(np.concatenate([[0.0], step_times])) <= 0):
+        raise ValueError("step_times must be positive and increasing")
+    h = height / cells
+    p0 = -float(initial_suction)
+    k_boundary = soil.conductivity(np.array([initial_suction]))[0]
+    # share of each cell below the measured height: the settlement there is sum(eps * share) h
+    below = np.clip((height if measured_at is None else measured_at) / h - np.arange(cells), 0.0, 1.0)
+
+    def shift(p):
+        return biot * soil.saturation(-p) * p
+
+    def strain(p):
+        return (-load + shift(p) - shift(p0)) / modulus
+
+    def step(p_old, eps_old, dt):
+        sat_old = soil.saturation(-p_old)
+        p = p_old.copy()
+        for _ in range(max_iterations):
+            sat = soil.saturation(-p)
+            cap = soil.capacity(-p)  # n dS_r/dp
+            eps = strain(p)
+            dshift = biot * (sat + cap / soil.porosity * p)  # d phi / dp
+            residual = soil.porosity * (sat - sat_old) + soil.storage * (p - p_old) + biot * sat * (eps - eps_old)
+            diag = cap + soil.storage + biot * sat * dshift / modulus
+            if dt > 0:
+                rhs = diag * p - residual
+                p_new = _column_solve(dt * soil.conductivity(-p), dt * k_boundary, h, diag, rhs, p0)
+            else:
+                p_new = p - residual / diag
+            change = float(np.max(np.abs(p_new - p)))
+            p = p_new
+            if change <= tol * max(abs(p0), 1.0):
+                return p, strain(p)
+        raise RuntimeError(f"unsaturated consolidation reference: Picard did not converge in {max_iterations} iterations")
+
+    p, eps = step(np.full(cells, p0), np.zeros(cells), 0.0)
+    profiles, settlement = [p], [-np.sum(eps * below) * h]
+    t = 0.0
+    for t_next in step_times:
+        p, eps = step(p, eps, t_next - t)
+        t = t_next
+        profiles.append(p)
+        settlement.append(-np.sum(eps * below) * h)
+    return np.array(profiles), np.array(settlement)

@@ -210,6 +210,19 @@ class FlowSolver:
         volumes = self.model.cloud.volumes[i]
         return float(np.sum(volumes * ((1.0 - self.bond_fraction) * corr + self.bond_fraction * bond)))
 
+    def boundary_conductivity(self, conductivity: np.ndarray, of_suction) -> np.ndarray:
+        """``conductivity`` with its ghost entries filled in for a pressure-dependent
+        conductivity ``of_suction(s)``: a no-flux mirror ghost carries its partner's value; a ghost
+        holding a prescribed pressure on its plane carries the value at that pressure (its own
+        extrapolated pressure would choke or flood the boundary)."""
+        conductivity = conductivity.copy()
+        if self.ghosts is not None:
+            conductivity[self.ghosts] = conductivity[self.partners]
+            held = self.signs < 0 if self.signs is not None else np.zeros(len(self.ghosts), bool)
+            held_pressure = 0.5 * self.offsets[held] if self.offsets is not None else np.zeros(int(held.sum()))
+            conductivity[self.ghosts[held]] = of_suction(-held_pressure)
+        return conductivity
+
     def fluid_volume_rate(self, p: np.ndarray) -> np.ndarray:
         """-V_i div_i q [m^3/s]: the rate at which each point gains fluid volume."""
         return -self.model.cloud.volumes * (self.divergence @ (self.flux_operator @ self.complete(p)))
@@ -270,14 +283,7 @@ class UnsaturatedFlowSolver:
         free = flow._free
         conductivity = np.zeros(flow.model.size)
         conductivity[free] = conductivity_free
-        if flow.ghosts is not None:
-            # a no-flux mirror ghost carries its partner's conductivity; a ghost holding a
-            # prescribed pressure on its plane carries the conductivity of that pressure (its own
-            # extrapolated pressure would choke or flood the boundary)
-            conductivity[flow.ghosts] = conductivity[flow.partners]
-            held = flow.signs < 0 if flow.signs is not None else np.zeros(len(flow.ghosts), bool)
-            held_pressure = 0.5 * flow.offsets[held] if flow.offsets is not None else np.zeros(int(held.sum()))
-            conductivity[flow.ghosts[held]] = self.soil.conductivity(-held_pressure)
+        conductivity = flow.boundary_conductivity(conductivity, self.soil.conductivity)
         lap = blended_laplacian(flow.model, conductivity, flow.bond_fraction, flow.gradient, flow.divergence)
         system = sp.diags(diag) + lap[free] @ flow._expand
         b = rhs - lap[free] @ flow.constant_part() + flow.source_part()[free]

@@ -1,4 +1,5 @@
-"""Coupled flow and deformation of a saturated peridynamic body (Biot), backward Euler in time.
+"""Coupled flow and deformation of a saturated (Biot) or unsaturated (passive air) peridynamic
+body, backward Euler in time.
 
 Unknowns per point: the displacement ``u`` [m] and the pore pressure ``p`` [Pa, compression
 positive]. With the correspondence force of the total stress ``sigma' - alpha p 1`` (seed 000
@@ -13,7 +14,9 @@ one colour are four bond lengths apart, so their perturbations never meet), whic
 consistent with every detail of the force state (stabilisation, plane strain, fictitious
 layers); ``V`` is the trace of the nonlocal deformation gradient, ``L`` the blended Darcy
 operator of :class:`poromech.peridynamics.flow.FlowSolver` and ``S = (alpha - n)/K_s + n/K_f``
-the storage. The mechanics is linear here (elastic skeleton, small strain).
+the storage. The mechanics is linear here (elastic skeleton, small strain); unsaturated, the
+pore shift is ``alpha S_r p_w`` (Bishop's chi = S_r) and the flow is Richards' equation with the
+coupling term ``alpha S_r d(eps_v)/dt`` (see :class:`FixedStressFlow`).
 
 Two strategies, chosen by the caller:
 
@@ -23,7 +26,10 @@ Two strategies, chosen by the caller:
 * ``fixed-stress``: the flow is solved with the stabilisation ``beta = alpha^2 / K_dr`` times the
   pressure change between iterations, then the mechanics with the new pressure, until the
   pressure changes by less than ``tolerance`` (relative); it converges to the monolithic answer
-  (tested) and is what a nonlinear mechanics solver would be coupled with.
+  (tested) and is what a nonlinear mechanics solver would be coupled with. It is also the
+  strategy for unsaturated bodies (``soil`` given, passive air): the water balance is then
+  nonlinear (retention curve, relative permeability, Bishop's chi = S_r) and each flow solve is
+  a modified-Picard linearisation about the iterate (:class:`FixedStressFlow`).
 
 Boundary conditions: constrained displacement DOFs and symmetry mirrors of
 :class:`poromech.peridynamics.solvers.Problem`; pressures held at a value (drained points),
@@ -40,7 +46,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
 
-from .flow import FlowSolver, gradient_operator
+from .flow import FlowSolver, blended_laplacian, gradient_operator
 from .solvers import Problem
 
 
@@ -132,21 +138,22 @@ class PoroelasticSolver:
 
     def __init__(self, problem: Problem, flow: FlowSolver, state: np.ndarray, biot: float = 1.0,
                  strategy: str = "monolithic", drained_bulk_modulus: float | None = None,
-                 tolerance: float = 1e-10, max_iterations: int = 200) -> None:
+                 tolerance: float = 1e-10, max_iterations: int = 200, soil=None,
+                 initial_pressure: np.ndarray | None = None) -> None:
         if strategy not in ("monolithic", "fixed-stress"):
             raise ValueError(f"strategy must be 'monolithic' or 'fixed-stress', got {strategy!r}")
+        if soil is not None and strategy != "fixed-stress":
+            raise ValueError("an unsaturated body is solved by the fixed-stress split (strategy='fixed-stress')")
         if strategy == "fixed-stress" and not (drained_bulk_modulus and drained_bulk_modulus > 0):
             raise ValueError("the fixed-stress split needs a positive drained_bulk_modulus")
         if not 0.0 < biot <= 1.0:
             raise ValueError(f"biot must lie in (0, 1], got {biot!r}")
         self.problem, self.flow, self.biot, self.strategy = problem, flow, biot, strategy
         self.tolerance, self.max_iterations = tolerance, max_iterations
-        self.beta = biot * biot / drained_bulk_modulus if drained_bulk_modulus else 0.0
         model = problem.model
         n, d = model.size, model.dim
         self.n, self.d = n, d
         self.stiffness, self.coupling = linearise(problem, state)
-        self.volumetric = volumetric_operator(problem.model, flow.gradient)
         # displacement expansion: u_full = E_u u_free + u_prescribed (mirror ghosts follow partners)
         constrained = problem.constrained.ravel()
         ghost_of = {}
@@ -171,7 +178,13 @@ class PoroelasticSolver:
         self.expand_u = sp.csr_matrix((vals, (rows, cols)), shape=(n * d, self.u_free.size))
         self.p_free = flow._free
         self.expand_p = flow._expand
+        self.volumetric = volumetric_operator(problem.model, flow.gradient)
+        self.split = FixedStressFlow(flow, biot, drained_bulk_modulus, soil, self.volumetric) if strategy == "fixed-stress" else None
+        # the reference state (u = 0) is in equilibrium with the initial pore shift
+        self.reference_shift = (self._pore_shift(flow.complete(initial_pressure)) if initial_pressure is not None
+                                else np.zeros(n))
         self._lu = None
+        self._lu_mech = None
         self._dt = None
 
     # -- pieces --------------------------------------------------------------------------------
@@ -188,13 +201,16 @@ class PoroelasticSolver:
     def _p_full(self, p_free: np.ndarray) -> np.ndarray:
         return self.expand_p @ p_free + self.flow.constant_part()
 
+    def _pore_shift(self, p_full: np.ndarray) -> np.ndarray:
+        return self.split.pore_shift(p_full) if self.split is not None else self.biot * p_full
+
     def _mechanics_rhs(self, load: float, p_full: np.ndarray | None) -> np.ndarray:
         """Right-hand side of K_ff u_free = b_f - K_fc u_c (+ alpha C p)."""
         body = (load * self.problem.body_force).ravel()
         prescribed_part = self._u_full(np.zeros(self.u_free.size), load)
         rhs = body - self.stiffness @ prescribed_part
         if p_full is not None:
-            rhs = rhs + self.biot * (self.coupling @ p_full)
+            rhs = rhs + self.coupling @ (self._pore_shift(p_full) - self.reference_shift)
         return rhs[self.u_free]
 
     # -- steps ---------------------------------------------------------------------------------
@@ -207,12 +223,13 @@ class PoroelasticSolver:
         u = self._u_full(splu(kuu).solve(self._mechanics_rhs(load, p_full)), load)
         return CoupledStep(u.reshape(self.n, self.d), p_full, 1)
 
-    def undrained_start(self, load: float) -> CoupledStep:
+    def undrained_start(self, load: float, p: np.ndarray | None = None) -> CoupledStep:
         """The instantaneous (undrained) response to ``load``: one step of zero length, in which
-        the fluid cannot flow, from the unloaded state. With a nearly incompressible fluid this
-        equal-order u-p system is not inf-sup stable and the pressure checkerboards; prefer
-        :meth:`equilibrium` with the known undrained pressure there."""
-        return self.step(np.zeros((self.n, self.d)), np.zeros(self.n), 0.0, load)
+        the fluid cannot flow, from the unloaded state (pore pressure ``p``, default 0). With a
+        nearly incompressible fluid this equal-order u-p system is not inf-sup stable and the
+        pressure checkerboards; prefer :meth:`equilibrium` with the known undrained pressure
+        there (an unsaturated soil's large storage keeps the step well posed)."""
+        return self.step(np.zeros((self.n, self.d)), np.zeros(self.n) if p is None else p, 0.0, load)
 
     def step(self, u: np.ndarray, p: np.ndarray, dt: float, load: float) -> CoupledStep:
         """(u, p) at t + dt (dt = 0: undrained) under the load factor ``load`` (body force and
@@ -236,7 +253,15 @@ class PoroelasticSolver:
             kup = -self.biot * (self.coupling[free_u] @ self.expand_p)
             kpu = self.biot * (vol @ self.expand_u)
             kpp = sp.diags(s) + dt * lap
-            system = sp.bmat([[kuu, kup], [kpu, kpp]], format="csc")
+            # the blocks differ by ~20 orders of magnitude (force densities against storage
+            # rates); scaling the water rows and the pressure unknowns to the stiffness block
+            # keeps the LU's round-off at the level of the split's (without it the water
+            # balance of the step closed to only 2e-4 at G_s = 0.1)
+            k_scale = abs(kuu).max()
+            self._row_scale = k_scale / max(abs(kpu).max(), 1e-300)
+            self._p_scale = k_scale / max(abs(kup).max(), 1e-300)
+            system = sp.bmat([[kuu, kup * self._p_scale], [kpu * self._row_scale, kpp * (self._row_scale * self._p_scale)]],
+                             format="csc")
             self._lu = splu(system)
             self._dt = dt
         u_old = u.ravel()
@@ -246,32 +271,25 @@ class PoroelasticSolver:
         prescribed = self._u_full(np.zeros(free_u.size), load)
         rhs_p = (s * p_old[free_p] + self.biot * (vol @ u_old) - self.biot * (vol @ prescribed)
                  - dt * (self.flow.laplacian[free_p] @ fixed_p) + dt * self.flow.source_part()[free_p])
-        sol = self._lu.solve(np.concatenate([rhs_u, rhs_p]))
+        sol = self._lu.solve(np.concatenate([rhs_u, rhs_p * self._row_scale]))
         u_new = self._u_full(sol[: free_u.size], load).reshape(self.n, self.d)
-        p_new = self.flow.complete(self._p_full(sol[free_u.size:]))
+        p_new = self.flow.complete(self._p_full(sol[free_u.size:] * self._p_scale))
         return CoupledStep(u_new, p_new, 1)
 
     def _fixed_stress(self, u, p, dt, load) -> CoupledStep:
-        free_u, free_p = self.u_free, self.p_free
-        s, lap = self._flow_blocks(dt)
-        vol = self.volumetric[free_p]
-        if self._dt != dt or self._lu is None:
-            self._lu_mech = splu((self.stiffness[free_u] @ self.expand_u).tocsc())
-            kpp = sp.diags(s + self.beta) + dt * lap
-            self._lu = splu(kpp.tocsc())
-            self._dt = dt
-        fixed_p = self.flow.constant_part()
-        u_old = u.ravel()
+        if self._lu_mech is None:
+            self._lu_mech = splu((self.stiffness[self.u_free] @ self.expand_u).tocsc())
+        split = self.split
         p_old = self.flow.complete(p)
-        u_k, p_k = u_old.copy(), p_old.copy()
+        eps_old = split.volumetric_strain(u)
+        u_k, p_k, eps_k = u.ravel(), p_old.copy(), eps_old
         for iteration in range(1, self.max_iterations + 1):
-            rhs_p = (s * p_old[free_p] + self.beta * p_k[free_p] - self.biot * (vol @ (u_k - u_old))
-                     - dt * (self.flow.laplacian[free_p] @ fixed_p) + dt * self.flow.source_part()[free_p])
-            p_next = self.flow.complete(self._p_full(self._lu.solve(rhs_p)))
-            u_next = self._u_full(self._lu_mech.solve(self._mechanics_rhs(load, p_next)), load)
+            p_next = split.solve(p_old, p_k, eps_old, eps_k, dt)
+            u_k = self._u_full(self._lu_mech.solve(self._mechanics_rhs(load, p_next)), load)
+            eps_k = split.volumetric_strain(u_k)
             change = np.linalg.norm(p_next - p_k) / max(np.linalg.norm(p_next), 1e-300)
-            u_k, p_k = u_next, p_next
-            if change < self.tolerance:
+            p_k = p_next
+            if change < self.tolerance and iteration > 1:  # the first flow solve has not seen this step's mechanics
                 break
         return CoupledStep(u_k.reshape(self.n, self.d), p_k, iteration)
 
@@ -281,27 +299,61 @@ class PoroelasticSolver:
 
 
 class FixedStressFlow:
-    """The flow half of a fixed-stress split around a nonlinear mechanics solver (e.g. the ADR
-    solver of ``poromech.peridynamics.solvers``): given the committed pressure and volumetric
-    strain, and the current iterate of both, the next pressure from
+    """The flow half of a fixed-stress split around a mechanics solver (the ADR solver of
+    ``poromech.peridynamics.solvers``, or the linear one of :class:`PoroelasticSolver`): given
+    the committed pressure and volumetric strain, and the current iterate of both, the next
+    pore-water pressure at the free points.
+
+    Saturated (``soil=None``), with ``beta = alpha^2 / K_dr``::
 
         (S + beta) p^{k+1} + dt L p^{k+1} = S p^n + beta p^k - alpha (eps_v^k - eps_v^n)
 
-    at the free points (``beta = alpha^2 / K_dr``). At convergence (p^{k+1} = p^k) this is the
-    backward-Euler water balance of the coupled step."""
+    Unsaturated with passive air (``soil`` a :class:`poromech.analytic.richards.VanGenuchtenSoil`,
+    its ``storage`` S_s the water's and grains' compressibility, p = p_w = -s): the water balance
+    ``n dS_r/dt + S_s dp/dt + alpha S_r d(eps_v)/dt + div q = 0`` (seed 000 Eq. 43 with the
+    retention curve's ``(1 - phi^s) dpsi/dt`` and Bishop's chi = S_r, Eq. 78) with
+    ``q = -(k k_r(S_e) / mu) grad p`` (Eq. 118), linearised about the iterate as in modified
+    Picard (``S_r^{k+1} ~ S_r^k + dS_r/dp (p^{k+1} - p^k)``, which conserves water at
+    convergence), with ``alpha_k = alpha S_r(p^k)`` and ``beta = alpha_k^2 / K_dr``::
 
-    def __init__(self, flow: FlowSolver, biot: float, drained_bulk_modulus: float) -> None:
+        (C_k + S_s + beta) p^{k+1} + dt L(c_k) p^{k+1}
+            = (C_k + beta) p^k + S_s p^n - n (S_r^k - S_r^n) - alpha_k (eps_v^k - eps_v^n)
+
+    ``C_k = n dS_r/dp`` and ``c_k = k k_r / mu`` at p^k. At convergence (p^{k+1} = p^k) either
+    form is the backward-Euler water balance of the coupled step. The mechanics sees the pore
+    shift :meth:`pore_shift` (``alpha S_r p_w``, passive air; ``alpha p`` when saturated)."""
+
+    def __init__(self, flow: FlowSolver, biot: float, drained_bulk_modulus: float, soil=None,
+                 volumetric: sp.csr_matrix | None = None) -> None:
+        if not drained_bulk_modulus > 0:
+            raise ValueError("the fixed-stress split needs a positive drained bulk modulus")
         self.flow = flow
         self.biot = biot
+        self.drained_bulk_modulus = drained_bulk_modulus
+        self.soil = soil
         self.beta = biot * biot / drained_bulk_modulus
-        self.volumetric = volumetric_operator(flow.model, flow.gradient)
+        # eps_v = V u: the correspondence trace, or the caller's (PoroelasticSolver's adjoint)
+        self.volumetric = volumetric_operator(flow.model, flow.gradient) if volumetric is None else volumetric
         self._dt = None
         self._lu = None
 
     def volumetric_strain(self, u: np.ndarray) -> np.ndarray:
         return self.volumetric @ np.ascontiguousarray(u).ravel()
 
+    def saturation(self, p: np.ndarray) -> np.ndarray:
+        """Degree of saturation S_r at the water pressure p (1 where saturated)."""
+        if self.soil is None:
+            return np.ones_like(p, dtype=float)
+        return self.soil.saturation(-np.asarray(p, dtype=float))
+
+    def pore_shift(self, p: np.ndarray) -> np.ndarray:
+        """The isotropic stress the pore water adds to the force state, alpha S_r p [Pa]
+        (seed 000 Eq. 78 with passive air at p_a = 0)."""
+        return self.biot * self.saturation(p) * p
+
     def solve(self, p_old: np.ndarray, p_iter: np.ndarray, eps_old: np.ndarray, eps_iter: np.ndarray, dt: float) -> np.ndarray:
+        if self.soil is not None:
+            return self._solve_unsaturated(p_old, p_iter, eps_old, eps_iter, dt)
         flow = self.flow
         free = flow._free
         s = flow.storage[free]
@@ -313,4 +365,22 @@ class FixedStressFlow:
                - dt * (flow.laplacian[free] @ flow.constant_part()) + dt * flow.source_part()[free])
         p = np.zeros(flow.model.size)
         p[free] = self._lu.solve(rhs)
+        return flow.complete(p)
+
+    def _solve_unsaturated(self, p_old, p_iter, eps_old, eps_iter, dt):
+        flow, soil = self.flow, self.soil
+        free = flow._free
+        p_k = flow.complete(p_iter)
+        suction = -p_k
+        alpha = self.biot * self.saturation(p_k)[free]
+        beta = alpha * alpha / self.drained_bulk_modulus
+        capacity = soil.capacity(suction)[free]
+        conductivity = flow.boundary_conductivity(soil.conductivity(suction), soil.conductivity)
+        lap = blended_laplacian(flow.model, conductivity, flow.bond_fraction, flow.gradient, flow.divergence)
+        system = sp.diags(capacity + soil.storage + beta) + dt * (lap[free] @ flow._expand)
+        sat_change = (self.saturation(p_k) - self.saturation(p_old))[free]
+        rhs = ((capacity + beta) * p_k[free] + soil.storage * p_old[free] - soil.porosity * sat_change
+               - alpha * (eps_iter - eps_old)[free] - dt * (lap[free] @ flow.constant_part()) + dt * flow.source_part()[free])
+        p = np.zeros(flow.model.size)
+        p[free] = splu(system.tocsc()).solve(rhs)
         return flow.complete(p)

@@ -9,9 +9,10 @@ from .style import labelled_curves, new_figure
 
 
 def consolidation_figure(isochrones: dict[str, np.ndarray], analytic: dict[float, tuple[np.ndarray, np.ndarray]],
-                         curve: dict[str, np.ndarray], p0: float, title: str, drained: str = "top", method: str = "MPM"):
-    """Left: pore pressure isochrones (dots: the simulation's points; lines: Terzaghi). Right:
-    settlement against time, simulation and Terzaghi."""
+                         curve: dict[str, np.ndarray], p0: float, title: str, drained: str = "top", method: str = "MPM",
+                         reference: str = "Terzaghi"):
+    """Left: pore pressure isochrones (dots: the simulation's points; lines: the ``reference``,
+    Terzaghi by default). Right: settlement against time, simulation and reference."""
     fig, (left, right) = new_figure(ncols=2)
     colors = iter(f"C{k}" for k in range(10))
     for tv, (p_ref, y_ref) in analytic.items():
@@ -21,9 +22,9 @@ def consolidation_figure(isochrones: dict[str, np.ndarray], analytic: dict[float
         left.plot(p_ref / p0, y_ref, "-", color=color, lw=1, label=f"$T_v$ = {tv:g}")
     left.set_xlabel("excess pore pressure $p / p_0$ [-]")
     left.set_ylabel(f"height $y$ [m] (drained at the {drained})")
-    left.legend(fontsize="small", title=f"dots {method}, lines Terzaghi", title_fontsize="small")
+    left.legend(fontsize="small", title=f"dots {method}, lines {reference}", title_fontsize="small")
     left.set_title(f"{title}: isochrones", fontsize="medium")
-    right.plot(curve["time_s"], curve["settlement_analytic_m"] * 1e3, "k-", lw=1, label="Terzaghi")
+    right.plot(curve["time_s"], curve["settlement_analytic_m"] * 1e3, "k-", lw=1, label=reference)
     right.plot(curve["time_s"], curve["settlement_m"] * 1e3, "o", ms=3, mfc="none", label=method, markevery=max(len(curve["time_s"]) // 60, 1))
     right.set_xlabel("time [s]")
     right.set_ylabel("settlement [mm]")

@@ -8,7 +8,7 @@ specimen carry the platens (seed 000 end of Sec. 2.3): the bottom one is fixed, 
 down; ``platens = "rough"`` also fixes their x displacement, ``"smooth"`` leaves it free (one point
 pinned). The confining pressure acts on both lateral faces as the peridynamic force of the uniform
 initial total stress (``CorrespondenceModel.force_of_uniform_stress``), so the initial state is in
-exact equilibrium. Constant matric suction, passive air (seed 000 Eq. 124): the law sees
+exact equilibrium. Without [coupling] the matric suction is constant, passive air (seed 000 Eq. 124): the law sees
 ``sigma_bar = sigma + B S_r s 1``.
 
 Quasi-static load stepping with adaptive dynamic relaxation; a step that does not converge is
@@ -16,12 +16,17 @@ halved (``numerics.max_cuts`` times) before the run stops with a message naming 
 axial strain and the worst point. Checkpoints every ``output.checkpoint_every`` steps let
 ``poromech run --resume DIR`` continue a killed run to the same result.
 
-Coupled (``[coupling]``, saturated specimens only): the pore water flows while the specimen is
-loaded; the pore pressure enters the force state (Eq. 78) and the water balance (Eqs. 43, 123)
-is solved by backward Euler in a fixed-stress split around the ADR mechanics (Aitken-relaxed,
-iterated per load step to ``coupling.tolerance``), drained through the platen layers or closed.
-The time axis then matters: ``platen_velocity`` sets how drained the test is. The load curve
-gains ``mean_pore_pressure_Pa`` and ``split_iterations``, the fields ``pore_pressure_Pa``.
+Coupled (``[coupling]``): the pore water flows while the specimen is loaded; the pore pressure
+enters the force state (Eq. 78: ``alpha p``, or ``alpha S_r p_w`` for an unsaturated specimen
+with passive air, whose points' suction and degree of saturation also feed Cam-Clay's apparent
+preconsolidation pressure), and the water balance (Eqs. 43, 118-123, with the retention curve
+and Mualem relative permeability when unsaturated) is solved by backward Euler in a
+fixed-stress split around the ADR mechanics (Aitken-relaxed, iterated per load step to
+``coupling.tolerance``). ``coupling.drained_faces`` names the faces held at ``p_w = -s_b``
+(``s_b = coupling.boundary_suction``, by default the initial suction; 0 wets the specimen from
+those faces); the others are closed. The time axis then matters: ``platen_velocity`` sets how
+drained the test is. The load curve gains ``mean_pore_pressure_Pa`` and ``split_iterations``,
+the fields ``pore_pressure_Pa`` (and ``suction_Pa``, ``degree_of_saturation``).
 
 Files: ``load_curve.csv`` (``case``, ``step``, ``time_s``, ``axial_strain``, ``axial_stress_Pa``
 (compressive platen stress, positive), ``platen_force_N``, ``iterations``); ``fields/CASE/*.vtu``
@@ -97,15 +102,22 @@ class NumericsSpec(StrictModel):
 
 
 class CouplingSpec(StrictModel):
-    """Saturated pore water flowing through the specimen while it is loaded (issue: the seed's
-    test made coupled). The pore pressure enters the force state (Eq. 78, B = 1); the water
+    """Pore water flowing through the specimen while it is loaded (issue: the seed's test made
+    coupled). Saturated (``initial.suction = 0``) or unsaturated with passive air (the
+    ``[hydraulics]`` retention curve, Mualem relative permeability, Bishop's chi = S_r). The
+    pore pressure enters the force state (Eq. 78) and, for Cam-Clay, the suction and degree of
+    saturation of each point's state (the apparent preconsolidation pressure, Eq. 129); the water
     balance (Eqs. 43, 123) is solved by backward Euler in a fixed-stress split around the ADR
     mechanics, iterated per load step to ``tolerance``."""
 
     permeability: float = Field(gt=0, description="intrinsic permeability k [m^2]")
     fluid_viscosity: float = Field(1.0e-3, gt=0, description="dynamic viscosity mu [Pa s]")
     fluid_bulk_modulus: float = Field(2.2e9, gt=0, description="pore water bulk modulus K_f [Pa]")
-    drainage: Literal["platens", "none"] = Field("platens", description="drained through both platens (p = 0), or closed")
+    drained_faces: list[Literal["top", "bottom", "left", "right"]] = Field(
+        ["top", "bottom"], description="faces held at the drained pressure: top/bottom are the platen layers, "
+                                       "left/right the outermost column of specimen points; [] = closed")
+    boundary_suction: float | None = Field(None, ge=0, description="suction held on the drained faces [Pa]; default initial.suction "
+                                                                   "(a different value wets or dries the specimen while it is loaded)")
     tolerance: float = Field(1e-3, gt=0, lt=0.1, description="relative pressure change that ends the split iteration [-]")
     max_iterations: int = Field(20, ge=1, description="split iterations per load step [-]")
     bond_fraction: float = Field(0.3, ge=0, le=1, description="share of the bond-based Darcy operator [-]")
@@ -133,8 +145,8 @@ class PDCompressionScenario(StrictModel):
 
     @model_validator(mode="after")
     def _consistent(self) -> "PDCompressionScenario":
-        if self.coupling is not None and self.initial.suction > 0:
-            raise ValueError("coupling is for saturated specimens (initial.suction = 0); unsaturated coupling is not implemented")
+        if self.coupling is not None and self.coupling.boundary_suction and self.hydraulics is None:
+            raise ValueError("coupling.boundary_suction > 0 needs a [hydraulics] retention curve")
         if self.initial.suction > 0 and self.hydraulics is None:
             raise ValueError("a non-zero suction needs a [hydraulics] retention curve")
         if isinstance(self.material, CamClaySpec):
@@ -299,9 +311,8 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
     coupled = scn.coupling is not None
     if coupled:
         split = coupled_flow(scn, spec)
-        pressure = np.zeros(spec.model.size)
+        pressure = split.flow.complete(np.full(spec.model.size, -scn.initial.suction))  # p_w = -s
         eps_committed = np.zeros(spec.model.size)
-        base_shift = np.array(prob.pore_shift, dtype=float, copy=True)
         columns += ["mean_pore_pressure_Pa", "split_iterations"]
     curve = {k: [] for k in columns}
     snapshots: list = []
@@ -357,7 +368,7 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
                 guess = u + (u - u_prev) * (increment / d_load if step > 0 else 0.0)
                 where = f"load step {step + 1} of {n_steps} (axial strain {trial / spec.height:.4%})"
                 if coupled:
-                    res, flow_step = split_step(split, scn.coupling, solver, prob, base_shift, guess, state, trial, where,
+                    res, flow_step = split_step(split, scn.coupling, solver, prob, guess, state, trial, where,
                                                 pressure, eps_committed, (trial - load) / scn.loading.platen_velocity)
                 else:
                     res = solver.solve(guess, state, trial, where)
@@ -397,6 +408,9 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
                 fields = point_fields(spec, u, res.stress, state, res.deformation_gradient)
                 if coupled:
                     fields["pore_pressure_Pa"] = pressure.copy()
+                    if split.soil is not None:
+                        fields["suction_Pa"] = -pressure
+                        fields["degree_of_saturation"] = split.saturation(pressure)
                 writer.field_frame(load / scn.loading.platen_velocity, _points3(spec, u), [("vertex", np.arange(spec.model.size)[:, None])],
                                    fields, series=series)
                 if take_snapshot:
@@ -411,37 +425,68 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
 
 
 def coupled_flow(scn: PDCompressionScenario, spec: Specimen):
-    """The fixed-stress flow half for a saturated specimen: drained platen layers (p = 0) or a
-    closed specimen; storage n / K_f; beta from the drained bulk modulus of the elasticity."""
+    """The fixed-stress flow half: the drained faces held at ``p_w = -s_b`` (the platen layers,
+    and/or the outermost columns of specimen points), no flux elsewhere; storage n / K_f, and
+    for an unsaturated specimen the retention curve of ``[hydraulics]`` with Mualem relative
+    permeability; beta from the drained bulk modulus of the elasticity."""
+    from ..analytic.richards import VanGenuchtenSoil
     from ..materials.elastic import moduli_from_young
     from ..peridynamics.flow import FlowSolver
     from ..peridynamics.poroelastic import FixedStressFlow
 
-    cp = scn.coupling
+    cp, init, hyd = scn.coupling, scn.initial, scn.hydraulics
     n = spec.model.size
-    fixed = ~spec.inside if cp.drainage == "platens" else np.zeros(n, bool)
-    flow = FlowSolver(spec.model, np.full(n, cp.permeability / cp.fluid_viscosity),
-                      np.full(n, scn.initial.porosity / cp.fluid_bulk_modulus), fixed, 0.0, bond_fraction=cp.bond_fraction)
+    pos = spec.model.cloud.positions
+    dx = scn.specimen.width / max(int(round(scn.specimen.width / scn.specimen.spacing)), 1)
+    faces = {
+        "top": ~spec.inside & (pos[:, 1] > 0.5 * spec.height),
+        "bottom": ~spec.inside & (pos[:, 1] < 0.5 * spec.height),
+        "left": spec.inside & (pos[:, 0] < 0.5 * dx + 1e-9),
+        "right": spec.inside & (pos[:, 0] > scn.specimen.width - 0.5 * dx - 1e-9),
+    }
+    fixed = np.zeros(n, bool)
+    for face in cp.drained_faces:
+        fixed |= faces[face]
+    boundary_suction = init.suction if cp.boundary_suction is None else cp.boundary_suction
+    storage = scn.initial.porosity / cp.fluid_bulk_modulus
+    soil = None
+    if hyd is not None and (init.suction > 0 or boundary_suction > 0):
+        soil = VanGenuchtenSoil(hyd.air_entry_pressure, hyd.n, hyd.m, init.porosity, cp.permeability, cp.fluid_viscosity,
+                                hyd.residual_saturation, storage)
+    biot = hyd.biot if hyd is not None else 1.0
+    flow = FlowSolver(spec.model, np.full(n, cp.permeability / cp.fluid_viscosity), np.full(n, storage), fixed,
+                      -boundary_suction, bond_fraction=cp.bond_fraction)
     bulk, _ = moduli_from_young(scn.material.young_modulus, scn.material.poisson_ratio)
-    return FixedStressFlow(flow, 1.0, bulk)
+    return FixedStressFlow(flow, biot, bulk, soil)
 
 
-def split_step(split, coupling: CouplingSpec, solver, prob, base_shift, guess, state, load, where, p_old, eps_old, dt):
-    """One coupled load step: ADR mechanics with the current pore pressure in the force state,
-    then the flow, until the pressure settles. Returns (mechanics result, (p, eps_v, iterations))."""
+def split_step(split, coupling: CouplingSpec, solver, prob, guess, state, load, where, p_old, eps_old, dt):
+    """One coupled load step: ADR mechanics with the current pore pressure in the force state
+    (and, for Cam-Clay, the current suction and saturation in each point's state), then the
+    flow, until the pressure settles. Returns (mechanics result, (p, eps_v, iterations))."""
     scn_tol, max_it = coupling.tolerance, coupling.max_iterations
+    law = prob.model.law
+    hydraulic_state = law.name == "cam-clay" and split.soil is not None
+    if hydraulic_state:
+        i_suction, i_saturation = law.state_index("suction"), law.state_index("degree_of_saturation")
     p_k = p_old.copy()
     res = None
     floor = 1.0  # [Pa]: pressures this small count as settled
     omega, r_prev = 1.0, None
     for iteration in range(1, max_it + 1):
-        prob.pore_shift = base_shift + split.biot * p_k
-        res = solver.solve(guess if res is None else res.u, state, load, where)
+        prob.pore_shift = split.pore_shift(p_k)
+        state_k = state
+        if hydraulic_state:
+            state_k = state.copy()
+            state_k[:, i_suction] = np.maximum(-p_k, 0.0)
+            state_k[:, i_saturation] = split.saturation(p_k)
+        res = solver.solve(guess if res is None else res.u, state_k, load, where)
         if not res.converged:
             return res, None
         eps_k = split.volumetric_strain(res.u)
         r = split.solve(p_old, p_k, eps_old, eps_k, dt) - p_k
-        change = np.linalg.norm(r) / max(np.linalg.norm(p_k + r), floor * np.sqrt(r.size))
+        # relative to the excess over the drained pressure (the suction itself can be far larger)
+        change = np.linalg.norm(r) / max(np.linalg.norm(p_k + r - split.flow.fixed_value), floor * np.sqrt(r.size))
         if change < scn_tol:
             p_k = p_k + r
             break
@@ -452,7 +497,7 @@ def split_step(split, coupling: CouplingSpec, solver, prob, base_shift, guess, s
             omega = float(np.clip(-omega * np.dot(r_prev, dr) / max(np.dot(dr, dr), 1e-300), 0.05, 2.0))
         p_k = p_k + omega * r
         r_prev = r
-    prob.pore_shift = base_shift + split.biot * p_k
+    prob.pore_shift = split.pore_shift(p_k)
     return res, (p_k, eps_k, iteration)
 
 
