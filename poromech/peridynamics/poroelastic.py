@@ -332,7 +332,7 @@ class FixedStressFlow:
         self.drained_bulk_modulus = drained_bulk_modulus
         self.soil = soil
         self.beta = biot * biot / drained_bulk_modulus
-        # eps_v = V u: the correspondence trace, or the caller's (PoroelasticSolver's adjoint)
+        # eps_v = V u, the correspondence trace (a caller that has built it passes it in)
         self.volumetric = volumetric_operator(flow.model, flow.gradient) if volumetric is None else volumetric
         self._dt = None
         self._lu = None
@@ -372,13 +372,14 @@ class FixedStressFlow:
         free = flow._free
         p_k = flow.complete(p_iter)
         suction = -p_k
-        alpha = self.biot * self.saturation(p_k)[free]
+        saturation = self.saturation(p_k)
+        alpha = self.biot * saturation[free]
         beta = alpha * alpha / self.drained_bulk_modulus
         capacity = soil.capacity(suction)[free]
         conductivity = flow.boundary_conductivity(soil.conductivity(suction), soil.conductivity)
         lap = blended_laplacian(flow.model, conductivity, flow.bond_fraction, flow.gradient, flow.divergence)
         system = sp.diags(capacity + soil.storage + beta) + dt * (lap[free] @ flow._expand)
-        sat_change = (self.saturation(p_k) - self.saturation(p_old))[free]
+        sat_change = (saturation - self.saturation(p_old))[free]
         rhs = ((capacity + beta) * p_k[free] + soil.storage * p_old[free] - soil.porosity * sat_change
                - alpha * (eps_iter - eps_old)[free] - dt * (lap[free] @ flow.constant_part()) + dt * flow.source_part()[free])
         p = np.zeros(flow.model.size)

@@ -23,6 +23,24 @@ class SweepSpec(StrictModel):
     values: list[float | int | str] = Field(min_length=1, description="values the key takes, one run each")
 
 
+class VanGenuchtenSpec(StrictModel):
+    """Van Genuchten retention with Mualem relative permeability, the fields every unsaturated
+    flow table shares (``poromech.hydraulics.retention``)."""
+
+    air_entry_pressure: float = Field(gt=0, description="van Genuchten s_a [Pa]")
+    n: float = Field(gt=1, description="van Genuchten n [-]")
+    m: float | None = Field(None, gt=0, lt=1, description="van Genuchten m [-]; default 1 - 1/n")
+    residual_saturation: float = Field(0.0, ge=0, lt=1, description="S_res [-]")
+
+    def soil(self, porosity: float, permeability: float, viscosity: float, storage: float):
+        """The soil as the flow solvers take it (``poromech.analytic.richards.VanGenuchtenSoil``)."""
+        from ..analytic.richards import VanGenuchtenSoil
+
+        m = self.m if self.m is not None else 1.0 - 1.0 / self.n
+        return VanGenuchtenSoil(self.air_entry_pressure, self.n, m, porosity, permeability, viscosity,
+                                self.residual_saturation, storage)
+
+
 def require_whole_cells(lengths: dict[str, float], spacing: float, spacing_name: str) -> None:
     """Raise ValueError unless every named length [m] is a whole number (>= 1) of ``spacing``."""
     for name, length in lengths.items():

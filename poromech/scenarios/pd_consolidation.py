@@ -60,7 +60,7 @@ from ..peridynamics.poroelastic import PoroelasticSolver
 from ..peridynamics.solvers import Problem
 from ..materials.elastic import constrained_modulus
 from ..progress import Progress
-from .base import StrictModel, require_whole_cells
+from .base import StrictModel, VanGenuchtenSpec, require_whole_cells
 from .cases import checkpoint_path, remove_checkpoints, save_arrays
 from .materials import ElasticSpec, build_law
 
@@ -95,15 +95,11 @@ class SaturatedFluidSpec(StrictModel):
         return grains + self.porosity / self.fluid_bulk_modulus
 
 
-class UnsaturatedColumnSpec(StrictModel):
+class UnsaturatedColumnSpec(VanGenuchtenSpec):
     """An unsaturated column with passive air (p_a = 0, p_w = -s): van Genuchten retention and
     Mualem relative permeability, Bishop's chi = S_r (seed 000 Eqs. 78, 132)."""
 
     initial_suction: float = Field(gt=0, description="uniform initial matric suction s_0, held on the drained faces [Pa]")
-    air_entry_pressure: float = Field(gt=0, description="van Genuchten s_a [Pa]")
-    n: float = Field(gt=1, description="van Genuchten n [-]")
-    m: float | None = Field(None, gt=0, lt=1, description="van Genuchten m [-]; default 1 - 1/n")
-    residual_saturation: float = Field(0.0, ge=0, lt=1, description="S_res [-]")
     reference_cells: int = Field(400, ge=50, description="cells of the 1-D finite-volume reference [-]")
 
 
@@ -155,13 +151,8 @@ class PDConsolidationScenario(StrictModel):
 
     def soil(self):
         """The unsaturated soil (``poromech.analytic.richards.VanGenuchtenSoil``), or None."""
-        from ..analytic.richards import VanGenuchtenSoil
-
         un, fl = self.unsaturated, self.fluid
-        if un is None:
-            return None
-        return VanGenuchtenSoil(un.air_entry_pressure, un.n, un.m if un.m is not None else 1.0 - 1.0 / un.n, fl.porosity,
-                                fl.permeability, fl.fluid_viscosity, un.residual_saturation, fl.storage())
+        return None if un is None else un.soil(fl.porosity, fl.permeability, fl.fluid_viscosity, fl.storage())
 
 
 def build_column(scn: PDConsolidationScenario):
@@ -239,9 +230,8 @@ class TimeStepControl:
     a smaller one; the next step is ``dt 0.9 tolerance / ratio``, within a factor 0.2-2 of the
     last, between the first step ``dt`` and ``dt_max``. The floor matters: just after the load
     the pressure is not smooth in time at the drained face. The column monitors the settlement
-    of its top, a global and smooth measure: the pointwise pressures carry a small
-    step-to-step wiggle near the loaded free surface (equal-order u-p) that puts a floor of
-    about 3e-3 under the ratio whatever the step."""
+    of its top: a global, smooth measure, where single points near the drained face are not
+    smooth in time just after the load."""
 
     def __init__(self, kind: str, dt: float, dt_max: float, growth: float, tolerance: float) -> None:
         self.kind, self.dt, self.dt_max, self.growth, self.tolerance = kind, dt, dt_max, growth, tolerance

@@ -29,7 +29,7 @@ from ..io.results import ResultWriter
 from ..peridynamics.flow import FlowSolver, UnsaturatedFlowSolver, mirror_ghosts
 from ..peridynamics.model import CorrespondenceModel
 from ..progress import Progress
-from .base import StrictModel, require_whole_cells
+from .base import StrictModel, VanGenuchtenSpec, require_whole_cells
 from .materials import ElasticSpec, build_law
 
 
@@ -45,19 +45,14 @@ class FlowColumnSpec(StrictModel):
         return self
 
 
-class UnsaturatedSoilSpec(StrictModel):
+class UnsaturatedSoilSpec(VanGenuchtenSpec):
     porosity: float = Field(gt=0, lt=1, description="porosity n [-]")
     permeability: float = Field(gt=0, description="intrinsic permeability k [m^2]")
     fluid_viscosity: float = Field(1.0e-3, gt=0, description="water viscosity mu [Pa s]")
-    air_entry_pressure: float = Field(gt=0, description="van Genuchten s_a [Pa]")
-    n: float = Field(gt=1, description="van Genuchten n [-]")
-    m: float | None = Field(None, gt=0, lt=1, description="van Genuchten m [-]; default 1 - 1/n")
-    residual_saturation: float = Field(0.0, ge=0, lt=1, description="S_res [-]")
     storage: float = Field(1.0e-8, gt=0, description="storage S_s of water and skeleton [1/Pa]")
 
     def build(self) -> VanGenuchtenSoil:
-        return VanGenuchtenSoil(self.air_entry_pressure, self.n, self.m if self.m is not None else 1.0 - 1.0 / self.n,
-                                self.porosity, self.permeability, self.fluid_viscosity, self.residual_saturation, self.storage)
+        return self.soil(self.porosity, self.permeability, self.fluid_viscosity, self.storage)
 
 
 class SuctionSpec(StrictModel):
