@@ -290,3 +290,13 @@ def test_constant_small_steps_stay_stable():
         peaks.append(np.max(np.abs(p[inside])))
     assert max(peaks) < 1.4 * p0
     assert np.all(np.diff(peaks[5:]) <= 1e-9 * p0)
+
+
+@pytest.mark.parametrize("override, message", [
+    ("column.drainage='base-and-top'", "column.drainage = 'base-and-top'"),
+    ("numerics.strategy='monolithic'", "numerics.strategy = 'monolithic'"),
+    ("unsaturated.n=0.8", "unsaturated.n = 0.8"),
+])
+def test_bad_unsaturated_columns_name_the_key(override, message):
+    with pytest.raises(loader.ScenarioError, match=message):
+        loader.load("pd-unsaturated-consolidation", [override])

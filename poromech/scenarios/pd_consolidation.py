@@ -138,9 +138,10 @@ class PDConsolidationScenario(StrictModel):
     @model_validator(mode="after")
     def _strategy(self) -> "PDConsolidationScenario":
         if self.unsaturated is not None and self.numerics.strategy == "monolithic":
-            raise ValueError("an unsaturated column is solved by numerics.strategy = 'fixed-stress' (or 'auto'), not 'monolithic'")
+            raise ValueError("numerics.strategy = 'monolithic': an unsaturated column is solved by 'fixed-stress' (or 'auto')")
         if self.unsaturated is not None and self.column.drainage != "base":
-            raise ValueError("an unsaturated column is drained at its base only (its 1-D reference is one-sided)")
+            raise ValueError(f"column.drainage = {self.column.drainage!r}: an unsaturated column is drained at its base only "
+                             "(its 1-D reference is one-sided); use 'base'")
         return self
 
     @property
