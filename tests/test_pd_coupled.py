@@ -296,7 +296,111 @@ def test_constant_small_steps_stay_stable():
     ("column.drainage='base-and-top'", "column.drainage = 'base-and-top'"),
     ("numerics.strategy='monolithic'", "numerics.strategy = 'monolithic'"),
     ("unsaturated.n=0.8", "unsaturated.n = 0.8"),
+    ("unsaturated.air='trapped'", "unsaturated.air = 'trapped'"),
+    ("unsaturated.air_viscosity=-1e-5", "unsaturated.air_viscosity = -1e-05"),
 ])
 def test_bad_unsaturated_columns_name_the_key(override, message):
     with pytest.raises(loader.ScenarioError, match=message):
         loader.load("pd-unsaturated-consolidation", [override])
+
+
+def active_air_column(*overrides):
+    """The active-air example's column at dx = 1 cm, with incompressible water (Hilf's case)."""
+    scn = loader.load("pd-active-air-consolidation", ["column.spacing=0.01", "column.width=0.04", *overrides]).model
+    problem, flow, inside, top, modulus = build_column(scn)
+    return scn, problem, flow, inside, modulus
+
+
+def test_two_phase_reference_starts_as_hilf_and_converges_under_refinement():
+    """The 1-D two-phase reference: its undrained step is Hilf's closed form (water volume
+    kept, Boyle's law for the air), and its profiles converge under refinement."""
+    from poromech.analytic.richards import hilf_undrained_compression, two_phase_consolidation_column
+
+    scn, problem, flow, inside, modulus = active_air_column("fluid.fluid_bulk_modulus=1e20")
+    soil, air, s0, load = scn.soil(), scn.unsaturated.pore_air(), scn.unsaturated.initial_suction, scn.load.stress
+    p_w, p_a, eps = hilf_undrained_compression(soil, air, modulus, load, s0)
+    assert p_a > 0.3 * load and p_w + s0 > p_a  # the trapped air carries a third of the load; the suction drops
+    pw, pa, settle = two_phase_consolidation_column(soil, air, modulus, 1.0, 0.2, 50, s0, load, [])
+    assert np.allclose(pw[0], p_w, rtol=1e-10) and np.allclose(pa[0], p_a, rtol=1e-10)
+    assert settle[0] == pytest.approx(-eps * 0.2, rel=1e-10)
+    t_c = 0.2**2 / reference(scn, modulus)[2]
+    times = np.cumsum(1e-6 * 1.1 ** np.arange(60)) * t_c  # to T_v = 3.3e-3: the air escapes
+    fine_w, fine_a, _ = two_phase_consolidation_column(soil, air, modulus, 1.0, 0.2, 400, s0, load, times)
+    errors = []
+    for cells in (50, 100):
+        w, a, _ = two_phase_consolidation_column(soil, air, modulus, 1.0, 0.2, cells, s0, load, times)
+        errors.append([np.sqrt(np.mean((x[k] - ref[k].reshape(cells, -1).mean(axis=1)) ** 2))
+                       for k in (40, 60) for x, ref in ((w, fine_w), (a, fine_a))])
+    # RMS errors of p_w and p_a at T_v = 4.4e-4 and 3.0e-3: measured 3.3x, 2.9x, 4.8x, 3.2x per
+    # halving (at earlier times the air's boundary layer is still thinner than a coarse cell)
+    assert all(fine < coarse / 2.2 for fine, coarse in zip(errors[1], errors[0]))
+
+
+def test_pd_active_air_undrained_start_is_hilf():
+    from poromech.analytic.richards import hilf_undrained_compression
+    from poromech.scenarios.pd_consolidation import air_flow
+
+    scn, problem, flow, inside, modulus = active_air_column("fluid.fluid_bulk_modulus=1e20")
+    soil, air, s0 = scn.soil(), scn.unsaturated.pore_air(), scn.unsaturated.initial_suction
+    n = problem.model.size
+    initial = np.column_stack([np.full(n, -s0), np.zeros(n)])
+    solver = PoroelasticSolver(problem, flow, np.zeros((n, 0)), strategy="fixed-stress", drained_bulk_modulus=modulus,
+                               tolerance=1e-12, soil=soil, initial_pressure=initial, air=air, air_flow=air_flow(scn, flow))
+    start = solver.undrained_start(1.0, initial)
+    p_w, p_a, eps = hilf_undrained_compression(soil, air, modulus, scn.load.stress, s0)
+    # uniform through the column, next to the drained base too (measured 8e-8)
+    assert np.allclose(start.p[inside, 0], p_w, rtol=1e-6) and np.allclose(start.p[inside, 1], p_a, rtol=1e-6)
+    assert np.allclose(solver.volumetric_strain(start.u)[inside], eps, rtol=1e-6)
+
+
+def test_two_phase_flow_conserves_water_and_air():
+    """A sealed body (no held points, no ghosts) under a non-uniform volume change: at the
+    converged split the water and the air each balance to round-off."""
+    from poromech.peridynamics.flow import FlowSolver
+    from poromech.peridynamics.poroelastic import TwoPhaseFixedStressFlow
+
+    scn, problem, flow, inside, modulus = active_air_column()
+    soil, air, s0 = scn.soil(), scn.unsaturated.pore_air(), scn.unsaturated.initial_suction
+    model = problem.model
+    n = model.size
+    sealed = [FlowSolver(model, np.ones(n), np.ones(n), np.zeros(n, bool)) for _ in range(2)]
+    split = TwoPhaseFixedStressFlow(*sealed, 1.0, modulus, soil, air)
+    y = model.cloud.positions[:, 1]
+    eps = -0.02 * (y - y.min()) / np.ptp(y)  # compressed at the top, not at the bottom
+    p_n = np.column_stack([np.full(n, -s0), np.zeros(n)])
+    p = p_n.copy()
+    dt = 0.05 * 0.2**2 / reference(scn, modulus)[2]
+    for _ in range(100):
+        p_next = split.solve(p_n, p, np.zeros(n), eps, dt)
+        change = np.max(np.abs(p_next - p))
+        p = p_next
+        if change < 1e-9 * s0:
+            break
+    assert change < 1e-9 * s0
+    vol = model.cloud.volumes
+    sat = split.saturation(p)
+    (water, gas), (water_n, gas_n) = split.contents(p), split.contents(p_n)
+    rho = air.density_ratio(p[:, 1])
+    for gain, coupling in ((water - water_n, sat * eps), (gas - gas_n, (1.0 - sat) * rho * eps)):
+        terms = vol * (gain + coupling)  # what each point took in through its bonds
+        assert np.abs(terms).sum() > 0.1 * np.abs(vol * coupling).sum()  # the fluid moved between points
+        assert abs(terms.sum()) < 1e-9 * np.abs(vol * coupling).sum()  # and none was lost
+
+
+def test_pd_active_air_consolidation_follows_the_reference_and_converges(tmp_path):
+    """Two-stage consolidation with active air (the air escapes first): PD against the 1-D
+    two-phase reference, at dx = 0.5 and 1 cm, to T_v = 0.05."""
+    results = {}
+    for name, extra in (("fine", []), ("coarse", ["column.spacing=0.01", "column.width=0.04"])):
+        args = ["run", "pd-active-air-consolidation", "--out", str(tmp_path / name), "--quiet",
+                "--set", "time_factors=[0.0002, 0.002, 0.05]"]
+        for item in extra:
+            args += ["--set", item]
+        assert main(args) == 0
+        results[name] = json.loads((tmp_path / name / "summary.json").read_text())
+    fine, coarse = results["fine"], results["coarse"]
+    water = [f"relative_l2_error_Tv={tv:g}" for tv in (0.0002, 0.002, 0.05)]
+    gas = [f"air_error_over_undrained_Tv={tv:g}" for tv in (0.0002, 0.002)]
+    assert fine["initial_pore_air_pressure_Pa"] > 0.3 * 200e3  # the load compresses the air
+    assert max(fine[k] for k in water) < 0.08 and max(fine[k] for k in gas) < 0.01
+    assert all(fine[k] < coarse[k] / 2.0 for k in water + gas)

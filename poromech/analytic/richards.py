@@ -25,7 +25,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.linalg import solve_banded
+from scipy.sparse.linalg import spsolve
 
 from ..hydraulics import retention as rt
 
@@ -54,6 +56,74 @@ class VanGenuchtenSoil:
         """k k_r / mu [m^2 / (Pa s)]."""
         se = rt.effective_saturation(np.asarray(suction, dtype=float), self.air_entry_pressure, self.n, self.m)
         return self.permeability * rt.relative_permeability(se, self.m, self.regularisation) / self.viscosity
+
+
+@dataclass(frozen=True)
+class PoreAir:
+    """Active pore air: an ideal gas at constant temperature (density proportional to the
+    absolute pressure), flowing by Darcy's law with the Mualem-van Genuchten air relative
+    permeability (``poromech.hydraulics.retention.air_relative_permeability``). Pressures are
+    gauge, relative to ``atmospheric_pressure``; air amounts are volumes at atmospheric
+    pressure."""
+
+    viscosity: float = 1.8e-5  # mu_a [Pa s]
+    atmospheric_pressure: float = 101325.0  # [Pa]
+
+    def density_ratio(self, p_a):
+        """rho_a / rho_a(atmospheric) = (p_a + p_atm) / p_atm [-] (Boyle)."""
+        return (np.asarray(p_a, dtype=float) + self.atmospheric_pressure) / self.atmospheric_pressure
+
+    def conductivity(self, soil: VanGenuchtenSoil, suction):
+        """k k_ra / mu_a [m^2 / (Pa s)]."""
+        se = rt.effective_saturation(np.asarray(suction, dtype=float), soil.air_entry_pressure, soil.n, soil.m)
+        return soil.permeability * rt.air_relative_permeability(se, soil.m) / self.viscosity
+
+
+def two_phase_storage(soil: VanGenuchtenSoil, air: PoreAir, p_w, p_a):
+    """What a unit volume holds and how it changes with the two pressures: (water, air,
+    d water/d p_w, d water/d p_a, d air/d p_w, d air/d p_a), with ``water = n S_r + S_s p_w``
+    [-] and ``air = n (1 - S_r) rho_a / rho_atm`` [-] (a volume at atmospheric pressure),
+    ``S_r = S_r(p_a - p_w)``. Shared by the peridynamic two-phase flow and its 1-D reference."""
+    suction = p_a - p_w
+    sat = soil.saturation(suction)
+    cap = soil.capacity(suction)  # -n dS_r/ds
+    rho = air.density_ratio(p_a)
+    water = soil.porosity * sat + soil.storage * p_w
+    gas = soil.porosity * (1.0 - sat) * rho
+    return (water, gas, cap + soil.storage, -cap, -rho * cap,
+            soil.porosity * (1.0 - sat) / air.atmospheric_pressure + rho * cap)
+
+
+def hilf_undrained_compression(soil: VanGenuchtenSoil, air: PoreAir, modulus: float, load: float,
+                               initial_suction: float) -> tuple[float, float, float]:
+    """Hilf's (1948) undrained compression of an unsaturated soil, with the van Genuchten
+    curve: neither fluid leaves, the water is incompressible (its volume ``(n + eps) S_r``
+    stays ``n S_r0``), the air obeys Boyle's law (``(n + eps)(1 - S_r) (p_a + p_atm)`` stays
+    ``n (1 - S_r0) p_atm``), no air dissolves, incompressible grains (alpha = 1); a uniform
+    oedometric strain eps (tension positive) under the total stress ``load`` (compression
+    positive) with ``M eps = -load + pbar - pbar_0``, ``pbar = S_r p_w + (1 - S_r) p_a``
+    (Bishop, chi = S_r). Starts at ``p_w = -s_0``, ``p_a = 0``. Returns (p_w, p_a, eps)."""
+    from scipy.optimize import brentq
+
+    n, atm = soil.porosity, air.atmospheric_pressure
+    if soil.residual_saturation != 0.0:
+        raise ValueError("hilf_undrained_compression takes a soil without residual saturation")
+    sat0 = float(soil.saturation(initial_suction))
+    pbar0 = -sat0 * initial_suction
+
+    def state(eps):
+        sat = n * sat0 / (n + eps)
+        suction = float(rt.suction_from_effective_saturation(sat, soil.air_entry_pressure, soil.n, soil.m))
+        p_a = atm * (n * (1.0 - sat0) / ((n + eps) * (1.0 - sat)) - 1.0)
+        return p_a - suction, p_a, sat
+
+    def residual(eps):
+        p_w, p_a, sat = state(eps)
+        return modulus * eps + load - (sat * p_w + (1.0 - sat) * p_a - pbar0)
+
+    eps = brentq(residual, -load / modulus, 0.0, xtol=1e-16, rtol=1e-14)
+    p_w, p_a, _ = state(eps)
+    return p_w, p_a, eps
 
 
 def picard_step(soil: VanGenuchtenSoil, p_old: np.ndarray, dt: float, apply_operator, tol: float, max_iterations: int):
@@ -88,24 +158,30 @@ def cut_until_converged(soil, p, dt, solve, tol, max_iterations, cuts: int = 30)
     raise RuntimeError(f"Picard iteration did not converge even with a step of {dt:.3g} s")
 
 
-def _column_solve(conductivity, k_boundary, h, diag, rhs, p_b):
-    """Solve ``(diag + A(c)) p = rhs`` on a column of cells of size ``h``: A the finite-volume
-    -d/dx(c dp/dx) with face conductivities the arithmetic means, the pressure ``p_b`` held on
-    the face x = 0 (half a cell from the first centre, conductivity the mean of the first cell's
-    and ``k_boundary``), no flux at the far end."""
-    cells = len(diag)
+def _column_operator(conductivity, k_boundary, h):
+    """(A, a_b): the finite-volume ``-d/dx(c dp/dx)`` on a column of cells of size ``h`` as a
+    sparse matrix, face conductivities the arithmetic means, the face x = 0 half a cell from the
+    first centre at a held pressure p_b (its conductivity the mean of the first cell's and
+    ``k_boundary``: A p - a_b p_b e_0 is the operator), no flux at the far end."""
     k_face = 0.5 * (conductivity[1:] + conductivity[:-1]) / h**2  # interior faces
     k_bnd = 0.5 * (conductivity[0] + k_boundary) / (0.5 * h * h)
-    main = diag.copy()
+    main = np.zeros(len(conductivity))
     main[:-1] += k_face
     main[1:] += k_face
     main[0] += k_bnd
-    banded = np.zeros((3, cells))
-    banded[0, 1:] = -k_face
-    banded[1] = main
-    banded[2, :-1] = -k_face
+    return sp.diags([-k_face, main, -k_face], [-1, 0, 1], format="csr"), k_bnd
+
+
+def _column_solve(conductivity, k_boundary, h, diag, rhs, p_b):
+    """Solve ``(diag + A(c)) p = rhs`` with the pressure ``p_b`` held on the face x = 0 (see
+    :func:`_column_operator`)."""
+    operator, k_bnd = _column_operator(conductivity, k_boundary, h)
     b = rhs.copy()
     b[0] += k_bnd * p_b
+    banded = np.zeros((3, len(diag)))
+    banded[0, 1:] = operator.diagonal(1)
+    banded[1] = diag + operator.diagonal()
+    banded[2, :-1] = operator.diagonal(-1)
     return solve_banded((1, 1), banded, b)
 
 
@@ -207,3 +283,94 @@ def unsaturated_consolidation_column(soil: VanGenuchtenSoil, modulus: float, bio
         profiles.append(p)
         settlement.append(-np.sum(eps * below) * h)
     return np.array(profiles), np.array(settlement)
+
+
+def two_phase_consolidation_column(soil: VanGenuchtenSoil, air: PoreAir, modulus: float, biot: float, height: float,
+                                   cells: int, initial_suction: float, load: float, step_times,
+                                   measured_at: float | None = None, tol: float = 1e-10,
+                                   max_iterations: int = 100) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Reference for the coupled unsaturated column with active air: as
+    :func:`unsaturated_consolidation_column`, with the pore air a second unknown. The column
+    starts at ``p_w = -s_0``, ``p_a = 0`` (atmospheric); its base holds both (water and air
+    drain there), its loaded top is sealed. Per cell, with ``S_r = S_r(p_a - p_w)``, the mean
+    pore pressure ``pbar = S_r p_w + (1 - S_r) p_a`` (Bishop, chi = S_r) and
+    ``M eps = -load + alpha (pbar - pbar_0)``:
+
+        d/dt (n S_r + S_s p_w)           + alpha S_r d(eps)/dt         = d/dy(k k_rw/mu_w dp_w/dy)
+        d/dt (n (1 - S_r) rho)           + alpha (1 - S_r) rho d(eps)/dt = d/dy(rho k k_ra/mu_a dp_a/dy)
+
+    (``rho`` the air density over its atmospheric value). Backward Euler; each step by Newton on
+    the cells' storage terms with the conductivities of the last iterate (a Picard iteration in
+    them), one sparse solve of both phases per iteration. The load enters as one undrained step,
+    then one step ends at each of ``step_times``.
+
+    Returns (p_w, p_a) at the cell centres, each of shape (1 + len(step_times), cells), and the
+    settlement [m] per row of the height ``measured_at`` (default the top)."""
+    if cells < 2 or height <= 0 or modulus <= 0:
+        raise ValueError("need at least two cells, a positive height and a positive modulus")
+    step_times = np.asarray(step_times, dtype=float)
+    if np.any(np.diff(np.concatenate([[0.0], step_times])) <= 0):
+        raise ValueError("step_times must be positive and increasing")
+    h = height / cells
+    pw0, pa0 = -float(initial_suction), 0.0
+    k_water = soil.conductivity(np.array([initial_suction]))[0]
+    k_air = air.conductivity(soil, np.array([initial_suction]))[0]  # rho = 1 at the base
+    below = np.clip((height if measured_at is None else measured_at) / h - np.arange(cells), 0.0, 1.0)
+
+    def mean_pressure(pw, pa):
+        sat = soil.saturation(pa - pw)
+        return sat * pw + (1.0 - sat) * pa
+
+    pbar0 = mean_pressure(np.array([pw0]), np.array([pa0]))[0]
+
+    def strain(pw, pa):
+        return (-load + biot * (mean_pressure(pw, pa) - pbar0)) / modulus
+
+    def local(pw, pa, old):
+        """The storage part of both residuals per cell (water, air)."""
+        water, gas, *_ = two_phase_storage(soil, air, pw, pa)
+        sat = soil.saturation(pa - pw)
+        rho = air.density_ratio(pa)
+        d_eps = strain(pw, pa) - old[2]
+        return (water - old[0] + biot * sat * d_eps, gas - old[1] + biot * (1.0 - sat) * rho * d_eps)
+
+    def step(pw, pa, eps_old, dt):
+        water, gas, *_ = two_phase_storage(soil, air, pw, pa)
+        old = (water, gas, eps_old)
+        scale = max(abs(pw0), abs(load), 1.0)  # the pressures reach the order of the load
+        for _ in range(max_iterations):
+            r_w, r_a = local(pw, pa, old)
+            # Jacobian of the storage terms, cell by cell, by central differences (1 Pa)
+            dp = 1.0
+            jac = []
+            for which in (0, 1):
+                plus = local(pw + dp * (which == 0), pa + dp * (which == 1), old)
+                minus = local(pw - dp * (which == 0), pa - dp * (which == 1), old)
+                jac.append(((plus[0] - minus[0]) / (2 * dp), (plus[1] - minus[1]) / (2 * dp)))
+            (jww, jaw), (jwa, jaa) = jac  # jac[column][row]
+            if dt > 0:
+                a_w, b_w = _column_operator(dt * soil.conductivity(pa - pw), dt * k_water, h)
+                a_a, b_a = _column_operator(dt * air.density_ratio(pa) * air.conductivity(soil, pa - pw), dt * k_air, h)
+                r_w = r_w + a_w @ pw
+                r_a = r_a + a_a @ pa
+                r_w[0] -= b_w * pw0
+                r_a[0] -= b_a * pa0
+                system = sp.bmat([[sp.diags(jww) + a_w, sp.diags(jwa)], [sp.diags(jaw), sp.diags(jaa) + a_a]], format="csc")
+            else:
+                system = sp.bmat([[sp.diags(jww), sp.diags(jwa)], [sp.diags(jaw), sp.diags(jaa)]], format="csc")
+            delta = spsolve(system, -np.concatenate([r_w, r_a]))
+            pw, pa = pw + delta[:cells], pa + delta[cells:]
+            if float(np.max(np.abs(delta))) <= tol * scale:
+                return pw, pa
+        raise RuntimeError(f"two-phase consolidation reference: no convergence in {max_iterations} iterations")
+
+    pw, pa = step(np.full(cells, pw0), np.full(cells, pa0), np.zeros(cells), 0.0)
+    water_p, air_p, settlement = [pw], [pa], [-np.sum(strain(pw, pa) * below) * h]
+    t = 0.0
+    for t_next in step_times:
+        pw, pa = step(pw, pa, strain(pw, pa), t_next - t)
+        t = t_next
+        water_p.append(pw)
+        air_p.append(pa)
+        settlement.append(-np.sum(strain(pw, pa) * below) * h)
+    return np.array(water_p), np.array(air_p), np.array(settlement)

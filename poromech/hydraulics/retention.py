@@ -15,7 +15,13 @@ Mualem (1976) relative permeability of the water phase::
 
     k_r = S_e^(1/2) [1 - (1 - S_e^(1/m))^m]^2
 
-Its slope dk_r/dS_e is unbounded as S_e -> 1 (for m < 1), which stalls Newton solvers of the flow
+and of the air phase (Parker, Lenhard & Kuppusamy 1987, Water Resour. Res. 23: 618-624)::
+
+    k_ra = (1 - S_e)^(1/2) (1 - S_e^(1/m))^(2m)
+
+(1 when dry, 0 when saturated: the air is then occluded and immobile).
+
+The water curve's slope dk_r/dS_e is unbounded as S_e -> 1 (for m < 1), which stalls Newton solvers of the flow
 equations. Regularisation used here: above ``S_e = 1 - delta`` the curve is replaced by the straight
 line joining ``(1 - delta, k_r(1 - delta))`` to ``(1, 1)``; continuous, monotone, with a bounded
 slope; ``delta = 1e-3`` by default (0 switches it off).
@@ -79,3 +85,13 @@ def relative_permeability(se, m, delta):
         k_c = math.sqrt(s_c) * (1.0 - (1.0 - s_c ** (1.0 / m)) ** m) ** 2
         return k_c + (1.0 - k_c) * (se - s_c) / delta
     return math.sqrt(se) * (1.0 - (1.0 - se ** (1.0 / m)) ** m) ** 2
+
+
+@vectorize([float64(float64, float64)], cache=True)
+def air_relative_permeability(se, m):
+    """Mualem-van Genuchten k_ra(S_e) of the air phase [-] (Parker et al. 1987)."""
+    if se >= 1.0:
+        return 0.0
+    if se <= 0.0:
+        return 1.0
+    return math.sqrt(1.0 - se) * (1.0 - se ** (1.0 / m)) ** (2.0 * m)

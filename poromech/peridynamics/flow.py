@@ -87,8 +87,9 @@ def blended_laplacian(model: CorrespondenceModel, conductivity: np.ndarray, bond
     such modes, so the blend removes them without losing consistency."""
     grad = gradient_operator(model) if gradient is None else gradient
     div = divergence_operator(model) if divergence is None else divergence
-    flux = -sp.diags(np.repeat(conductivity, model.dim)) @ grad
-    return ((1.0 - bond_fraction) * (div @ flux) + bond_fraction * bond_operator(model, conductivity)).tocsr()
+    flux = grad.tocsr(copy=True)  # -diag(c) grad, scaling the rows in place (no diagonal matrix product)
+    flux.data *= -(1.0 - bond_fraction) * np.repeat(np.repeat(conductivity, model.dim), np.diff(flux.indptr))
+    return (div @ flux + bond_fraction * bond_operator(model, conductivity)).tocsr()
 
 
 @dataclass

@@ -1,5 +1,5 @@
-"""Coupled flow and deformation of a saturated (Biot) or unsaturated (passive air) peridynamic
-body, backward Euler in time.
+"""Coupled flow and deformation of a saturated (Biot) or unsaturated (passive or active air)
+peridynamic body, backward Euler in time.
 
 Unknowns per point: the displacement ``u`` [m] and the pore pressure ``p`` [Pa, compression
 positive]. With the correspondence force of the total stress ``sigma' - alpha p 1`` (seed 000
@@ -16,7 +16,9 @@ layers); ``V`` is the trace of the nonlocal deformation gradient, ``L`` the blen
 operator of :class:`poromech.peridynamics.flow.FlowSolver` and ``S = (alpha - n)/K_s + n/K_f``
 the storage. The mechanics is linear here (elastic skeleton, small strain); unsaturated, the
 pore shift is ``alpha S_r p_w`` (Bishop's chi = S_r) and the flow is Richards' equation with the
-coupling term ``alpha S_r d(eps_v)/dt`` (see :class:`FixedStressFlow`).
+coupling term ``alpha S_r d(eps_v)/dt`` (see :class:`FixedStressFlow`); with active air the pore
+air is a second unknown and the shift is ``alpha (S_r p_w + (1 - S_r) p_a)``
+(:class:`TwoPhaseFixedStressFlow`).
 
 Two strategies, chosen by the caller:
 
@@ -29,12 +31,16 @@ Two strategies, chosen by the caller:
   (tested) and is what a nonlinear mechanics solver would be coupled with. It is also the
   strategy for unsaturated bodies (``soil`` given, passive air): the water balance is then
   nonlinear (retention curve, relative permeability, Bishop's chi = S_r) and each flow solve is
-  a modified-Picard linearisation about the iterate (:class:`FixedStressFlow`).
+  a modified-Picard linearisation about the iterate (:class:`FixedStressFlow`); with active air
+  (``air`` and ``air_flow`` given) both balances are solved together
+  (:class:`TwoPhaseFixedStressFlow`).
 
 Boundary conditions: constrained displacement DOFs and symmetry mirrors of
 :class:`poromech.peridynamics.solvers.Problem`; pressures held at a value (drained points),
 mirror ghosts of the flow solver (no flux, or a pressure held on a plane) and prescribed fluxes
-(:meth:`FlowSolver.set_face_flux`). No flux by default.
+(:meth:`FlowSolver.set_face_flux`). No flux by default. The mechanics' mirror ghosts take the
+pore shift of their partners (a mirrored body has the same pressure), whatever the flow's
+ghosts hold.
 """
 
 from __future__ import annotations
@@ -139,9 +145,11 @@ class PoroelasticSolver:
     def __init__(self, problem: Problem, flow: FlowSolver, state: np.ndarray, biot: float = 1.0,
                  strategy: str = "monolithic", drained_bulk_modulus: float | None = None,
                  tolerance: float = 1e-10, max_iterations: int = 200, soil=None,
-                 initial_pressure: np.ndarray | None = None) -> None:
+                 initial_pressure: np.ndarray | None = None, air=None, air_flow: FlowSolver | None = None) -> None:
         if strategy not in ("monolithic", "fixed-stress"):
             raise ValueError(f"strategy must be 'monolithic' or 'fixed-stress', got {strategy!r}")
+        if (air is None) != (air_flow is None) or (air is not None and soil is None):
+            raise ValueError("active air needs the soil, the air (PoreAir) and the air's FlowSolver")
         if soil is not None and strategy != "fixed-stress":
             raise ValueError("an unsaturated body is solved by the fixed-stress split (strategy='fixed-stress')")
         if strategy == "fixed-stress" and not (drained_bulk_modulus and drained_bulk_modulus > 0):
@@ -178,10 +186,23 @@ class PoroelasticSolver:
         self.expand_u = sp.csr_matrix((vals, (rows, cols)), shape=(n * d, self.u_free.size))
         self.p_free = flow._free
         self.expand_p = flow._expand
+        # the mechanics' mirror ghosts carry their partner's pore shift: the mirrored body has
+        # the same pressure (the flow's anti-mirror ghosts, which hold a pressure on a plane, are
+        # a device of the flow; seen by the mechanics they would load the layer next to a
+        # drained face with a pressure jump that is not there)
+        source = np.arange(n)
+        for ghosts, partners, _ in problem.mirrors:  # in the order enforce_mirrors applies them
+            source[ghosts] = source[partners]
+        self._shift_source = source
         self.volumetric = volumetric_operator(problem.model, flow.gradient)
-        self.split = FixedStressFlow(flow, biot, drained_bulk_modulus, soil, self.volumetric) if strategy == "fixed-stress" else None
+        if strategy != "fixed-stress":
+            self.split = None
+        elif air is not None:
+            self.split = TwoPhaseFixedStressFlow(flow, air_flow, biot, drained_bulk_modulus, soil, air, self.volumetric)
+        else:
+            self.split = FixedStressFlow(flow, biot, drained_bulk_modulus, soil, self.volumetric)
         # the reference state (u = 0) is in equilibrium with the initial pore shift
-        self.reference_shift = (self._pore_shift(flow.complete(initial_pressure)) if initial_pressure is not None
+        self.reference_shift = (self._pore_shift(self.split.complete(initial_pressure)) if initial_pressure is not None
                                 else np.zeros(n))
         self._lu = None
         self._lu_mech = None
@@ -202,7 +223,8 @@ class PoroelasticSolver:
         return self.expand_p @ p_free + self.flow.constant_part()
 
     def _pore_shift(self, p_full: np.ndarray) -> np.ndarray:
-        return self.split.pore_shift(p_full) if self.split is not None else self.biot * p_full
+        shift = self.split.pore_shift(p_full) if self.split is not None else self.biot * p_full
+        return shift[self._shift_source]
 
     def _mechanics_rhs(self, load: float, p_full: np.ndarray | None) -> np.ndarray:
         """Right-hand side of K_ff u_free = b_f - K_fc u_c (+ alpha C p)."""
@@ -219,7 +241,7 @@ class PoroelasticSolver:
         classical start of a consolidation analysis, p = p0 with the skeleton carrying the rest."""
         free_u = self.u_free
         kuu = (self.stiffness[free_u] @ self.expand_u).tocsc()
-        p_full = self.flow.complete(p)
+        p_full = self.split.complete(p) if self.split is not None else self.flow.complete(p)
         u = self._u_full(splu(kuu).solve(self._mechanics_rhs(load, p_full)), load)
         return CoupledStep(u.reshape(self.n, self.d), p_full, 1)
 
@@ -250,7 +272,7 @@ class PoroelasticSolver:
         vol = self.volumetric[free_p]
         if self._dt != dt or self._lu is None:
             kuu = self.stiffness[free_u] @ self.expand_u
-            kup = -self.biot * (self.coupling[free_u] @ self.expand_p)
+            kup = -self.biot * (self.coupling[free_u] @ self.expand_p[self._shift_source])
             kpu = self.biot * (vol @ self.expand_u)
             kpp = sp.diags(s) + dt * lap
             # the blocks differ by ~20 orders of magnitude (force densities against storage
@@ -280,7 +302,7 @@ class PoroelasticSolver:
         if self._lu_mech is None:
             self._lu_mech = splu((self.stiffness[self.u_free] @ self.expand_u).tocsc())
         split = self.split
-        p_old = self.flow.complete(p)
+        p_old = split.complete(p)
         eps_old = split.volumetric_strain(u)
         u_k, p_k, eps_k = u.ravel(), p_old.copy(), eps_old
         for iteration in range(1, self.max_iterations + 1):
@@ -340,6 +362,9 @@ class FixedStressFlow:
     def volumetric_strain(self, u: np.ndarray) -> np.ndarray:
         return self.volumetric @ np.ascontiguousarray(u).ravel()
 
+    def complete(self, p: np.ndarray) -> np.ndarray:
+        return self.flow.complete(p)
+
     def saturation(self, p: np.ndarray) -> np.ndarray:
         """Degree of saturation S_r at the water pressure p (1 where saturated)."""
         if self.soil is None:
@@ -385,3 +410,126 @@ class FixedStressFlow:
         p = np.zeros(flow.model.size)
         p[free] = splu(system.tocsc()).solve(rhs)
         return flow.complete(p)
+
+
+class TwoPhaseFixedStressFlow:
+    """The flow half of the fixed-stress split for an unsaturated body with active air: the
+    pore-water pressure p_w and the pore-air pressure p_a [Pa, gauge, compression positive] are
+    both unknowns, ``p`` an (N, 2) array of (p_w, p_a); the suction is ``s = p_a - p_w``. The
+    balances per unit volume (seed 000 Eq. 43 for each fluid, with Eqs. 118-123 for the fluxes)::
+
+        d/dt (n S_r + S_s p_w)     + alpha S_r d(eps_v)/dt          + div q_w = 0
+        d/dt (n (1 - S_r) rho)     + alpha (1 - S_r) rho d(eps_v)/dt  + div(rho q_a) = 0
+
+    ``rho`` the air density over its atmospheric value (ideal gas, Boyle), ``q_w = -(k k_rw/mu_w)
+    grad p_w`` and ``q_a = -(k k_ra/mu_a) grad p_a`` (Mualem-van Genuchten relative
+    permeabilities, :class:`poromech.analytic.richards.PoreAir`). The force state gets
+    Bishop's mean pore pressure (chi = S_r, Eq. 78), ``pore_shift = alpha (S_r p_w + (1 - S_r) p_a)``.
+
+    Each solve linearises the storage terms about the iterate (Newton in them, which
+    conserves both fluids at convergence) with the conductivities of the iterate, and adds the
+    fixed-stress term: the mechanics answers a change of the mean pressure by
+    ``d eps_v ~ alpha d pbar / K_dr``, so each balance carries its coupling weight times
+    ``alpha / K_dr (S_r dp_w + (1 - S_r) dp_a)``. Both phases in one sparse solve.
+
+    ``water`` and ``air_flow`` are :class:`FlowSolver` objects on the same body (and the same
+    mirror ghosts) with each phase's held points, held values and ghost offsets; their own
+    conductivities and storages are not used (the solve builds both from the state)."""
+
+    def __init__(self, water: FlowSolver, air_flow: FlowSolver, biot: float, drained_bulk_modulus: float, soil, air,
+                 volumetric: sp.csr_matrix | None = None) -> None:
+        if not drained_bulk_modulus > 0:
+            raise ValueError("the fixed-stress split needs a positive drained bulk modulus")
+        same = lambda a, b: (a is None and b is None) or (a is not None and b is not None and np.array_equal(a, b))  # noqa: E731
+        if not (same(water.ghosts, air_flow.ghosts) and same(water.partners, air_flow.partners)):
+            raise ValueError("the water and air flows must share their mirror ghosts")
+        self.flow, self.air_flow = water, air_flow
+        self.biot, self.drained_bulk_modulus, self.soil, self.air = biot, drained_bulk_modulus, soil, air
+        self.volumetric = volumetric_operator(water.model, water.gradient) if volumetric is None else volumetric
+        n = water.model.size
+        # one vector (p_w of all points, then p_a): the free unknowns of both phases
+        self._expand = sp.block_diag([water._expand, air_flow._expand], format="csr")
+        self._free_rows = np.concatenate([water._free, n + air_flow._free])
+        self._constant = np.concatenate([water.constant_part(), air_flow.constant_part()])
+
+    def volumetric_strain(self, u: np.ndarray) -> np.ndarray:
+        return self.volumetric @ np.ascontiguousarray(u).ravel()
+
+    def complete(self, p: np.ndarray) -> np.ndarray:
+        """(N, 2) pressures with each phase's held values and ghosts filled in."""
+        p = np.asarray(p, dtype=float)
+        return np.column_stack([self.flow.complete(p[:, 0]), self.air_flow.complete(p[:, 1])])
+
+    def saturation(self, p: np.ndarray) -> np.ndarray:
+        return self.soil.saturation(p[:, 1] - p[:, 0])
+
+    def mean_pressure(self, p: np.ndarray) -> np.ndarray:
+        """Bishop's mean pore pressure S_r p_w + (1 - S_r) p_a [Pa]."""
+        sat = self.saturation(p)
+        return sat * p[:, 0] + (1.0 - sat) * p[:, 1]
+
+    def pore_shift(self, p: np.ndarray) -> np.ndarray:
+        return self.biot * self.mean_pressure(p)
+
+    def contents(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(water, air) held per unit volume: n S_r + S_s p_w, n (1 - S_r) rho [-]."""
+        from ..analytic.richards import two_phase_storage
+
+        water, gas, *_ = two_phase_storage(self.soil, self.air, p[:, 0], p[:, 1])
+        return water, gas
+
+    def _conductivities(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """k k_rw/mu_w and rho k k_ra/mu_a per point; a mirror ghost carries the value of the
+        state on its plane where either phase is held there (its extrapolated pressures would
+        choke or flood the boundary), else its partner's."""
+        soil, air = self.soil, self.air
+        suction = p[:, 1] - p[:, 0]
+        c_w = soil.conductivity(suction)
+        c_a = air.density_ratio(p[:, 1]) * air.conductivity(soil, suction)
+        ghosts = self.flow.ghosts
+        if ghosts is not None:
+            partners = self.flow.partners
+            plane = p[partners].copy()
+            held = np.zeros(len(ghosts), bool)
+            for phase, flow in enumerate((self.flow, self.air_flow)):
+                on_plane = flow.signs < 0 if flow.signs is not None else np.zeros(len(ghosts), bool)
+                value = 0.5 * flow.offsets[on_plane] if flow.offsets is not None else 0.0
+                plane[on_plane, phase] = value
+                held |= on_plane
+            s_plane = plane[:, 1] - plane[:, 0]
+            c_w[ghosts] = np.where(held, soil.conductivity(s_plane), c_w[partners])
+            c_a[ghosts] = np.where(held, air.density_ratio(plane[:, 1]) * air.conductivity(soil, s_plane), c_a[partners])
+        return c_w, c_a
+
+    def solve(self, p_old: np.ndarray, p_iter: np.ndarray, eps_old: np.ndarray, eps_iter: np.ndarray, dt: float) -> np.ndarray:
+        from ..analytic.richards import two_phase_storage
+
+        flow, air_flow, soil = self.flow, self.air_flow, self.soil
+        n = flow.model.size
+        p_k, p_n = self.complete(p_iter), self.complete(p_old)
+        water, gas, dw_dpw, dw_dpa, da_dpw, da_dpa = two_phase_storage(soil, self.air, p_k[:, 0], p_k[:, 1])
+        water_n, gas_n, *_ = two_phase_storage(soil, self.air, p_n[:, 0], p_n[:, 1])
+        sat = self.saturation(p_k)
+        rho = self.air.density_ratio(p_k[:, 1])
+        weight_w, weight_a = self.biot * sat, self.biot * (1.0 - sat) * rho  # of d(eps_v) in each balance
+        d_eps = eps_iter - eps_old
+        # fixed stress: d eps_v ~ (alpha / K_dr) (S_r dp_w + (1 - S_r) dp_a)
+        stress = self.biot / self.drained_bulk_modulus
+        j_ww = dw_dpw + weight_w * stress * sat
+        j_wa = dw_dpa + weight_w * stress * (1.0 - sat)
+        j_aw = da_dpw + weight_a * stress * sat
+        j_aa = da_dpa + weight_a * stress * (1.0 - sat)
+        c_w, c_a = self._conductivities(p_k)
+        lap_w = blended_laplacian(flow.model, c_w, flow.bond_fraction, flow.gradient, flow.divergence)
+        lap_a = blended_laplacian(flow.model, c_a, air_flow.bond_fraction, flow.gradient, flow.divergence)
+        system = (sp.block_diag([dt * lap_w, dt * lap_a], format="csr")
+                  + sp.diags([np.concatenate([j_ww, j_aa]), j_wa, j_aw], [0, n, -n], format="csr"))
+        pw, pa = p_k[:, 0], p_k[:, 1]
+        local = np.concatenate([water - water_n + weight_w * d_eps, gas - gas_n + weight_a * d_eps])
+        source = np.concatenate([flow.source_part(), air_flow.source_part()])
+        # (J + B + dt L) p^{k+1} = (J + B) p^k - (storage residual at p^k) + dt source
+        rhs = (np.concatenate([j_ww * pw + j_wa * pa, j_aw * pw + j_aa * pa]) - local + dt * source)[self._free_rows]
+        rows = system[self._free_rows]
+        x_free = splu((rows @ self._expand).tocsc()).solve(rhs - rows @ self._constant)
+        x = self._expand @ x_free + self._constant
+        return self.complete(np.column_stack([x[:n], x[n:]]))

@@ -12,6 +12,7 @@ LABELS = {
     "plastic_volumetric_strain": "plastic volumetric strain (compression +) [-]",
     "effective_preconsolidation_pressure_Pa": "effective preconsolidation pressure $|\\bar p_c|$ [kPa]",
     "plastic_shear_strain": "plastic shear strain [-]",
+    "pore_pressure_Pa": "pore-water pressure $p_w$ (compression +) [kPa]",
 }
 
 

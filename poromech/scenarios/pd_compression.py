@@ -513,18 +513,24 @@ def run(scenario: PDCompressionScenario, writer: ResultWriter, progress: Progres
     results = [run_case(variant, writer, progress, label, resume) for label, variant in expand_sweep(scenario)]
     writer.csv("load_curve.csv", merge_case_curves([(r.label, r.curve) for r in results]))
     writer.figure("figures/load_curve.png", plots.load_curves([(pretty_label(r.label), r.curve) for r in results], scenario.title))
-    for name in ("specific_volume", "plastic_volumetric_strain", "effective_preconsolidation_pressure_Pa", "plastic_shear_strain"):
+    for name in ("specific_volume", "plastic_volumetric_strain", "effective_preconsolidation_pressure_Pa", "plastic_shear_strain",
+                 "pore_pressure_Pa"):
         panels = [(f"{pretty_label(r.label) + ', ' if r.label else ''}axial strain {s:.2%}", xy, f[name])
                   for r in results for s, xy, f in r.snapshots if name in f]
         if panels:
             writer.figure(f"figures/{name}.png", plots.contour_panels(panels, name, scenario.specimen.spacing))
     cases = []
     for r in results:
-        peak = int(np.argmax(r.curve["axial_stress_Pa"]))
+        stress = r.curve["axial_stress_Pa"]
+        peak = int(np.argmax(stress))
+        drops = np.nonzero(np.diff(stress) < 0)[0]
+        first = int(drops[0]) if drops.size else len(stress) - 1  # the first local maximum
         cases.append({
             "case": r.label or "single",
-            "peak_axial_stress_Pa": float(r.curve["axial_stress_Pa"][peak]),
+            "peak_axial_stress_Pa": float(stress[peak]),
             "axial_strain_at_peak": float(r.curve["axial_strain"][peak]),
+            "first_peak_axial_stress_Pa": float(stress[first]),
+            "axial_strain_at_first_peak": float(r.curve["axial_strain"][first]),
             "final_axial_stress_Pa": float(r.curve["axial_stress_Pa"][-1]),
             "points": r.points,
             "bonds": r.bonds,

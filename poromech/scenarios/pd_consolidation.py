@@ -23,6 +23,9 @@ of the coupled solver (fixed-stress split, modified Picard for the retention cur
 relative permeability). The reference, :func:`poromech.analytic.richards.unsaturated_consolidation_column`,
 takes the same step times on ``unsaturated.reference_cells`` cells, so the comparison measures
 the peridynamic discretisation; T_v uses c_v of the equations linearised about s_0.
+With ``unsaturated.air = "active"`` the pore air is a second unknown, starting at atmospheric
+pressure and drained at the base with the water (:class:`poromech.peridynamics.poroelastic.TwoPhaseFixedStressFlow`);
+the reference is then :func:`poromech.analytic.richards.two_phase_consolidation_column`.
 
 Time steps (backward Euler): ``numerics.time_stepping = "geometric"`` grows them from
 ``time_step_start`` (as a fraction of the consolidation time H^2 / c_v) by ``growth`` up to
@@ -33,11 +36,14 @@ Files: ``isochrones.csv`` (``time_factor``, ``y_m``, ``pore_pressure_Pa``,
 ``pore_pressure_reference_Pa``, one row per point of the column), ``settlement.csv``
 (``time_s``, ``time_factor``, ``settlement_m``, ``settlement_reference_m``, of the top points),
 ``fields/`` (displacement, pore pressure, volumetric strain; suction and degree of saturation
-when unsaturated), ``figures/consolidation.png``.
+when unsaturated), ``figures/consolidation.png``. With active air, ``isochrones.csv`` also has
+``pore_air_pressure_Pa`` and ``pore_air_pressure_reference_Pa``, the fields the air pressure,
+and ``figures/pore_air_pressure.png`` the air's isochrones.
 Key figures: ``relative_l2_error_Tv=...`` (of the excess pressure over the column's points),
+``air_error_over_undrained_Tv=...`` (active air: the RMS error of p_a over its undrained value),
 ``settlement_relative_error_end``, ``steps``, ``rejected_steps``, ``fixed_stress_iterations``,
 ``points``, ``bonds``, ``consolidation_coefficient_m2_per_s``, ``initial_pore_pressure_Pa``
-(the undrained excess).
+(the undrained excess), ``initial_pore_air_pressure_Pa`` (active air).
 """
 
 from __future__ import annotations
@@ -96,11 +102,22 @@ class SaturatedFluidSpec(StrictModel):
 
 
 class UnsaturatedColumnSpec(VanGenuchtenSpec):
-    """An unsaturated column with passive air (p_a = 0, p_w = -s): van Genuchten retention and
-    Mualem relative permeability, Bishop's chi = S_r (seed 000 Eqs. 78, 132)."""
+    """An unsaturated column: van Genuchten retention and Mualem relative permeability,
+    Bishop's chi = S_r (seed 000 Eqs. 78, 132). Passive air stays at atmospheric pressure
+    (p_a = 0, p_w = -s); active air is a second unknown that is compressed, flows and drains
+    at the base (ideal gas, Mualem-van Genuchten air relative permeability)."""
 
     initial_suction: float = Field(gt=0, description="uniform initial matric suction s_0, held on the drained faces [Pa]")
+    air: Literal["passive", "active"] = Field("passive", description="pore air at atmospheric pressure, or a second flowing phase")
+    air_viscosity: float = Field(1.8e-5, gt=0, description="active air: dynamic viscosity mu_a [Pa s]")
+    atmospheric_pressure: float = Field(101325.0, gt=0, description="active air: absolute pressure of the atmosphere [Pa]")
     reference_cells: int = Field(400, ge=50, description="cells of the 1-D finite-volume reference [-]")
+
+    def pore_air(self):
+        """The active pore air (``poromech.analytic.richards.PoreAir``), or None when passive."""
+        from ..analytic.richards import PoreAir
+
+        return PoreAir(self.air_viscosity, self.atmospheric_pressure) if self.air == "active" else None
 
 
 class PDConsolidationLoadSpec(StrictModel):
@@ -129,7 +146,7 @@ class PDConsolidationScenario(StrictModel):
     column: PDColumnSpec
     material: ElasticSpec
     fluid: SaturatedFluidSpec
-    unsaturated: UnsaturatedColumnSpec | None = Field(None, description="unsaturated column (passive air); absent = saturated")
+    unsaturated: UnsaturatedColumnSpec | None = Field(None, description="unsaturated column (passive or active air); absent = saturated")
     load: PDConsolidationLoadSpec
     numerics: PDConsolidationNumericsSpec = PDConsolidationNumericsSpec()
     time_factors: list[float] = Field([0.05, 0.1, 0.2, 0.5, 1.0], min_length=1, description="T_v of the outputs [-]")
@@ -191,6 +208,22 @@ def build_column(scn: PDConsolidationScenario):
     flow = FlowSolver(model, conductivity, np.full(n, fl.storage()), held, p_drained, ghosts, partners, signs,
                       scn.numerics.bond_fraction, offsets)
     return problem, flow, inside, top, modulus
+
+
+def air_flow(scn: PDConsolidationScenario, water: FlowSolver) -> FlowSolver | None:
+    """The air's boundary conditions for an active-air column: the water's mirror ghosts, the
+    base plane at atmospheric pressure (p_a = 0 by the anti-mirror), the sides no-flux; None
+    unless ``unsaturated.air = "active"``. Its conductivity and storage (at s_0) only satisfy the
+    constructor: the two-phase solve builds both from the state."""
+    if scn.unsaturated is None or scn.unsaturated.air != "active":
+        return None
+    soil, air = scn.soil(), scn.unsaturated.pore_air()
+    s0 = scn.unsaturated.initial_suction
+    n = water.model.size
+    conductivity = np.full(n, float(air.conductivity(soil, s0)))
+    storage = np.full(n, soil.porosity * (1.0 - float(soil.saturation(s0))) / air.atmospheric_pressure)
+    return FlowSolver(water.model, conductivity, storage, water.fixed, 0.0, water.ghosts, water.partners, water.signs,
+                      water.bond_fraction, None)
 
 
 def drained_pressure(scn: PDConsolidationScenario) -> float:
@@ -278,13 +311,24 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
     problem, flow, inside, top, modulus = build_column(scenario)
     sol, p0, cv = reference(scenario, modulus)
     soil = scenario.soil()
+    air = scenario.unsaturated.pore_air() if soil is not None else None
     p_drained = drained_pressure(scenario)
     height, load, alpha = scenario.column.height, scenario.load.stress, scenario.fluid.biot_coefficient
     state = np.zeros((problem.model.size, 0))
     initial = np.full(problem.model.size, p_drained)
+    if air is not None:  # (p_w, p_a): the air starts at atmospheric pressure
+        initial = np.column_stack([initial, np.zeros(problem.model.size)])
     solver = PoroelasticSolver(problem, flow, state, biot=alpha, strategy=scenario.strategy,
                                drained_bulk_modulus=modulus, tolerance=scenario.numerics.tolerance, soil=soil,
-                               initial_pressure=initial if soil is not None else None)
+                               initial_pressure=initial if soil is not None else None, air=air,
+                               air_flow=air_flow(scenario, flow))
+
+    def water(p: np.ndarray) -> np.ndarray:
+        return p[:, 0] if air is not None else p
+
+    def suction(p: np.ndarray) -> np.ndarray:
+        return p[:, 1] - p[:, 0] if air is not None else -p
+
     y = problem.model.cloud.positions[:, 1]
     t_c = sol.drainage_path**2 / cv  # T_v = c_v t / H_dr^2
     num = scenario.numerics
@@ -292,7 +336,7 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
                               num.error_tolerance)
     ckpt = checkpoint_path(writer, "column")
     targets = sorted(scenario.time_factors)
-    iso = {k: [] for k in ("time_factor", "y_m", "pore_pressure_Pa")}
+    iso = {k: [] for k in ("time_factor", "y_m", "pore_pressure_Pa") + (("pore_air_pressure_Pa",) if air is not None else ())}
     curve = {k: [] for k in ("time_s", "time_factor", "settlement_m")}
     done, steps, iterations, t = 0, 0, 0, 0.0
     if resume and ckpt.exists():
@@ -310,17 +354,22 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
         start = solver.undrained_start(1.0, initial)
         u, p = start.u, start.p
     y_top = float(np.mean(y[top]))
+    if soil is not None:  # the divergence guard's scale: the nonlinear undrained excess (trapped air raises it)
+        p0 = max(abs(p0), float(np.max(np.abs(unsaturated_reference(scenario, modulus, [], y_top)[0][0] - p_drained))))
 
     def record(tv: float) -> None:
         order = np.argsort(y[inside], kind="stable")
         iso["time_factor"] += [tv] * int(inside.sum())
         iso["y_m"] += list(y[inside][order])
-        iso["pore_pressure_Pa"] += list(p[inside][order])
+        iso["pore_pressure_Pa"] += list(water(p)[inside][order])
         pts = problem.model.cloud.positions
-        fields = {"displacement_m": u, "pore_pressure_Pa": p, "volumetric_strain": solver.volumetric_strain(u),
+        fields = {"displacement_m": u, "pore_pressure_Pa": water(p), "volumetric_strain": solver.volumetric_strain(u),
                   "column": inside.astype(float)}
         if soil is not None:
-            fields.update(suction_Pa=-p, degree_of_saturation=soil.saturation(-p))
+            fields.update(suction_Pa=suction(p), degree_of_saturation=soil.saturation(suction(p)))
+        if air is not None:
+            iso["pore_air_pressure_Pa"] += list(p[:, 1][inside][order])
+            fields["pore_air_pressure_Pa"] = p[:, 1]
         writer.field_frame(t, pts, [("vertex", np.arange(len(pts))[:, None])], fields)
 
     def save() -> None:
@@ -337,10 +386,11 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
                 step = min(control.dt, t_target - t)
                 result = solver.step(u, p, step, 1.0)
                 iterations += result.iterations
-                if not np.all(np.isfinite(result.p)) or np.max(np.abs(result.p - p_drained)) > 10.0 * abs(p0) + 1.0:
-                    worst = int(np.argmax(np.abs(np.nan_to_num(result.p - p_drained, nan=np.inf))))
+                excess = water(result.p) - p_drained
+                if not np.all(np.isfinite(result.p)) or np.max(np.abs(excess)) > 10.0 * abs(p0) + 1.0:
+                    worst = int(np.argmax(np.abs(np.nan_to_num(excess, nan=np.inf))))
                     raise SolverError(f"the pore pressure diverged at step {steps + 1} (t = {t + step:.4g} s, T_v = {(t + step) / t_c:.4g}): "
-                                      f"{result.p[worst]:.4g} Pa at x = {np.round(problem.model.cloud.positions[worst], 5)} m, "
+                                      f"{water(result.p)[worst]:.4g} Pa at x = {np.round(problem.model.cloud.positions[worst], 5)} m, "
                                       f"more than 10 times the undrained excess {p0:.4g} Pa")
                 if not control.judge(step, np.atleast_1d(np.mean(result.u[top, 1] - u[top, 1]))):  # settlement
                     continue
@@ -369,13 +419,9 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
 
         curve_data["settlement_reference_m"] = settlement_reference(curve_data["time_s"])
     else:
-        from ..analytic.richards import unsaturated_consolidation_column
-
         label = "1-D reference"
         cells = scenario.unsaturated.reference_cells
-        profiles, settle = unsaturated_consolidation_column(soil, modulus, alpha, height, cells,
-                                                            scenario.unsaturated.initial_suction, load, curve_data["time_s"],
-                                                            measured_at=y_top)
+        profiles, air_profiles, settle = unsaturated_reference(scenario, modulus, curve_data["time_s"], y_top)
         centres = (np.arange(cells) + 0.5) * height / cells
         row_of = {tv: int(np.argmin(np.abs(curve_data["time_factor"] - tv))) + 1 for tv in targets}
         iso_data["pore_pressure_reference_Pa"] = _reference_at(iso_data, lambda yy, tv: np.interp(yy, centres, profiles[row_of[tv]]))
@@ -383,6 +429,13 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
         curve_data["settlement_reference_m"] = settle[1:]
         p0 = float(np.mean(profiles[0]) - p_drained)  # the undrained excess of the nonlinear reference
     errors = {}
+    if air is not None:
+        iso_data["pore_air_pressure_reference_Pa"] = _reference_at(iso_data, lambda yy, tv: np.interp(yy, centres, air_profiles[row_of[tv]]))
+        air_undrained = float(np.mean(air_profiles[0]))
+        for tv in targets:  # the air pressure dies out early: measured against its undrained value
+            rows = np.isclose(iso_data["time_factor"], tv)
+            diff = iso_data["pore_air_pressure_Pa"][rows] - iso_data["pore_air_pressure_reference_Pa"][rows]
+            errors[f"air_error_over_undrained_Tv={tv:g}"] = float(np.linalg.norm(diff) / (air_undrained * np.sqrt(rows.sum())))
     for tv in targets:
         rows = np.isclose(iso_data["time_factor"], tv)
         diff = iso_data["pore_pressure_Pa"][rows] - iso_data["pore_pressure_reference_Pa"][rows]
@@ -393,12 +446,19 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
     plot_iso = dict(iso_data, pore_pressure_Pa=iso_data["pore_pressure_Pa"] - p_drained)  # excess pressures
     plot_curve = dict(curve_data, settlement_analytic_m=curve_data["settlement_reference_m"])
     writer.figure("figures/consolidation.png", consolidation_figure(plot_iso, lines, plot_curve, p0, scenario.title,
-                                                                     drained="bottom", method="PD", reference=label))
+                                                                     drained="bottom", method="PD", reference=label,
+                                                                     log_time=air is not None))
+    if air is not None:
+        from ..plots.mpm import air_isochrones_figure
+
+        air_lines = {tv: (air_profiles[row_of[tv]], centres) for tv in targets}
+        writer.figure("figures/pore_air_pressure.png", air_isochrones_figure(iso_data, air_lines, air_undrained, scenario.title))
     remove_checkpoints(writer)
     return {
         **errors,
         "consolidation_coefficient_m2_per_s": cv,
         "initial_pore_pressure_Pa": p0,
+        **({"initial_pore_air_pressure_Pa": air_undrained} if air is not None else {}),
         "steps": steps,
         "rejected_steps": control.rejected,
         "fixed_stress_iterations": iterations if scenario.strategy == "fixed-stress" else None,
@@ -407,6 +467,20 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
         "bonds": int(problem.model.families.size),
         "solve_wall_time_s": time.perf_counter() - tic,
     }
+
+
+def unsaturated_reference(scn: PDConsolidationScenario, modulus: float, step_times, measured_at: float):
+    """The 1-D finite-volume column of the same equations on ``unsaturated.reference_cells``
+    cells and the given step times: (p_w rows, p_a rows or None, settlement per row), the first
+    row the undrained state."""
+    from ..analytic.richards import two_phase_consolidation_column, unsaturated_consolidation_column
+
+    un, soil, alpha = scn.unsaturated, scn.soil(), scn.fluid.biot_coefficient
+    args = (modulus, alpha, scn.column.height, un.reference_cells, un.initial_suction, scn.load.stress, step_times)
+    if un.air == "active":
+        return two_phase_consolidation_column(soil, un.pore_air(), *args, measured_at=measured_at)
+    profiles, settlement = unsaturated_consolidation_column(soil, *args, measured_at=measured_at)
+    return profiles, None, settlement
 
 
 def _reference_at(iso: dict[str, np.ndarray], reference) -> np.ndarray:
