@@ -274,9 +274,9 @@ def test_adaptive_consolidation_lands_on_the_output_times(tmp_path):
 def test_constant_small_steps_stay_stable():
     """Backward Euler held at one small step (where a weakly stabilised skeleton, G_s = 0.005,
     made the undrained storage S + V K^-1 C indefinite and the pressure grow 200-fold per step
-    within 15 steps on this column): the pressure stays bounded and decays. Steps this small
-    (dt < dx^2 / (6 c_v)) show the classical overshoot of equal-order u-p next to the drained
-    face in the first steps (measured 1.29 p0), which then decays."""
+    within 15 steps on this column): the pressure stays bounded and decays. The largest
+    pressure measured is 1.004 p0 (1.29 p0 while the mechanics still saw the flow's anti-mirror
+    ghost pressures below the drained base)."""
     scn, problem, flow, inside, top, modulus = column()
     sol, p0, cv = reference(scn, modulus)
     solver = PoroelasticSolver(problem, flow, np.zeros((problem.model.size, 0)))
@@ -288,7 +288,7 @@ def test_constant_small_steps_stay_stable():
         step = solver.step(u, p, dt, 1.0)
         u, p = step.u, step.p
         peaks.append(np.max(np.abs(p[inside])))
-    assert max(peaks) < 1.4 * p0
+    assert max(peaks) < 1.05 * p0
     assert np.all(np.diff(peaks[5:]) <= 1e-9 * p0)
 
 

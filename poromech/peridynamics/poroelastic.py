@@ -421,7 +421,8 @@ class TwoPhaseFixedStressFlow:
         d/dt (n S_r + S_s p_w)     + alpha S_r d(eps_v)/dt          + div q_w = 0
         d/dt (n (1 - S_r) rho)     + alpha (1 - S_r) rho d(eps_v)/dt  + div(rho q_a) = 0
 
-    ``rho`` the air density over its atmospheric value (ideal gas, Boyle), ``q_w = -(k k_rw/mu_w)
+    ``rho`` the air density over its atmospheric value (ideal gas, Boyle: divided by rho, the air
+    balance is seed 000 Eq. 43 with the isothermal K_a = p_a + p_atm), ``q_w = -(k k_rw/mu_w)
     grad p_w`` and ``q_a = -(k k_ra/mu_a) grad p_a`` (Mualem-van Genuchten relative
     permeabilities, :class:`poromech.analytic.richards.PoreAir`). The force state gets
     Bishop's mean pore pressure (chi = S_r, Eq. 78), ``pore_shift = alpha (S_r p_w + (1 - S_r) p_a)``.
