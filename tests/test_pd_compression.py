@@ -103,6 +103,16 @@ def test_bad_input_is_caught_before_work(tmp_path, capsys, override, message):
     assert message in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("override, message", [
+    ("coupling.air='active'", "coupling.air = 'active': active air needs an unsaturated specimen"),
+    ("coupling.air='gas'", "coupling.air = 'gas': Input should be 'passive' or 'active'"),
+    ("coupling.air_viscosity=0", "coupling.air_viscosity = 0"),
+])
+def test_bad_coupling_is_caught_before_work(capsys, override, message):
+    assert main(["check", "pd-coupled-compression", "--set", override]) == 2
+    assert message in capsys.readouterr().err
+
+
 def test_seed_trends_on_a_coarse_cloud(tmp_path):
     """Coarse 2-D cloud (dx = 0.5 cm): the platen stress peaks and softens, the peak grows with
     suction, the softening is stronger at higher suction, and plastic shear strain localises."""
@@ -204,6 +214,33 @@ def test_unsaturated_split_closes_the_water_balance_of_a_sealed_specimen():
     assert np.mean(p[inside]) > -30e3  # compressed: wetter
     suction_index = spec.model.law.state_index("suction")
     assert np.allclose(res.state[inside, suction_index], -p[inside])  # the law saw the new suction
+
+
+def test_active_air_split_keeps_water_and_air_in_a_sealed_specimen():
+    """As above with active air: neither fluid leaves, the air is compressed (Boyle), and the
+    law sees the suction p_a - p_w."""
+    from poromech.peridynamics.solvers import QuasiStaticSolver
+    from poromech.scenarios import pd_compression as pc
+
+    scn = unsaturated_coupled("coupling.drained_faces=[]", "coupling.tolerance=1e-8", "coupling.max_iterations=60",
+                              "coupling.air='active'")
+    spec = pc.build_specimen(scn)
+    split = pc.coupled_flow(scn, spec)
+    solver = QuasiStaticSolver(spec.problem, 1e-8, scn.numerics.max_iterations)
+    n = spec.model.size
+    p_old = split.at_suction(30e3)
+    load = 0.002 * spec.height
+    res, (p, eps, iterations) = pc.split_step(split, scn.coupling, solver, spec.problem, np.zeros((n, 2)), spec.state0, load,
+                                              "test", p_old, np.zeros(n), load / scn.loading.platen_velocity)
+    assert res.converged and 1 < iterations < 60
+    volumes, inside = spec.model.cloud.volumes, spec.inside
+    sat, rho = split.saturation(p), split.air.density_ratio(p[:, 1])
+    (water, gas), (water_0, gas_0) = split.contents(p), split.contents(p_old)
+    for gain, coupling in ((water - water_0, sat * eps), (gas - gas_0, (1.0 - sat) * rho * eps)):
+        assert abs(np.sum(volumes * (gain + coupling))) < 1e-6 * np.sum(volumes * np.abs(coupling))
+    assert np.mean(p[inside, 1]) > 100.0  # the air is compressed
+    suction_index = spec.model.law.state_index("suction")
+    assert np.allclose(res.state[inside, suction_index], p[inside, 1] - p[inside, 0])
 
 
 def test_wetting_through_the_platens_weakens_the_specimen(tmp_path):

@@ -365,6 +365,23 @@ class FixedStressFlow:
     def complete(self, p: np.ndarray) -> np.ndarray:
         return self.flow.complete(p)
 
+    def at_suction(self, suction: float) -> np.ndarray:
+        """The completed state at a uniform suction (p_w = -s)."""
+        return self.flow.complete(np.full(self.flow.model.size, -float(suction)))
+
+    @property
+    def drained_pressure(self) -> float:
+        """The pressure held at the drained points [Pa]."""
+        return self.flow.fixed_value
+
+    def water(self, p: np.ndarray) -> np.ndarray:
+        """The pore-water pressure of a state [Pa]."""
+        return p
+
+    def suction(self, p: np.ndarray) -> np.ndarray:
+        """The matric suction of a state, p_a - p_w with p_a = 0 [Pa]."""
+        return -p
+
     def saturation(self, p: np.ndarray) -> np.ndarray:
         """Degree of saturation S_r at the water pressure p (1 where saturated)."""
         if self.soil is None:
@@ -461,8 +478,24 @@ class TwoPhaseFixedStressFlow:
         p = np.asarray(p, dtype=float)
         return np.column_stack([self.flow.complete(p[:, 0]), self.air_flow.complete(p[:, 1])])
 
+    def at_suction(self, suction: float) -> np.ndarray:
+        """The completed state at a uniform suction with the air at atmospheric pressure."""
+        n = self.flow.model.size
+        return self.complete(np.column_stack([np.full(n, -float(suction)), np.zeros(n)]))
+
+    @property
+    def drained_pressure(self) -> np.ndarray:
+        """(p_w, p_a) held at the drained points [Pa]."""
+        return np.array([self.flow.fixed_value, self.air_flow.fixed_value])
+
+    def water(self, p: np.ndarray) -> np.ndarray:
+        return p[:, 0]
+
+    def suction(self, p: np.ndarray) -> np.ndarray:
+        return p[:, 1] - p[:, 0]
+
     def saturation(self, p: np.ndarray) -> np.ndarray:
-        return self.soil.saturation(p[:, 1] - p[:, 0])
+        return self.soil.saturation(self.suction(p))
 
     def mean_pressure(self, p: np.ndarray) -> np.ndarray:
         """Bishop's mean pore pressure S_r p_w + (1 - S_r) p_a [Pa]."""
@@ -484,7 +517,7 @@ class TwoPhaseFixedStressFlow:
         state on its plane where either phase is held there (its extrapolated pressures would
         choke or flood the boundary), else its partner's."""
         soil, air = self.soil, self.air
-        suction = p[:, 1] - p[:, 0]
+        suction = self.suction(p)
         c_w = soil.conductivity(suction)
         c_a = air.density_ratio(p[:, 1]) * air.conductivity(soil, suction)
         ghosts = self.flow.ghosts

@@ -25,8 +25,12 @@ fixed-stress split around the ADR mechanics (Aitken-relaxed, iterated per load s
 ``coupling.tolerance``). ``coupling.drained_faces`` names the faces held at ``p_w = -s_b``
 (``s_b = coupling.boundary_suction``, by default the initial suction; 0 wets the specimen from
 those faces); the others are closed. The time axis then matters: ``platen_velocity`` sets how
-drained the test is. The load curve gains ``mean_pore_pressure_Pa`` and ``split_iterations``,
-the fields ``pore_pressure_Pa`` (and ``suction_Pa``, ``degree_of_saturation``).
+drained the test is. With ``coupling.air = "active"`` the pore air is a second unknown
+(compressed, flowing, drained at p_a = 0 on the same faces) and the force state takes
+``alpha (S_r p_w + (1 - S_r) p_a)``. The load curve gains ``mean_pore_pressure_Pa`` (and
+``mean_pore_air_pressure_Pa``) and ``split_iterations``, the fields ``pore_pressure_Pa`` (and
+``suction_Pa``, ``degree_of_saturation``, ``pore_air_pressure_Pa``), the figures
+``pore_pressure_Pa.png``.
 
 Files: ``load_curve.csv`` (``case``, ``step``, ``time_s``, ``axial_strain``, ``axial_stress_Pa``
 (compressive platen stress, positive), ``platen_force_N``, ``iterations``); ``fields/CASE/*.vtu``
@@ -35,7 +39,9 @@ positive), effective (apparent) preconsolidation pressure, plastic shear strain,
 stress p' and q (compression positive), the effective stress tensor); figures ``load_curve.png``
 (seed Fig. 9/13) and one contour figure per field (Figs. 3-8, 11-12).
 Key figures in summary.json: ``peak_axial_stress_Pa`` and ``axial_strain_at_peak`` (per case
-when a sweep runs), ``points``, ``bonds``, ``total_iterations``.
+when a sweep runs), ``first_peak_axial_stress_Pa`` and ``axial_strain_at_first_peak`` (the
+first local maximum: a specimen that hardens again after it has its largest stress at the
+end), ``points``, ``bonds``, ``total_iterations``.
 """
 
 from __future__ import annotations
@@ -102,9 +108,11 @@ class NumericsSpec(StrictModel):
 
 
 class CouplingSpec(StrictModel):
-    """Pore water flowing through the specimen while it is loaded (issue: the seed's test made
-    coupled). Saturated (``initial.suction = 0``) or unsaturated with passive air (the
-    ``[hydraulics]`` retention curve, Mualem relative permeability, Bishop's chi = S_r). The
+    """Pore water flowing through the specimen while it is loaded (the seed's test made coupled).
+    Saturated (``initial.suction = 0``) or unsaturated (the ``[hydraulics]`` retention curve,
+    Mualem relative permeability, Bishop's chi = S_r), with passive air at atmospheric pressure
+    or active air (``air = "active"``: a second flowing, compressible phase, drained on the same
+    faces at atmospheric pressure; Bishop's mean pressure in the force state). The
     pore pressure enters the force state (Eq. 78) and, for Cam-Clay, the suction and degree of
     saturation of each point's state (the apparent preconsolidation pressure, Eq. 129); the water
     balance (Eqs. 43, 123) is solved by backward Euler in a fixed-stress split around the ADR
@@ -118,6 +126,9 @@ class CouplingSpec(StrictModel):
                                        "left/right the outermost column of specimen points; [] = closed")
     boundary_suction: float | None = Field(None, ge=0, description="suction held on the drained faces [Pa]; default initial.suction "
                                                                    "(a different value wets or dries the specimen while it is loaded)")
+    air: Literal["passive", "active"] = Field("passive", description="unsaturated: pore air at atmospheric pressure, or a second flowing phase")
+    air_viscosity: float = Field(1.8e-5, gt=0, description="active air: dynamic viscosity mu_a [Pa s]")
+    atmospheric_pressure: float = Field(101325.0, gt=0, description="active air: absolute pressure of the atmosphere [Pa]")
     tolerance: float = Field(1e-3, gt=0, lt=0.1, description="relative pressure change that ends the split iteration [-]")
     max_iterations: int = Field(20, ge=1, description="split iterations per load step [-]")
     bond_fraction: float = Field(0.3, ge=0, le=1, description="share of the bond-based Darcy operator [-]")
@@ -149,6 +160,9 @@ class PDCompressionScenario(StrictModel):
             raise ValueError("coupling.boundary_suction > 0 needs a [hydraulics] retention curve")
         if self.initial.suction > 0 and self.hydraulics is None:
             raise ValueError("a non-zero suction needs a [hydraulics] retention curve")
+        if self.coupling is not None and self.coupling.air == "active" and not (
+                self.initial.suction > 0 or self.coupling.boundary_suction):
+            raise ValueError("coupling.air = 'active': active air needs an unsaturated specimen (initial.suction > 0)")
         if isinstance(self.material, CamClaySpec):
             if self.initial.preconsolidation_pressure is None and self.initial.overconsolidation_ratio is None:
                 raise ValueError("cam-clay needs initial.preconsolidation_pressure or initial.overconsolidation_ratio")
@@ -311,9 +325,11 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
     coupled = scn.coupling is not None
     if coupled:
         split = coupled_flow(scn, spec)
-        pressure = split.flow.complete(np.full(spec.model.size, -scn.initial.suction))  # p_w = -s
+        pressure = split.at_suction(scn.initial.suction)
         eps_committed = np.zeros(spec.model.size)
         columns += ["mean_pore_pressure_Pa", "split_iterations"]
+        if scn.coupling.air == "active":
+            columns.insert(-1, "mean_pore_air_pressure_Pa")
     curve = {k: [] for k in columns}
     snapshots: list = []
     total_iterations = 0
@@ -335,7 +351,7 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
     else:
         ev = prob.model.evaluate(u, state, prob.pore_shift)
         for k, v in (("step", 0), ("time_s", 0.0), ("axial_strain", 0.0), ("iterations", 0),
-                     ("mean_pore_pressure_Pa", 0.0), ("split_iterations", 0)):
+                     ("mean_pore_pressure_Pa", 0.0), ("mean_pore_air_pressure_Pa", 0.0), ("split_iterations", 0)):
             if k in curve:
                 curve[k].append(v)
         force = -prob.reaction(ev.force, spec.top)[1]
@@ -400,17 +416,21 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
             curve["platen_force_N"].append(force)
             curve["iterations"].append(res.iterations)
             if coupled:
-                curve["mean_pore_pressure_Pa"].append(float(np.mean(pressure[spec.inside])))
+                curve["mean_pore_pressure_Pa"].append(float(np.mean(split.water(pressure)[spec.inside])))
+                if "mean_pore_air_pressure_Pa" in curve:
+                    curve["mean_pore_air_pressure_Pa"].append(float(np.mean(pressure[spec.inside, 1])))
                 curve["split_iterations"].append(split_iterations)
             completed = abs(load - target) <= 1e-12 * final_disp
             take_snapshot = completed and step in snapshot_steps
             if completed and (step % scn.output.frame_every == 0 or step == n_steps or take_snapshot):
                 fields = point_fields(spec, u, res.stress, state, res.deformation_gradient)
                 if coupled:
-                    fields["pore_pressure_Pa"] = pressure.copy()
+                    fields["pore_pressure_Pa"] = split.water(pressure).copy()
                     if split.soil is not None:
-                        fields["suction_Pa"] = -pressure
+                        fields["suction_Pa"] = split.suction(pressure)
                         fields["degree_of_saturation"] = split.saturation(pressure)
+                    if pressure.ndim == 2:
+                        fields["pore_air_pressure_Pa"] = pressure[:, 1].copy()
                 writer.field_frame(load / scn.loading.platen_velocity, _points3(spec, u), [("vertex", np.arange(spec.model.size)[:, None])],
                                    fields, series=series)
                 if take_snapshot:
@@ -428,11 +448,12 @@ def coupled_flow(scn: PDCompressionScenario, spec: Specimen):
     """The fixed-stress flow half: the drained faces held at ``p_w = -s_b`` (the platen layers,
     and/or the outermost columns of specimen points), no flux elsewhere; storage n / K_f, and
     for an unsaturated specimen the retention curve of ``[hydraulics]`` with Mualem relative
-    permeability; beta from the drained bulk modulus of the elasticity."""
-    from ..analytic.richards import VanGenuchtenSoil
+    permeability (with active air, the air held at p_a = 0 on the same faces); beta from the
+    drained bulk modulus of the elasticity."""
+    from ..analytic.richards import PoreAir, VanGenuchtenSoil
     from ..materials.elastic import moduli_from_young
     from ..peridynamics.flow import FlowSolver
-    from ..peridynamics.poroelastic import FixedStressFlow
+    from ..peridynamics.poroelastic import FixedStressFlow, TwoPhaseFixedStressFlow
 
     cp, init, hyd = scn.coupling, scn.initial, scn.hydraulics
     n = spec.model.size
@@ -457,6 +478,13 @@ def coupled_flow(scn: PDCompressionScenario, spec: Specimen):
     flow = FlowSolver(spec.model, np.full(n, cp.permeability / cp.fluid_viscosity), np.full(n, storage), fixed,
                       -boundary_suction, bond_fraction=cp.bond_fraction)
     bulk, _ = moduli_from_young(scn.material.young_modulus, scn.material.poisson_ratio)
+    if cp.air == "active":  # the air drains on the same faces, at atmospheric pressure
+        air = PoreAir(cp.air_viscosity, cp.atmospheric_pressure)
+        sat = float(soil.saturation(init.suction))
+        air_flow = FlowSolver(spec.model, np.full(n, float(air.conductivity(soil, init.suction))),
+                              np.full(n, init.porosity * (1.0 - sat) / air.atmospheric_pressure), fixed, 0.0,
+                              bond_fraction=cp.bond_fraction)
+        return TwoPhaseFixedStressFlow(flow, air_flow, biot, bulk, soil, air)
     return FixedStressFlow(flow, biot, bulk, soil)
 
 
@@ -478,7 +506,7 @@ def split_step(split, coupling: CouplingSpec, solver, prob, guess, state, load, 
         state_k = state
         if hydraulic_state:
             state_k = state.copy()
-            state_k[:, i_suction] = np.maximum(-p_k, 0.0)
+            state_k[:, i_suction] = np.maximum(split.suction(p_k), 0.0)
             state_k[:, i_saturation] = split.saturation(p_k)
         res = solver.solve(guess if res is None else res.u, state_k, load, where)
         if not res.converged:
@@ -486,7 +514,7 @@ def split_step(split, coupling: CouplingSpec, solver, prob, guess, state, load, 
         eps_k = split.volumetric_strain(res.u)
         r = split.solve(p_old, p_k, eps_old, eps_k, dt) - p_k
         # relative to the excess over the drained pressure (the suction itself can be far larger)
-        change = np.linalg.norm(r) / max(np.linalg.norm(p_k + r - split.flow.fixed_value), floor * np.sqrt(r.size))
+        change = np.linalg.norm(r) / max(np.linalg.norm(p_k + r - split.drained_pressure), floor * np.sqrt(r.size))
         if change < scn_tol:
             p_k = p_k + r
             break
@@ -494,7 +522,7 @@ def split_step(split, coupling: CouplingSpec, solver, prob, guess, state, load, 
         # plastic states soften the skeleton, the plain fixed-stress iteration then crawls
         if r_prev is not None:
             dr = r - r_prev
-            omega = float(np.clip(-omega * np.dot(r_prev, dr) / max(np.dot(dr, dr), 1e-300), 0.05, 2.0))
+            omega = float(np.clip(-omega * np.vdot(r_prev, dr) / max(np.vdot(dr, dr), 1e-300), 0.05, 2.0))
         p_k = p_k + omega * r
         r_prev = r
     prob.pore_shift = split.pore_shift(p_k)

@@ -322,12 +322,8 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
                                drained_bulk_modulus=modulus, tolerance=scenario.numerics.tolerance, soil=soil,
                                initial_pressure=initial if soil is not None else None, air=air,
                                air_flow=air_flow(scenario, flow))
-
-    def water(p: np.ndarray) -> np.ndarray:
-        return p[:, 0] if air is not None else p
-
-    def suction(p: np.ndarray) -> np.ndarray:
-        return p[:, 1] - p[:, 0] if air is not None else -p
+    water = solver.split.water if solver.split is not None else (lambda p: p)
+    suction = solver.split.suction if solver.split is not None else None
 
     y = problem.model.cloud.positions[:, 1]
     t_c = sol.drainage_path**2 / cv  # T_v = c_v t / H_dr^2
