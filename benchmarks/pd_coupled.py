@@ -9,6 +9,8 @@
 2. The seed 000 specimen (3-D cloud, 25 x 50 x 6 = 7,500 points plus platen layers), saturated
    and coupled (``[coupling]`` of ``pd-compression``, fixed-stress split around ADR): wall time
    per coupled load step and per split iteration over a few steps of fast loading.
+3. The unsaturated column of ``pd-active-air-consolidation`` (dx = 0.5 cm, its time steps) with
+   passive and with active air: wall time per split iteration, and the active/passive ratio.
 
     python benchmarks/pd_coupled.py [--steps 3]
 """
@@ -110,6 +112,22 @@ def coupled_specimen(steps: int) -> None:
           f"(mean p after {steps} steps: {np.mean(pressure[spec.inside]) / 1e3:.1f} kPa)")
 
 
+def unsaturated_columns() -> None:
+    runs = {}
+    for air in ("passive", "active"):  # the active example's column and steps, with either air
+        scn = loader.load("pd-active-air-consolidation", [f"unsaturated.air='{air}'"])
+        with tempfile.TemporaryDirectory() as tmp:
+            summary = run_scenario(scn, Path(tmp) / "out", quiet=True)
+        runs[air] = summary
+        per = summary["solve_wall_time_s"] / summary["fixed_stress_iterations"]
+        print(f"  {air} air: {summary['steps']} steps, {summary['fixed_stress_iterations']} split iterations, "
+              f"{summary['solve_wall_time_s']:.1f} s (with its reference), {per * 1e3:.1f} ms per iteration, "
+              f"water error at T_v = 1: {summary['relative_l2_error_Tv=1']:.2%}")
+    ratio = (runs["active"]["solve_wall_time_s"] / runs["active"]["fixed_stress_iterations"]) / (
+        runs["passive"]["solve_wall_time_s"] / runs["passive"]["fixed_stress_iterations"])
+    print(f"  active / passive time per split iteration: {ratio:.1f}x")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3, help="coupled load steps of the seed specimen")
@@ -128,6 +146,8 @@ def main() -> None:
               f"{wall:.2f} s, max error {error:.2%}; FE with {elements} elements: {fe_wall:.3f} s, error {fe_error:.2%} "
               f"-> PD / FE time {wall / fe_wall:.0f}x")
     coupled_specimen(args.steps)
+    print("unsaturated column (dx = 0.5 cm), passive against active air")
+    unsaturated_columns()
     print(json.dumps({"note": "timings are wall-clock on this machine; repeat runs vary"}))
 
 
