@@ -215,6 +215,19 @@ def richards_column(soil: VanGenuchtenSoil, length: float, cells: int, initial_s
     return out
 
 
+def _consolidation_column(height: float, cells: int, modulus: float, step_times, measured_at: float | None):
+    """Checked inputs of the consolidation references: (step times, cell size, the share of each
+    cell below the measured height, so that the settlement there is sum(eps * share) h)."""
+    if cells < 2 or height <= 0 or modulus <= 0:
+        raise ValueError("need at least two cells, a positive height and a positive modulus")
+    step_times = np.asarray(step_times, dtype=float)
+    if np.any(np.diff(np.concatenate([[0.0], step_times])) <= 0):
+        raise ValueError("step_times must be positive and increasing")
+    h = height / cells
+    below = np.clip((height if measured_at is None else measured_at) / h - np.arange(cells), 0.0, 1.0)
+    return step_times, h, below
+
+
 def unsaturated_consolidation_column(soil: VanGenuchtenSoil, modulus: float, biot: float, height: float, cells: int,
                                      initial_suction: float, load: float, step_times, measured_at: float | None = None,
                                      tol: float = 1e-10, max_iterations: int = 100) -> tuple[np.ndarray, np.ndarray]:
@@ -236,16 +249,9 @@ def unsaturated_consolidation_column(soil: VanGenuchtenSoil, modulus: float, bio
     Returns (p_w [Pa] at the cell centres ``y = (i + 1/2) height / cells``, shape
     (1 + len(step_times), cells), the first row the undrained state; settlement [m], positive
     down, per row, of the height ``measured_at`` (default the top))."""
-    if cells < 2 or height <= 0 or modulus <= 0:
-        raise ValueError("need at least two cells, a positive height and a positive modulus")
-    step_times = np.asarray(step_times, dtype=float)
-    if np.any(np.diff(np.concatenate([[0.0], step_times])) <= 0):
-        raise ValueError("step_times must be positive and increasing")
-    h = height / cells
+    step_times, h, below = _consolidation_column(height, cells, modulus, step_times, measured_at)
     p0 = -float(initial_suction)
     k_boundary = soil.conductivity(np.array([initial_suction]))[0]
-    # share of each cell below the measured height: the settlement there is sum(eps * share) h
-    below = np.clip((height if measured_at is None else measured_at) / h - np.arange(cells), 0.0, 1.0)
 
     def shift(p):
         return biot * soil.saturation(-p) * p
@@ -306,16 +312,10 @@ def two_phase_consolidation_column(soil: VanGenuchtenSoil, air: PoreAir, modulus
 
     Returns (p_w, p_a) at the cell centres, each of shape (1 + len(step_times), cells), and the
     settlement [m] per row of the height ``measured_at`` (default the top)."""
-    if cells < 2 or height <= 0 or modulus <= 0:
-        raise ValueError("need at least two cells, a positive height and a positive modulus")
-    step_times = np.asarray(step_times, dtype=float)
-    if np.any(np.diff(np.concatenate([[0.0], step_times])) <= 0):
-        raise ValueError("step_times must be positive and increasing")
-    h = height / cells
+    step_times, h, below = _consolidation_column(height, cells, modulus, step_times, measured_at)
     pw0, pa0 = -float(initial_suction), 0.0
     k_water = soil.conductivity(np.array([initial_suction]))[0]
     k_air = air.conductivity(soil, np.array([initial_suction]))[0]  # rho = 1 at the base
-    below = np.clip((height if measured_at is None else measured_at) / h - np.arange(cells), 0.0, 1.0)
 
     def mean_pressure(pw, pa):
         sat = soil.saturation(pa - pw)
