@@ -458,7 +458,9 @@ class TwoPhaseFixedStressFlow:
                  volumetric: sp.csr_matrix | None = None) -> None:
         if not drained_bulk_modulus > 0:
             raise ValueError("the fixed-stress split needs a positive drained bulk modulus")
-        same = lambda a, b: (a is None and b is None) or (a is not None and b is not None and np.array_equal(a, b))  # noqa: E731
+        def same(a, b) -> bool:
+            return (a is None and b is None) or (a is not None and b is not None and np.array_equal(a, b))
+
         if not (same(water.ghosts, air_flow.ghosts) and same(water.partners, air_flow.partners)):
             raise ValueError("the water and air flows must share their mirror ghosts")
         self.flow, self.air_flow = water, air_flow
