@@ -155,26 +155,30 @@ def test_coupled_saturated_compression_builds_pore_pressure_only_when_fast(tmp_p
 
 
 def test_coupled_example_fast_loading_lowers_the_peak_and_suppresses_softening(tmp_path):
-    """pd-coupled-compression (OCR 8, B ~ 0.5) on the 1 cm cloud: loaded fast, pore pressure
-    builds up before the peak and lowers it, then dilatancy draws it negative and the specimen
-    hardens; loaded slowly it stays nearly drained, peaks higher and softens. Measured: first
-    peaks 518.7 against 539.0 kPa, ends 547.0 (fast) and 523.7 kPa (slow)."""
+    """pd-coupled-compression (OCR 8, B ~ 0.5) on the 1 cm cloud at its three rates: loaded fast,
+    pore pressure builds up before the peak and lowers it, then dilatancy draws it negative and
+    the specimen hardens; loaded slowly it stays nearly drained, peaks higher and softens.
+    Measured: first peaks 518.7 (15 mm/s) against 539.0 kPa (0.15 mm/s), ends 547.0 and 523.7 kPa;
+    at 150 mm/s no drop at all (549.5 kPa at the end)."""
+    import csv
+
     out = tmp_path / "example"
     args = ["run", "pd-coupled-compression", "--out", str(out), "--quiet"]
     for item in ("specimen.spacing=0.01", "specimen.horizon=0.03", "loading.steps=20", "output.snapshot_strains=[0.075]"):
         args += ["--set", item]
     assert main(args) == 0
-    fast, slow = json.loads((out / "summary.json").read_text())["cases"]
-    assert fast["case"] == "platen_velocity=0.015" and slow["case"] == "platen_velocity=0.00015"
+    cases = {c["case"]: c for c in json.loads((out / "summary.json").read_text())["cases"]}
+    undrained, fast, slow = (cases[f"platen_velocity={v}"] for v in ("0.15", "0.015", "0.00015"))
     assert fast["first_peak_axial_stress_Pa"] < slow["first_peak_axial_stress_Pa"] - 10e3
     assert slow["final_axial_stress_Pa"] < 0.98 * slow["peak_axial_stress_Pa"]  # softens
     assert fast["final_axial_stress_Pa"] > fast["first_peak_axial_stress_Pa"]  # hardens after its first peak
-    import csv
-
+    assert undrained["final_axial_stress_Pa"] == undrained["peak_axial_stress_Pa"]  # never softens
     with (out / "load_curve.csv").open() as handle:
         rows = list(csv.DictReader(handle))
-    p_fast, p_slow = (np.array([float(r["mean_pore_pressure_Pa"]) for r in rows if r["case"] == c["case"]]) for c in (fast, slow))
+    p_undrained, p_fast, p_slow = (np.array([float(r["mean_pore_pressure_Pa"]) for r in rows if r["case"] == c["case"]])
+                                   for c in (undrained, fast, slow))
     assert p_fast.max() > 50e3 and p_fast[-1] < -10e3  # build-up, then dilatancy
+    assert p_undrained.max() > p_fast.max()
     assert np.abs(p_slow).max() < 0.25 * p_fast.max()
     assert (out / "figures" / "pore_pressure_Pa.png").exists()
 
