@@ -114,6 +114,31 @@ def test_resume_after_a_crash_gives_the_same_isochrones(tmp_path, monkeypatch):
     assert (out / "isochrones.csv").read_text() == (reference_dir / "isochrones.csv").read_text()
 
 
+def test_active_air_run_resumes_to_the_same_isochrones(tmp_path, monkeypatch):
+    """The (N, 2) pressures of active air go through the checkpoint and back."""
+    args = ["--quiet", "--set", "column.spacing=0.01", "--set", "column.width=0.04", "--set", "time_factors=[0.0002, 0.001, 0.002]",
+            "--set", "unsaturated.reference_cells=50"]
+    assert main(["run", "pd-active-air-consolidation", "--out", str(tmp_path / "reference"), *args]) == 0
+    original = PoroelasticSolver.step
+    calls = {"n": 0}
+
+    def dying_step(self, *a, **k):
+        calls["n"] += 1
+        if calls["n"] == 88:  # after the checkpoint at T_v = 0.001 (about 81 steps), before 0.002 (about 95)
+            from poromech.errors import SolverError
+
+            raise SolverError("simulated crash")
+        return original(self, *a, **k)
+
+    monkeypatch.setattr(PoroelasticSolver, "step", dying_step)
+    out = tmp_path / "interrupted"
+    assert main(["run", "pd-active-air-consolidation", "--out", str(out), *args]) == 3
+    assert (out / "checkpoints" / "column.npz").exists()
+    monkeypatch.setattr(PoroelasticSolver, "step", original)
+    assert main(["run", "--resume", str(out), "--quiet"]) == 0
+    assert (out / "isochrones.csv").read_text() == (tmp_path / "reference" / "isochrones.csv").read_text()
+
+
 @pytest.mark.parametrize("override, message", [
     ("fluid.permeability=-1e-12", "fluid.permeability = -1e-12"),
     ("column.height=0.203", "not a whole number of spacing"),
