@@ -44,6 +44,29 @@ def test_divergence_of_constant_flux_vanishes_inside_and_mass_is_conserved(dim, 
     assert abs(total) < 1e-12 * (cloud.volumes @ np.abs(div @ random_q))
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_laplacian_assembly_is_the_blend_of_its_two_operators(dim, rng):
+    """The fixed-pattern assembly of L(c) against the blend written out with sparse products,
+    -(1 - f) div diag(c) grad + f B(c), for a random conductivity; and L(c) of a constant c
+    applied to a linear field vanishes inside (no flux divergence)."""
+    import scipy.sparse as sp
+
+    from poromech.peridynamics.flow import ConductivityLaplacian, bond_operator
+
+    extent = 0.2 if dim == 2 else 0.14  # an interior two horizons from the faces (L reaches that far)
+    cloud = box_grid([0.0] * dim, [extent] * dim, 0.01, thickness=0.01 if dim == 2 else None)
+    model = model_for(cloud)
+    grad, div = gradient_operator(model), divergence_operator(model)
+    c = rng.uniform(0.5, 2.0, size=cloud.size)
+    for f in (0.0, 0.3, 1.0):
+        written_out = -(1.0 - f) * (div @ sp.diags(np.repeat(c, dim)) @ grad) + f * bond_operator(model, c)
+        assembled = ConductivityLaplacian(model, f, grad, div)(c)
+        assert abs(assembled - written_out).max() < 1e-13 * abs(written_out).max()
+    value = ConductivityLaplacian(model, 0.3)(np.ones(cloud.size)) @ (cloud.positions @ rng.normal(size=dim))
+    interior = box_mask(cloud.positions, [6.01 * 0.01] * dim, [extent - 6.01 * 0.01] * dim)
+    assert interior.any() and np.max(np.abs(value[interior])) < 1e-9 * np.max(np.abs(value))
+
+
 def terzaghi_column(dx, horizon_factor=3.0, height=0.2, width=0.04, steps=400, bond_fraction=0.3):
     """A column drained at the top, with no flux through the base and the sides: mirror ghost
     layers two horizons thick (anti-mirror at the drained face, so p = 0 there)."""

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from numba import njit
 from scipy.sparse.linalg import splu
 
 from .model import CorrespondenceModel
@@ -62,34 +63,90 @@ def divergence_operator(model: CorrespondenceModel) -> sp.csr_matrix:
     return mat.tocsr()
 
 
+def _bond_pairs(model: CorrespondenceModel):
+    """(owner, neighbour, coefficient 2 d w_b / m_ij) of every bond: the bond-based operator is
+    this coefficient times the pair mean of the conductivity."""
+    fam = model.families
+    owner = np.repeat(np.arange(model.size), np.diff(fam.offsets))
+    m = np.trace(model.shape_tensor, axis1=1, axis2=2)
+    return owner, fam.neighbors, 2.0 * model.dim * model.weights / (0.5 * (m[owner] + m[fam.neighbors]))
+
+
 def bond_operator(model: CorrespondenceModel, conductivity: np.ndarray) -> sp.csr_matrix:
     """(B p)_i = -2 d sum_b w_b c_ij (p_j - p_i) / m_ij, c_ij and m_ij the pair means of the
     conductivity and the weighted volume m = tr K: a bond-based approximation of -div(c grad p)
     that conserves mass pairwise (w_b V_i = omega beta V_i V_j is symmetric)."""
-    fam = model.families
-    n, d = model.size, model.dim
-    owner = np.repeat(np.arange(n), np.diff(fam.offsets))
-    m = np.trace(model.shape_tensor, axis1=1, axis2=2)
-    coeff = 2.0 * d * model.weights * 0.5 * (conductivity[owner] + conductivity[fam.neighbors]) / (0.5 * (m[owner] + m[fam.neighbors]))
-    off = sp.coo_matrix((-coeff, (owner, fam.neighbors)), shape=(n, n))
-    diag = np.zeros(n)
-    np.add.at(diag, owner, coeff)
-    return (off + sp.diags(diag)).tocsr()
+    n = model.size
+    owner, neighbour, base = _bond_pairs(model)
+    coeff = base * 0.5 * (conductivity[owner] + conductivity[neighbour])
+    off = sp.coo_matrix((-coeff, (owner, neighbour)), shape=(n, n))
+    return (off + sp.diags(np.bincount(owner, coeff, minlength=n))).tocsr()
+
+
+@njit(cache=True)
+def _correspondence_data(indptr, indices, d_indptr, d_indices, d_data, g_indptr, g_indices, g_data,
+                         conductivity, dim, scale, out):
+    """Adds ``scale * (D diag(c) G)`` into ``out``, the data of a CSR pattern (indptr, indices)
+    that holds every entry of the product; D and G in CSR, c per point (repeated per component)."""
+    n = indptr.size - 1
+    where = np.empty(n, np.int64)  # column -> position in the current row
+    for i in range(n):
+        for p in range(indptr[i], indptr[i + 1]):
+            where[indices[p]] = p
+        for q in range(d_indptr[i], d_indptr[i + 1]):
+            r = d_indices[q]
+            w = scale * d_data[q] * conductivity[r // dim]
+            for k in range(g_indptr[r], g_indptr[r + 1]):
+                out[where[g_indices[k]]] += w * g_data[k]
+
+
+class ConductivityLaplacian:
+    """L(c) p ~ -div(c grad p) for any per-point conductivity c on one body: the convex blend
+    of the correspondence operator with the bond-based one. The correspondence operator
+    div(c grad p) alone has zero-energy modes (the hourglass pattern has zero nonlocal
+    gradient), so a jump in p would never diffuse away; the bond-based operator
+    -2d sum_b w_b c_ij (p_j - p_i) / m_ij approximates the same -div(c grad p) (since
+    sum_b w_b (p_j - p_i) -> K : grad grad p / 2 and K = m/d 1) and has no such modes, so the
+    blend removes them without losing consistency.
+
+    The sparsity pattern is found once; each call fills it (a Numba kernel for the
+    correspondence part, pair means for the bond part), which is what a flow solver that
+    rebuilds L at every iteration (Richards, the unsaturated split) needs."""
+
+    def __init__(self, model: CorrespondenceModel, bond_fraction: float, gradient: sp.csr_matrix | None = None,
+                 divergence: sp.csr_matrix | None = None) -> None:
+        n = model.size
+        self.n, self.dim, self.bond_fraction = n, model.dim, bond_fraction
+        grad = (gradient_operator(model) if gradient is None else gradient).tocsr()
+        div = (divergence_operator(model) if divergence is None else divergence).tocsr()
+        self._operands = tuple(np.ascontiguousarray(a, dtype=t) for m in (div, grad)
+                               for a, t in ((m.indptr, np.int64), (m.indices, np.int64), (m.data, float)))
+        self._owner, self._neighbour, self._base = _bond_pairs(model)
+        bonds = sp.coo_matrix((np.ones(self._owner.size), (self._owner, self._neighbour)), shape=(n, n))
+        pattern = (abs(div) @ abs(grad) + bonds + sp.identity(n)).tocsr()
+        pattern.sort_indices()
+        self._indptr, self._indices = pattern.indptr.astype(np.int64), pattern.indices.astype(np.int64)
+        keys = np.repeat(np.arange(n, dtype=np.int64), np.diff(self._indptr)) * n + self._indices
+        self._at_pair = np.searchsorted(keys, self._owner.astype(np.int64) * n + self._neighbour)
+        self._at_owner = np.searchsorted(keys, self._owner.astype(np.int64) * (n + 1))
+
+    def __call__(self, conductivity: np.ndarray) -> sp.csr_matrix:
+        conductivity = np.ascontiguousarray(conductivity, dtype=float)
+        data = np.zeros(self._indices.size)
+        f = self.bond_fraction
+        if f < 1.0:  # -(1 - f) div(c grad p)
+            _correspondence_data(self._indptr, self._indices, *self._operands, conductivity, self.dim, -(1.0 - f), data)
+        if f > 0.0:
+            coeff = f * self._base * 0.5 * (conductivity[self._owner] + conductivity[self._neighbour])
+            data -= np.bincount(self._at_pair, coeff, minlength=data.size)
+            data += np.bincount(self._at_owner, coeff, minlength=data.size)
+        return sp.csr_matrix((data, self._indices, self._indptr), shape=(self.n, self.n))
 
 
 def blended_laplacian(model: CorrespondenceModel, conductivity: np.ndarray, bond_fraction: float,
                       gradient: sp.csr_matrix | None = None, divergence: sp.csr_matrix | None = None) -> sp.csr_matrix:
-    """L(c) p ~ -div(c grad p): the convex blend of the correspondence operator with the
-    bond-based one. The correspondence operator div(c grad p) alone has zero-energy modes (the
-    hourglass pattern has zero nonlocal gradient), so a jump in p would never diffuse away; the
-    bond-based operator -2d sum_b w_b c_ij (p_j - p_i) / m_ij approximates the same
-    -div(c grad p) (since sum_b w_b (p_j - p_i) -> K : grad grad p / 2 and K = m/d 1) and has no
-    such modes, so the blend removes them without losing consistency."""
-    grad = gradient_operator(model) if gradient is None else gradient
-    div = divergence_operator(model) if divergence is None else divergence
-    flux = grad.tocsr(copy=True)  # -diag(c) grad, scaling the rows in place (no diagonal matrix product)
-    flux.data *= -(1.0 - bond_fraction) * np.repeat(np.repeat(conductivity, model.dim), np.diff(flux.indptr))
-    return (div @ flux + bond_fraction * bond_operator(model, conductivity)).tocsr()
+    """L(c) of :class:`ConductivityLaplacian`, once (for many conductivities, keep the object)."""
+    return ConductivityLaplacian(model, bond_fraction, gradient, divergence)(conductivity)
 
 
 @dataclass
@@ -107,7 +164,7 @@ class FlowSolver:
     ghosts: np.ndarray | None = None  # indices of mirror ghost points
     partners: np.ndarray | None = None  # their mirror images (free points)
     signs: np.ndarray | None = None  # +1: no-flux plane; -1: p = 0 on the plane
-    bond_fraction: float = 0.3  # share of the bond-based operator in the blend (see blended_laplacian)
+    bond_fraction: float = 0.3  # share of the bond-based operator in the blend (see ConductivityLaplacian)
     offsets: np.ndarray | None = None  # p_ghost = sign p_partner + offset (2 p_b: p = p_b on the plane)
     source: np.ndarray | None = None  # fluid volume injected per unit volume and time [1/s] (prescribed flux)
 
@@ -120,7 +177,8 @@ class FlowSolver:
         self.gradient = gradient_operator(self.model)
         self.divergence = divergence_operator(self.model)
         self.flux_operator = -sp.diags(np.repeat(self.conductivity, d)) @ self.gradient  # q = F p
-        self.laplacian = blended_laplacian(self.model, self.conductivity, self.bond_fraction, self.gradient, self.divergence)
+        self._assembler = ConductivityLaplacian(self.model, self.bond_fraction, self.gradient, self.divergence)
+        self.laplacian = self._assembler(self.conductivity)
         n = self.model.size
         ghost = np.zeros(n, dtype=bool)
         if self.ghosts is not None:
@@ -142,6 +200,11 @@ class FlowSolver:
         self._expand = sp.csr_matrix((vals, (rows, cols)), shape=(n, self._free.size))
         self._dt = None
         self._lu = None
+
+    def laplacian_of(self, conductivity: np.ndarray) -> sp.csr_matrix:
+        """The blended operator L(c) of this body for another conductivity per point (e.g. the
+        unsaturated k k_r / mu of the current state) [m^2/(Pa s) per m^2]."""
+        return self._assembler(conductivity)
 
     def flux(self, p: np.ndarray) -> np.ndarray:
         """Darcy flux q = -(k/mu) grad p per point, (N, d) [m/s]."""
@@ -285,7 +348,7 @@ class UnsaturatedFlowSolver:
         conductivity = np.zeros(flow.model.size)
         conductivity[free] = conductivity_free
         conductivity = flow.boundary_conductivity(conductivity, self.soil.conductivity)
-        lap = blended_laplacian(flow.model, conductivity, flow.bond_fraction, flow.gradient, flow.divergence)
+        lap = flow.laplacian_of(conductivity)
         system = sp.diags(diag) + lap[free] @ flow._expand
         b = rhs - lap[free] @ flow.constant_part() + flow.source_part()[free]
         p_free = splu(system.tocsc()).solve(b)

@@ -52,7 +52,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
 
-from .flow import FlowSolver, blended_laplacian, gradient_operator
+from .flow import FlowSolver, gradient_operator
 from .solvers import Problem
 
 
@@ -419,7 +419,7 @@ class FixedStressFlow:
         beta = alpha * alpha / self.drained_bulk_modulus
         capacity = soil.capacity(suction)[free]
         conductivity = flow.boundary_conductivity(soil.conductivity(suction), soil.conductivity)
-        lap = blended_laplacian(flow.model, conductivity, flow.bond_fraction, flow.gradient, flow.divergence)
+        lap = flow.laplacian_of(conductivity)
         system = sp.diags(capacity + soil.storage + beta) + dt * (lap[free] @ flow._expand)
         sat_change = (saturation - self.saturation(p_old))[free]
         rhs = ((capacity + beta) * p_k[free] + soil.storage * p_old[free] - soil.porosity * sat_change
@@ -556,8 +556,7 @@ class TwoPhaseFixedStressFlow:
         j_aw = da_dpw + weight_a * stress * sat
         j_aa = da_dpa + weight_a * stress * (1.0 - sat)
         c_w, c_a = self._conductivities(p_k)
-        lap_w = blended_laplacian(flow.model, c_w, flow.bond_fraction, flow.gradient, flow.divergence)
-        lap_a = blended_laplacian(flow.model, c_a, air_flow.bond_fraction, flow.gradient, flow.divergence)
+        lap_w, lap_a = flow.laplacian_of(c_w), air_flow.laplacian_of(c_a)
         system = (sp.block_diag([dt * lap_w, dt * lap_a], format="csr")
                   + sp.diags([np.concatenate([j_ww, j_aa]), j_wa, j_aw], [0, n, -n], format="csr"))
         pw, pa = p_k[:, 0], p_k[:, 1]
