@@ -380,7 +380,7 @@ def test_pd_active_air_undrained_start_is_hilf():
 
 def test_two_phase_flow_conserves_water_and_air():
     """A sealed body (no held points, no ghosts) under a non-uniform volume change: at the
-    converged split the water and the air each balance to round-off."""
+    converged split (24 iterations to 1e-8 Pa) the water and the air each balance to round-off."""
     from poromech.peridynamics.flow import FlowSolver
     from poromech.peridynamics.poroelastic import TwoPhaseFixedStressFlow
 
@@ -399,9 +399,9 @@ def test_two_phase_flow_conserves_water_and_air():
         p_next = split.solve(p_n, p, np.zeros(n), eps, dt)
         change = np.max(np.abs(p_next - p))
         p = p_next
-        if change < 1e-9 * s0:
+        if change < 1e-12 * s0:
             break
-    assert change < 1e-9 * s0
+    assert change < 1e-12 * s0
     vol = model.cloud.volumes
     sat = split.saturation(p)
     (water, gas), (water_n, gas_n) = split.contents(p), split.contents(p_n)
@@ -409,7 +409,7 @@ def test_two_phase_flow_conserves_water_and_air():
     for gain, coupling in ((water - water_n, sat * eps), (gas - gas_n, (1.0 - sat) * rho * eps)):
         terms = vol * (gain + coupling)  # what each point took in through its bonds
         assert np.abs(terms).sum() > 0.1 * np.abs(vol * coupling).sum()  # the fluid moved between points
-        assert abs(terms.sum()) < 1e-9 * np.abs(vol * coupling).sum()  # and none was lost
+        assert abs(terms.sum()) < 1e-11 * np.abs(vol * coupling).sum()  # and none was lost (measured 3e-13, 7e-13)
 
 
 def test_pd_active_air_consolidation_follows_the_reference_and_converges(tmp_path):
