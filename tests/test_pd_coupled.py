@@ -186,6 +186,54 @@ def test_pd_unsaturated_drying_follows_the_reference_and_improves_with_the_horiz
     assert np.all(np.diff(profiles["suction_Pa"][profiles["time_s"] == 1000.0]) < 0)  # drier toward x = 0
 
 
+def test_hydrostatic_columns_stay_at_rest_under_gravity():
+    """With the elevation head the flow acts on p + rho_w g z: a hydrostatic column (the
+    potential uniform, a water table at the held base, the top a no-flux mirror that copies the
+    potential) does not move, in the Richards solver and in the saturated storage solver; the
+    finite-volume reference drains to the same state; the coupled solvers refuse gravity."""
+    from poromech.analytic.richards import richards_column
+    from poromech.peridynamics.flow import FlowSolver
+    from poromech.peridynamics.poroelastic import FixedStressFlow
+    from poromech.scenarios.pd_unsaturated_flow import build
+
+    scn = loader.load("pd-unsaturated-drainage").model
+    solver, inside = build(scn)
+    flow = solver.flow
+    gamma, x = scn.soil.water_unit_weight, flow.model.cloud.positions[:, 0]
+    rest = flow.complete(-gamma * x)  # s = rho_w g x above the table
+    p = rest.copy()
+    for _ in range(3):
+        p, _ = solver.step(p, 50.0)
+    assert np.max(np.abs(p - rest)[inside]) < 1e-6 * gamma * scn.column.length
+    saturated = FlowSolver(flow.model, np.full(flow.model.size, 1e-8), np.full(flow.model.size, 1e-9), flow.fixed, 0.0,
+                           flow.ghosts, flow.partners, flow.signs, 0.3, elevation_head=gamma * x)
+    q = saturated.complete(-gamma * x)
+    for _ in range(3):
+        q = saturated.step(q, 10.0)
+    assert np.max(np.abs(q - rest)[inside]) < 1e-6 * gamma * scn.column.length
+    assert np.max(np.abs(saturated.flux(q)[inside])) < 1e-12 * 1e-8 * gamma
+    soil = scn.soil.build()
+    late = richards_column(soil, 0.5, 50, 500.0, 0.0, [1e6], time_step_start=1e-3, growth=1.1, time_step_max=1e3,
+                           unit_weight=gamma)[1e6]
+    assert np.max(np.abs(late - gamma * (np.arange(50) + 0.5) * 0.01)) < 0.1  # [Pa]
+    with pytest.raises(ValueError, match="neglects gravity"):
+        FixedStressFlow(saturated, 1.0, 1e7)
+
+
+def test_pd_gravity_drainage_follows_the_reference_and_converges(tmp_path):
+    summaries = {}
+    for name, spacing in (("fine", 0.01), ("coarse", 0.02)):
+        out = tmp_path / name
+        assert main(["run", "pd-unsaturated-drainage", "--out", str(out), "--quiet", "--set", f"column.spacing={spacing}",
+                     "--set", "numerics.reference_cells=200"]) == 0
+        summaries[name] = json.loads((out / "summary.json").read_text())
+    # measured 0.29 / 0.081 / 0.042 % at dx = 1 cm, 1.2 / 0.31 / 0.16 % at 2 cm (delta = 2 dx)
+    for t in (100, 1000, 10000):
+        key = f"relative_l2_error_t={t}"
+        assert summaries["fine"][key] < 0.005
+        assert summaries["fine"][key] < summaries["coarse"][key] / 3.0
+
+
 def test_coupled_column_with_prescribed_inflow_reaches_the_darcy_pressure():
     scn, problem, flow, inside, top, modulus = column()
     y = problem.model.cloud.positions[:, 1]

@@ -1,9 +1,11 @@
-"""Reference solution of Richards' equation in a horizontal column (no gravity), by finite
-volumes: the independent check of the peridynamic unsaturated flow.
+"""Reference solution of Richards' equation in a column, horizontal (no gravity) or vertical, by
+finite volumes: the independent check of the peridynamic unsaturated flow.
 
 Equation (rigid skeleton, passive air at p_a = 0, water pressure p_w = -s)::
 
-    n dS_r/dt + S_s dp_w/dt = d/dx ( k k_r(S_e) / mu  dp_w/dx ),   0 < x < L
+    n dS_r/dt + S_s dp_w/dt = d/dx ( k k_r(S_e) / mu  d(p_w + rho_w g x)/dx ),   0 < x < L
+
+(a vertical column, x upward, with ``unit_weight`` rho_w g > 0; horizontal without it)
 
 with van Genuchten retention and Mualem relative permeability (``poromech.hydraulics``),
 ``S_s`` a small storage of the water and skeleton that keeps the saturated zone parabolic.
@@ -172,11 +174,12 @@ def _column_operator(conductivity, k_boundary, h):
     return sp.diags([-k_face, main, -k_face], [-1, 0, 1], format="csr"), k_bnd
 
 
-def _column_solve(conductivity, k_boundary, h, diag, rhs, p_b):
+def _column_solve(conductivity, k_boundary, h, diag, rhs, p_b, head=None):
     """Solve ``(diag + A(c)) p = rhs`` with the pressure ``p_b`` held on the face x = 0 (see
-    :func:`_column_operator`)."""
+    :func:`_column_operator`); with ``head`` (the elevation head rho_w g x at the cell centres,
+    zero on the face x = 0) the operator acts on the potential p + head."""
     operator, k_bnd = _column_operator(conductivity, k_boundary, h)
-    b = rhs.copy()
+    b = rhs.copy() if head is None else rhs - operator @ head
     b[0] += k_bnd * p_b
     banded = np.zeros((3, len(diag)))
     banded[0, 1:] = operator.diagonal(1)
@@ -187,9 +190,10 @@ def _column_solve(conductivity, k_boundary, h, diag, rhs, p_b):
 
 def richards_column(soil: VanGenuchtenSoil, length: float, cells: int, initial_suction: float, boundary_suction: float,
                     times, time_step_start: float = 1e-3, growth: float = 1.1, time_step_max: float | None = None,
-                    tol: float = 1e-9, max_iterations: int = 60) -> dict[float, np.ndarray]:
+                    tol: float = 1e-9, max_iterations: int = 60, unit_weight: float = 0.0) -> dict[float, np.ndarray]:
     """Suction profiles [Pa] at the cell centres ``(np.arange(cells) + 0.5) * length / cells``
-    for each requested time [s]."""
+    for each requested time [s]. ``unit_weight`` rho_w g [N/m^3] > 0 makes the column vertical,
+    x the height above the held face (the flux then follows the potential p_w + rho_w g x)."""
     if cells < 2 or length <= 0:
         raise ValueError("need at least two cells and a positive length")
     h = length / cells
@@ -201,9 +205,10 @@ def richards_column(soil: VanGenuchtenSoil, length: float, cells: int, initial_s
     dt_max = time_step_max if time_step_max is not None else np.inf
 
     k_boundary = soil.conductivity(np.array([boundary_suction]))[0]
+    head = unit_weight * (np.arange(cells) + 0.5) * h if unit_weight else None
 
     def solve(conductivity, diag, rhs):
-        return _column_solve(conductivity, k_boundary, h, diag, rhs, p_b)
+        return _column_solve(conductivity, k_boundary, h, diag, rhs, p_b, head)
 
     for target in sorted(times):
         while t < target * (1 - 1e-12):

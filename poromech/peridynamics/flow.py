@@ -154,7 +154,12 @@ class FlowSolver:
     """Backward Euler for S dp/dt = div((k/mu) grad p) with Dirichlet points.
 
     ``conductivity`` k k_r / mu per point [m^2/(Pa s)], ``storage`` S per point [1/Pa],
-    ``fixed`` a mask of points whose pressure is held at ``fixed_value`` [Pa]."""
+    ``fixed`` a mask of points whose pressure is held at ``fixed_value`` [Pa].
+
+    ``elevation_head`` (optional, [Pa] per point, rho_w g z) makes the flow act on the fluid
+    potential Phi = p + rho_w g z (seed 000 Eqs. 103-105) instead of p: the flux is
+    -c grad Phi, and a no-flux mirror copies Phi (its ghosts then get the offset
+    rho_w g (z_partner - z_ghost) in p); an anti-mirror holding p_b on a plane is unchanged."""
 
     model: CorrespondenceModel
     conductivity: np.ndarray
@@ -167,6 +172,7 @@ class FlowSolver:
     bond_fraction: float = 0.3  # share of the bond-based operator in the blend (see ConductivityLaplacian)
     offsets: np.ndarray | None = None  # p_ghost = sign p_partner + offset (2 p_b: p = p_b on the plane)
     source: np.ndarray | None = None  # fluid volume injected per unit volume and time [1/s] (prescribed flux)
+    elevation_head: np.ndarray | None = None  # rho_w g z per point [Pa]: the flow acts on p + rho_w g z
 
     def __post_init__(self) -> None:
         if np.any(self.conductivity < 0) or np.any(self.storage <= 0):
@@ -198,6 +204,12 @@ class FlowSolver:
             cols += list(index[self.partners])
             vals += list(self.signs if self.signs is not None else np.ones(len(self.ghosts)))
         self._expand = sp.csr_matrix((vals, (rows, cols)), shape=(n, self._free.size))
+        if self.elevation_head is not None:
+            self.elevation_head = np.asarray(self.elevation_head, dtype=float)
+            if self.ghosts is not None:  # a no-flux mirror copies the potential, not the pressure
+                signs = self.signs if self.signs is not None else np.ones(len(self.ghosts))
+                shift = np.where(signs > 0, self.elevation_head[self.partners] - self.elevation_head[self.ghosts], 0.0)
+                self.offsets = shift if self.offsets is None else self.offsets + shift
         self._dt = None
         self._lu = None
 
@@ -206,9 +218,17 @@ class FlowSolver:
         unsaturated k k_r / mu of the current state) [m^2/(Pa s) per m^2]."""
         return self._assembler(conductivity)
 
+    def potential(self, p: np.ndarray) -> np.ndarray:
+        """The fluid potential the flow acts on: p, or p + rho_w g z with an elevation head [Pa]."""
+        return p if self.elevation_head is None else p + self.elevation_head
+
+    def gravity_part(self, laplacian: sp.csr_matrix) -> np.ndarray:
+        """``laplacian @ (rho_w g z)``: what the elevation head adds to L p (zeros without one)."""
+        return np.zeros(self.model.size) if self.elevation_head is None else laplacian @ self.elevation_head
+
     def flux(self, p: np.ndarray) -> np.ndarray:
-        """Darcy flux q = -(k/mu) grad p per point, (N, d) [m/s]."""
-        return (self.flux_operator @ p).reshape(self.model.size, self.model.dim)
+        """Darcy flux q = -(k/mu) grad Phi per point, (N, d) [m/s]."""
+        return (self.flux_operator @ self.potential(p)).reshape(self.model.size, self.model.dim)
 
     def complete(self, p: np.ndarray) -> np.ndarray:
         """Pressures with the fixed values and the mirror ghosts filled in."""
@@ -252,7 +272,8 @@ class FlowSolver:
             self._lu = splu(system.tocsc())
             self._dt = dt
         p = self.complete(p)
-        rhs = self.storage[free] / dt * p[free] - self.laplacian[free] @ self.constant_part() + self.source_part()[free]
+        rhs = (self.storage[free] / dt * p[free] - self.laplacian[free] @ self.constant_part() + self.source_part()[free]
+               - self.gravity_part(self.laplacian)[free])
         p[free] = self._lu.solve(rhs)
         return self.complete(p)
 
@@ -270,7 +291,8 @@ class FlowSolver:
         d = self.model.dim
         m = np.trace(self.model.shape_tensor, axis1=1, axis2=2)
         coeff = 2.0 * d * w * 0.5 * (self.conductivity[i] + self.conductivity[j]) / (0.5 * (m[i] + m[j]))
-        bond = coeff * (p[i] - p[j])
+        phi = self.potential(p)
+        bond = coeff * (phi[i] - phi[j])
         volumes = self.model.cloud.volumes[i]
         return float(np.sum(volumes * ((1.0 - self.bond_fraction) * corr + self.bond_fraction * bond)))
 
@@ -289,7 +311,7 @@ class FlowSolver:
 
     def fluid_volume_rate(self, p: np.ndarray) -> np.ndarray:
         """-V_i div_i q [m^3/s]: the rate at which each point gains fluid volume."""
-        return -self.model.cloud.volumes * (self.divergence @ (self.flux_operator @ self.complete(p)))
+        return -self.model.cloud.volumes * (self.divergence @ (self.flux_operator @ self.potential(self.complete(p))))
 
 
 def mirror_ghosts(positions: np.ndarray, inside: np.ndarray, planes: list[tuple[int, float, int]], spacing: float):
@@ -329,7 +351,8 @@ def mirror_ghosts(positions: np.ndarray, inside: np.ndarray, planes: list[tuple[
 
 @dataclass
 class UnsaturatedFlowSolver:
-    """Richards' equation on a rigid peridynamic body (passive air, no gravity):
+    """Richards' equation on a rigid peridynamic body (passive air; gravity through the flow's
+    elevation head, if it has one):
     ``n dS_r/dt + S_s dp_w/dt = div(k k_r(S_e)/mu grad p_w)`` (seed 000 Eqs. 43, 118-123 with the
     retention curve's ``(1 - phi^s) dpsi/dt``), backward Euler with the modified Picard
     iteration of ``poromech.analytic.richards`` (the same iteration as the finite-volume
@@ -350,7 +373,7 @@ class UnsaturatedFlowSolver:
         conductivity = flow.boundary_conductivity(conductivity, self.soil.conductivity)
         lap = flow.laplacian_of(conductivity)
         system = sp.diags(diag) + lap[free] @ flow._expand
-        b = rhs - lap[free] @ flow.constant_part() + flow.source_part()[free]
+        b = rhs - lap[free] @ flow.constant_part() + flow.source_part()[free] - flow.gravity_part(lap)[free]
         p_free = splu(system.tocsc()).solve(b)
         self._last = p_free
         return p_free

@@ -156,6 +156,8 @@ class PoroelasticSolver:
             raise ValueError("the fixed-stress split needs a positive drained_bulk_modulus")
         if not 0.0 < biot <= 1.0:
             raise ValueError(f"biot must lie in (0, 1], got {biot!r}")
+        if flow.elevation_head is not None or (air_flow is not None and air_flow.elevation_head is not None):
+            raise ValueError("the coupled solver neglects gravity in the flow: give the FlowSolver no elevation_head")
         self.problem, self.flow, self.biot, self.strategy = problem, flow, biot, strategy
         self.tolerance, self.max_iterations = tolerance, max_iterations
         model = problem.model
@@ -349,6 +351,8 @@ class FixedStressFlow:
                  volumetric: sp.csr_matrix | None = None) -> None:
         if not drained_bulk_modulus > 0:
             raise ValueError("the fixed-stress split needs a positive drained bulk modulus")
+        if flow.elevation_head is not None:
+            raise ValueError("the fixed-stress flow neglects gravity: give the FlowSolver no elevation_head")
         self.flow = flow
         self.biot = biot
         self.drained_bulk_modulus = drained_bulk_modulus
@@ -458,6 +462,9 @@ class TwoPhaseFixedStressFlow:
                  volumetric: sp.csr_matrix | None = None) -> None:
         if not drained_bulk_modulus > 0:
             raise ValueError("the fixed-stress split needs a positive drained bulk modulus")
+        if water.elevation_head is not None or air_flow.elevation_head is not None:
+            raise ValueError("the fixed-stress flow neglects gravity: give the FlowSolvers no elevation_head")
+
         def same(a, b) -> bool:
             return (a is None and b is None) or (a is not None and b is not None and np.array_equal(a, b))
 

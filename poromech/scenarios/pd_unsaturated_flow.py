@@ -1,16 +1,20 @@
-"""``kind = "pd-unsaturated-flow"``: drying (or wetting) of a horizontal unsaturated soil column
-by peridynamic Richards flow (seed 000 Eqs. 43, 118-123 with van Genuchten-Mualem), against the
-finite-volume reference of ``poromech.analytic.richards`` on a much finer grid.
+"""``kind = "pd-unsaturated-flow"``: drying, wetting or gravity drainage of an unsaturated soil
+column by peridynamic Richards flow (seed 000 Eqs. 43, 103-105, 118-123 with van
+Genuchten-Mualem), against the finite-volume reference of ``poromech.analytic.richards`` on a
+much finer grid.
 
-Set-up (2-D, rigid skeleton, passive air, no gravity): a column ``length`` along x and
-``width`` along y at a uniform initial suction; from t = 0+ the suction ``boundary_suction`` is
-held on the plane x = 0 (anti-mirror ghosts with an offset); no flux at x = length and through
-the sides (mirror ghosts).
+Set-up (2-D, rigid skeleton, passive air): a column ``length`` along x and ``width`` along y at
+a uniform initial suction; from t = 0+ the suction ``boundary_suction`` is held on the plane
+x = 0 (anti-mirror ghosts with an offset); no flux at x = length and through the sides (mirror
+ghosts). Horizontal by default; with ``column.gravity = true`` x is the height above the held
+face and the flow follows the potential p_w + rho_w g x (a water table at the base: the column
+drains towards the hydrostatic suction s_b + rho_w g x).
 
 Files: ``profiles.csv`` (``time_s``, ``x_m``, ``suction_Pa``, ``suction_reference_Pa``,
 ``saturation``, ``saturation_reference``, along the column's centre line),
 ``figures/profiles.png``, ``fields/`` (suction and saturation). Key figures per output time:
-``max_suction_error_t=...`` (max |s - s_ref| over the column, relative to |s_b - s_0|) and
+``max_suction_error_t=...`` (max |s - s_ref| over the column, relative to the largest change of
+the reference, |s_b - s_0| when drying from a face) and
 ``relative_l2_error_t=...`` (of s - s_0), ``steps``, ``points``, ``reference_cells``.
 """
 
@@ -38,6 +42,7 @@ class FlowColumnSpec(StrictModel):
     width: float = Field(gt=0, description="column width along y [m]")
     spacing: float = Field(gt=0, description="grid spacing dx [m]")
     horizon_factor: float = Field(3.0, ge=2.0, le=5.0, description="horizon / spacing [-]")
+    gravity: bool = Field(False, description="vertical column: x is the height above the held face (potential p + rho_w g x)")
 
     @model_validator(mode="after")
     def _whole(self) -> "FlowColumnSpec":
@@ -50,6 +55,7 @@ class UnsaturatedSoilSpec(VanGenuchtenSpec):
     permeability: float = Field(gt=0, description="intrinsic permeability k [m^2]")
     fluid_viscosity: float = Field(1.0e-3, gt=0, description="water viscosity mu [Pa s]")
     storage: float = Field(1.0e-8, gt=0, description="storage S_s of water and skeleton [1/Pa]")
+    water_unit_weight: float = Field(9810.0, gt=0, description="rho_w g, with column.gravity [N/m^3]")
 
     def build(self) -> VanGenuchtenSoil:
         return self.soil(self.porosity, self.permeability, self.fluid_viscosity, self.storage)
@@ -93,8 +99,9 @@ def build(scn: PDUnsaturatedFlowScenario):
     offsets = np.where(x[ghosts] < 0.0, -2.0 * scn.suction.boundary_suction, 0.0)  # p_w = -s_b on x = 0
     n = cloud.size
     soil = scn.soil.build()
+    head = scn.soil.water_unit_weight * x if col.gravity else None
     flow = FlowSolver(model, np.ones(n), np.ones(n), np.zeros(n, bool), 0.0, ghosts, partners, signs,
-                      scn.numerics.bond_fraction, offsets)
+                      scn.numerics.bond_fraction, offsets, elevation_head=head)
     return UnsaturatedFlowSolver(flow, soil), inside
 
 
@@ -111,14 +118,15 @@ def run(scenario: PDUnsaturatedFlowScenario, writer: ResultWriter, progress: Pro
     times = sorted(scenario.times)
     with progress.task("finite-volume reference", total=None):
         ref = richards_column(soil, scenario.column.length, num.reference_cells, s0, sb, times,
-                              time_step_start=num.time_step_start, growth=num.growth, time_step_max=num.time_step_max)
+                              time_step_start=num.time_step_start, growth=num.growth, time_step_max=num.time_step_max,
+                              unit_weight=scenario.soil.water_unit_weight if scenario.column.gravity else 0.0)
     x_ref = (np.arange(num.reference_cells) + 0.5) * scenario.column.length / num.reference_cells
     p = flow.complete(np.full(pos.shape[0], -s0))
     centre = inside & np.isclose(y, np.unique(y[inside])[len(np.unique(y[inside])) // 2])
     rows = {k: [] for k in ("time_s", "x_m", "suction_Pa", "suction_reference_Pa", "saturation", "saturation_reference")}
     figures: dict[str, float] = {}
     t, dt, steps = 0.0, num.time_step_start, 0
-    change = max(abs(sb - s0), 1.0)
+    change = max(abs(sb - s0), max(float(np.max(np.abs(r - s0))) for r in ref.values()), 1.0)  # the largest change
     with progress.task("PD unsaturated flow", total=len(times)) as advance:
         for target in times:
             while t < target * (1 - 1e-12):
@@ -150,11 +158,12 @@ def run(scenario: PDUnsaturatedFlowScenario, writer: ResultWriter, progress: Pro
         left.plot(x_ref * 100, ref[target] / 1e3, "-", lw=1, color=f"C{k}", label=f"t = {target:g} s")
         right.plot(data["x_m"][sel] * 100, data["saturation"][sel], "o", ms=3, color=f"C{k}")
         right.plot(x_ref * 100, soil.saturation(ref[target]), "-", lw=1, color=f"C{k}")
-    left.set_xlabel("x [cm]")
+    axis_label = "height x above the water table [cm]" if scenario.column.gravity else "x [cm]"
+    left.set_xlabel(axis_label)
     left.set_ylabel("suction [kPa]")
     left.legend(fontsize="small", title="dots PD, lines finite volumes", title_fontsize="small")
     left.set_title(scenario.title, fontsize="medium")
-    right.set_xlabel("x [cm]")
+    right.set_xlabel(axis_label)
     right.set_ylabel("degree of saturation [-]")
     writer.figure("figures/profiles.png", fig)
     return {**figures, "steps": steps, "points": int(pos.shape[0]), "column_points": int(inside.sum()),
