@@ -188,14 +188,8 @@ class PoroelasticSolver:
         self.expand_u = sp.csr_matrix((vals, (rows, cols)), shape=(n * d, self.u_free.size))
         self.p_free = flow._free
         self.expand_p = flow._expand
-        # the mechanics' mirror ghosts carry their partner's pore shift: the mirrored body has
-        # the same pressure (the flow's anti-mirror ghosts, which hold a pressure on a plane, are
-        # a device of the flow; seen by the mechanics they would load the layer next to a
-        # drained face with a pressure jump that is not there)
-        source = np.arange(n)
-        for ghosts, partners, _ in problem.mirrors:  # in the order enforce_mirrors applies them
-            source[ghosts] = source[partners]
-        self._shift_source = source
+        # the mechanics' mirror ghosts carry their partner's pore shift (Problem.mirror_source)
+        self._shift_source = problem.mirror_source()
         self.volumetric = volumetric_operator(problem.model, flow.gradient)
         if strategy != "fixed-stress":
             self.split = None
@@ -431,6 +425,19 @@ class FixedStressFlow:
         p = np.zeros(flow.model.size)
         p[free] = splu(system.tocsc()).solve(rhs)
         return flow.complete(p)
+
+
+def air_flow_like(water: FlowSolver, soil, air, suction: float) -> FlowSolver:
+    """The air's :class:`FlowSolver` for :class:`TwoPhaseFixedStressFlow`: the water's body, held
+    points and mirror ghosts (no-flux mirrors stay no-flux; held points and anti-mirror planes
+    hold the air at atmospheric pressure, p_a = 0) and bond fraction. Its conductivity and
+    storage, at the uniform ``suction``, only satisfy the constructor: the two-phase solve builds
+    both from the state."""
+    n = water.model.size
+    conductivity = np.full(n, float(air.conductivity(soil, suction)))
+    storage = np.full(n, soil.porosity * (1.0 - float(soil.saturation(suction))) / air.atmospheric_pressure)
+    return FlowSolver(water.model, conductivity, storage, water.fixed, 0.0, water.ghosts, water.partners, water.signs,
+                      water.bond_fraction)
 
 
 class TwoPhaseFixedStressFlow:

@@ -39,6 +39,7 @@ class Problem:
     body_force: np.ndarray  # (N, d) [N/m^3]
     pore_shift: np.ndarray | None = None
     mirrors: list[tuple[np.ndarray, np.ndarray, int]] = field(default_factory=list)
+    _source: np.ndarray | None = field(default=None, init=False, repr=False)  # see mirror_source
 
     def add_symmetry_plane(self, axis: int, coordinate: float, side: int = +1) -> None:
         """Mirror symmetry about the plane x[axis] = coordinate: the points beyond it (on the
@@ -67,6 +68,9 @@ class Problem:
             raise ValueError("the grid is not symmetric about the plane: ghost points have no mirror partner")
         self.constrained[beyond, :] = True
         self.mirrors.append((beyond, partner, axis))
+        if self._source is None:
+            self._source = np.arange(self.model.size)
+        self._source[beyond] = self._source[partner]
 
     def prescribed(self, load: float) -> np.ndarray:
         return self.base + load * self.rate
@@ -77,13 +81,24 @@ class Problem:
             u[ghosts, axis] = -u[partners, axis]
         return u
 
+    def mirror_source(self) -> np.ndarray:
+        """For each point, the real point whose pore shift it carries: itself, or for a mirror
+        ghost its partner (in the order :meth:`enforce_mirrors` applies the planes). The
+        mirrored body has the same pressure; a flow's anti-mirror ghosts, which hold a pressure
+        on a plane, are a device of the flow, and seen by the mechanics they would load the
+        layer next to a drained face with a pressure jump that is not there."""
+        return np.arange(self.model.size) if self._source is None else self._source.copy()
+
     def apply(self, u: np.ndarray, load: float) -> np.ndarray:
         u = u.copy()
         u[self.constrained] = self.prescribed(load)[self.constrained]
         return self.enforce_mirrors(u)
 
     def residual(self, u: np.ndarray, state: np.ndarray):
-        ev = self.model.evaluate(u, state, self.pore_shift)
+        shift = self.pore_shift
+        if shift is not None and self._source is not None:
+            shift = np.broadcast_to(shift, (self.model.size,))[self._source]
+        ev = self.model.evaluate(u, state, shift)
         r = ev.force + self.body_force
         r[self.constrained] = 0.0
         return r, ev

@@ -7,6 +7,8 @@ setting, and every physical field states its SI unit in its description (shown b
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict, Field
 
 
@@ -39,6 +41,21 @@ class VanGenuchtenSpec(StrictModel):
         m = self.m if self.m is not None else 1.0 - 1.0 / self.n
         return VanGenuchtenSoil(self.air_entry_pressure, self.n, m, porosity, permeability, viscosity,
                                 self.residual_saturation, storage)
+
+
+class PoreAirSpec(StrictModel):
+    """The pore air of an unsaturated body: passive (at atmospheric pressure) or active (a second
+    flowing, compressible phase), the fields every coupled table with unsaturated flow shares."""
+
+    air: Literal["passive", "active"] = Field("passive", description="pore air at atmospheric pressure, or a second flowing phase")
+    air_viscosity: float = Field(1.8e-5, gt=0, description="active air: dynamic viscosity mu_a [Pa s]")
+    atmospheric_pressure: float = Field(101325.0, gt=0, description="active air: absolute pressure of the atmosphere [Pa]")
+
+    def pore_air(self):
+        """The active pore air (``poromech.analytic.richards.PoreAir``), or None when passive."""
+        from ..analytic.richards import PoreAir
+
+        return PoreAir(self.air_viscosity, self.atmospheric_pressure) if self.air == "active" else None
 
 
 def require_whole_cells(lengths: dict[str, float], spacing: float, spacing_name: str) -> None:

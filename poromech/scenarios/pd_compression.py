@@ -62,7 +62,7 @@ from ..materials.tensors import IDENTITY
 from ..peridynamics.model import CorrespondenceModel, pore_shift
 from ..peridynamics.solvers import Problem, QuasiStaticSolver
 from ..progress import Progress
-from .base import StrictModel, SweepSpec
+from .base import PoreAirSpec, StrictModel, SweepSpec
 from .material_point import InitialSpec, RetentionSpec, initial_material
 from .materials import CamClaySpec, MaterialSpec
 from .cases import checkpoint_path, merge_case_curves, remove_checkpoints, save_arrays, snapshot_arrays, snapshots_from
@@ -107,7 +107,7 @@ class NumericsSpec(StrictModel):
     max_cuts: int = Field(4, ge=0, description="halvings of a load step that does not converge")
 
 
-class CouplingSpec(StrictModel):
+class CouplingSpec(PoreAirSpec):
     """Pore water flowing through the specimen while it is loaded (the seed's test made coupled).
     Saturated (``initial.suction = 0``) or unsaturated (the ``[hydraulics]`` retention curve,
     Mualem relative permeability, Bishop's chi = S_r), with passive air at atmospheric pressure
@@ -126,9 +126,6 @@ class CouplingSpec(StrictModel):
                                        "left/right the outermost column of specimen points; [] = closed")
     boundary_suction: float | None = Field(None, ge=0, description="suction held on the drained faces [Pa]; default initial.suction "
                                                                    "(a different value wets or dries the specimen while it is loaded)")
-    air: Literal["passive", "active"] = Field("passive", description="unsaturated: pore air at atmospheric pressure, or a second flowing phase")
-    air_viscosity: float = Field(1.8e-5, gt=0, description="active air: dynamic viscosity mu_a [Pa s]")
-    atmospheric_pressure: float = Field(101325.0, gt=0, description="active air: absolute pressure of the atmosphere [Pa]")
     tolerance: float = Field(1e-3, gt=0, lt=0.1, description="relative pressure change that ends the split iteration [-]")
     max_iterations: int = Field(20, ge=1, description="split iterations per load step [-]")
     bond_fraction: float = Field(0.3, ge=0, le=1, description="share of the bond-based Darcy operator [-]")
@@ -450,10 +447,10 @@ def coupled_flow(scn: PDCompressionScenario, spec: Specimen):
     for an unsaturated specimen the retention curve of ``[hydraulics]`` with Mualem relative
     permeability (with active air, the air held at p_a = 0 on the same faces); beta from the
     drained bulk modulus of the elasticity."""
-    from ..analytic.richards import PoreAir, VanGenuchtenSoil
+    from ..analytic.richards import VanGenuchtenSoil
     from ..materials.elastic import moduli_from_young
     from ..peridynamics.flow import FlowSolver
-    from ..peridynamics.poroelastic import FixedStressFlow, TwoPhaseFixedStressFlow
+    from ..peridynamics.poroelastic import FixedStressFlow, TwoPhaseFixedStressFlow, air_flow_like
 
     cp, init, hyd = scn.coupling, scn.initial, scn.hydraulics
     n = spec.model.size
@@ -479,12 +476,8 @@ def coupled_flow(scn: PDCompressionScenario, spec: Specimen):
                       -boundary_suction, bond_fraction=cp.bond_fraction)
     bulk, _ = moduli_from_young(scn.material.young_modulus, scn.material.poisson_ratio)
     if cp.air == "active":  # the air drains on the same faces, at atmospheric pressure
-        air = PoreAir(cp.air_viscosity, cp.atmospheric_pressure)
-        sat = float(soil.saturation(init.suction))
-        air_flow = FlowSolver(spec.model, np.full(n, float(air.conductivity(soil, init.suction))),
-                              np.full(n, init.porosity * (1.0 - sat) / air.atmospheric_pressure), fixed, 0.0,
-                              bond_fraction=cp.bond_fraction)
-        return TwoPhaseFixedStressFlow(flow, air_flow, biot, bulk, soil, air)
+        air = cp.pore_air()
+        return TwoPhaseFixedStressFlow(flow, air_flow_like(flow, soil, air, init.suction), biot, bulk, soil, air)
     return FixedStressFlow(flow, biot, bulk, soil)
 
 

@@ -62,11 +62,11 @@ from ..geometry.families import build_families
 from ..io.results import ResultWriter
 from ..peridynamics.flow import FlowSolver, mirror_ghosts
 from ..peridynamics.model import CorrespondenceModel
-from ..peridynamics.poroelastic import PoroelasticSolver
+from ..peridynamics.poroelastic import PoroelasticSolver, air_flow_like
 from ..peridynamics.solvers import Problem
 from ..materials.elastic import constrained_modulus
 from ..progress import Progress
-from .base import StrictModel, VanGenuchtenSpec, require_whole_cells
+from .base import PoreAirSpec, StrictModel, VanGenuchtenSpec, require_whole_cells
 from .cases import checkpoint_path, remove_checkpoints, save_arrays
 from .materials import ElasticSpec, build_law
 
@@ -101,23 +101,14 @@ class SaturatedFluidSpec(StrictModel):
         return grains + self.porosity / self.fluid_bulk_modulus
 
 
-class UnsaturatedColumnSpec(VanGenuchtenSpec):
+class UnsaturatedColumnSpec(VanGenuchtenSpec, PoreAirSpec):
     """An unsaturated column: van Genuchten retention and Mualem relative permeability,
     Bishop's chi = S_r (seed 000 Eqs. 78, 132). Passive air stays at atmospheric pressure
     (p_a = 0, p_w = -s); active air is a second unknown that is compressed, flows and drains
     at the base (ideal gas, Mualem-van Genuchten air relative permeability)."""
 
     initial_suction: float = Field(gt=0, description="uniform initial matric suction s_0, held on the drained faces [Pa]")
-    air: Literal["passive", "active"] = Field("passive", description="pore air at atmospheric pressure, or a second flowing phase")
-    air_viscosity: float = Field(1.8e-5, gt=0, description="active air: dynamic viscosity mu_a [Pa s]")
-    atmospheric_pressure: float = Field(101325.0, gt=0, description="active air: absolute pressure of the atmosphere [Pa]")
     reference_cells: int = Field(400, ge=50, description="cells of the 1-D finite-volume reference [-]")
-
-    def pore_air(self):
-        """The active pore air (``poromech.analytic.richards.PoreAir``), or None when passive."""
-        from ..analytic.richards import PoreAir
-
-        return PoreAir(self.air_viscosity, self.atmospheric_pressure) if self.air == "active" else None
 
 
 class PDConsolidationLoadSpec(StrictModel):
@@ -213,17 +204,10 @@ def build_column(scn: PDConsolidationScenario):
 def air_flow(scn: PDConsolidationScenario, water: FlowSolver) -> FlowSolver | None:
     """The air's boundary conditions for an active-air column: the water's mirror ghosts, the
     base plane at atmospheric pressure (p_a = 0 by the anti-mirror), the sides no-flux; None
-    unless ``unsaturated.air = "active"``. Its conductivity and storage (at s_0) only satisfy the
-    constructor: the two-phase solve builds both from the state."""
+    unless ``unsaturated.air = "active"``."""
     if scn.unsaturated is None or scn.unsaturated.air != "active":
         return None
-    soil, air = scn.soil(), scn.unsaturated.pore_air()
-    s0 = scn.unsaturated.initial_suction
-    n = water.model.size
-    conductivity = np.full(n, float(air.conductivity(soil, s0)))
-    storage = np.full(n, soil.porosity * (1.0 - float(soil.saturation(s0))) / air.atmospheric_pressure)
-    return FlowSolver(water.model, conductivity, storage, water.fixed, 0.0, water.ghosts, water.partners, water.signs,
-                      water.bond_fraction, None)
+    return air_flow_like(water, scn.soil(), scn.unsaturated.pore_air(), scn.unsaturated.initial_suction)
 
 
 def drained_pressure(scn: PDConsolidationScenario) -> float:
