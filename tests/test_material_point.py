@@ -182,3 +182,12 @@ def test_wetting_at_low_stress_only_swells():
     cols = case("unsaturated-wetting", "path=[{type='suction', suction=0.0, steps=50}]")
     assert np.all(np.diff(cols["volumetric_strain"]) <= 1e-15)  # swelling only
     assert np.all(cols["plastic_volumetric_strain"] == 0.0)
+
+
+def test_sweep_labels_carry_their_units():
+    from poromech.scenarios.sweep import pretty_label
+
+    assert pretty_label("suction=30000") == "suction 30 kPa"
+    assert pretty_label("spacing=0.004") == "spacing 0.4 cm"
+    assert pretty_label("platen_velocity=0.015") == "platen velocity 15 mm/s"
+    assert pretty_label("air=active") == "air active"

@@ -37,7 +37,8 @@ def expand_sweep(scenario: BaseModel) -> list[tuple[str, BaseModel]]:
 
 
 def pretty_label(label: str) -> str:
-    """'suction=30000' -> 'suction 30 kPa', 'spacing=0.004' -> 'spacing 0.4 cm' (for figures)."""
+    """'suction=30000' -> 'suction 30 kPa', 'spacing=0.004' -> 'spacing 0.4 cm',
+    'platen_velocity=0.015' -> 'platen velocity 15 mm/s' (for figures)."""
     key, sep, value = label.partition("=")
     if not sep:
         return label
@@ -50,4 +51,6 @@ def pretty_label(label: str) -> str:
         return f"{name} {number / 1e3:g} kPa"
     if key in ("spacing", "horizon", "width", "height", "thickness", "radius"):
         return f"{name} {number * 100:g} cm"
+    if key.endswith("velocity"):
+        return f"{name} {number * 1e3:g} mm/s"
     return f"{name} {number:g}"
