@@ -25,7 +25,7 @@ import numba
 import numpy as np
 
 from poromech.mpm import Grid, MPMModel, block_points
-from poromech.scenarios.materials import DruckerPragerSpec, build_law
+from poromech.scenarios.material_tables import DruckerPragerSpec, build_law
 
 DX, RHO, YOUNG, NU = 0.025, 2000.0, 10e6, 0.3
 

@@ -27,7 +27,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from poromech.analytic.terzaghi import Terzaghi
+from poromech.reference.terzaghi import Terzaghi
 from poromech.scenarios import loader
 from poromech.scenarios.run import run_scenario
 
@@ -91,7 +91,7 @@ def coupled_specimen(steps: int) -> None:
     prob = spec.problem
     solver = QuasiStaticSolver(prob, scn.numerics.tolerance, scn.numerics.max_iterations)
     tic = time.perf_counter()
-    split = pc.coupled_flow(scn, spec)
+    splitter = pc.flow_split(scn, spec)
     setup = time.perf_counter() - tic
     n = spec.model.size
     pressure, eps = np.zeros(n), np.zeros(n)
@@ -101,8 +101,8 @@ def coupled_specimen(steps: int) -> None:
     total_split = 0
     tic = time.perf_counter()
     for k in range(steps):
-        res, (pressure, eps, its) = pc.split_step(split, scn.coupling, solver, prob, u, state, (k + 1) * d_load,
-                                                  f"step {k + 1}", pressure, eps, d_load / scn.loading.platen_velocity)
+        res, (pressure, eps, its) = splitter.solve(solver, prob, u, state, (k + 1) * d_load, f"step {k + 1}", pressure, eps,
+                                                   d_load / scn.loading.platen_velocity)
         u, state = res.u, res.state
         total_split += its
     wall = time.perf_counter() - tic

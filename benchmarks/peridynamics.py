@@ -33,7 +33,7 @@ from poromech.geometry.cloud import box_grid
 from poromech.geometry.families import build_families
 from poromech.materials.elastic import moduli_from_young
 from poromech.peridynamics.model import CorrespondenceModel
-from poromech.scenarios.materials import ElasticSpec, build_law
+from poromech.scenarios.material_tables import ElasticSpec, build_law
 
 E, NU = 50e6, 0.3
 

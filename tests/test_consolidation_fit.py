@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from poromech.analytic.terzaghi import Terzaghi
+from poromech.reference.terzaghi import Terzaghi
 from poromech.calibration.consolidation import (
     SYNTHETIC_EXAMPLE,
     fit_consolidation,

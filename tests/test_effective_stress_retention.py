@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from poromech.hydraulics import retention as vg
-from poromech.poromechanics import effective_stress as es
+from poromech.porous_media import retention as vg
+from poromech.porous_media import effective_stress as es
 
 TOTAL = np.array([-100e3, -120e3, -200e3, 0.0, 0.0, 5e3])  # Mandel, tension positive
 

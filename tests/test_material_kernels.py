@@ -181,7 +181,7 @@ def test_cam_clay_saturated_limit_is_mcc(rng):
 
 
 def test_apparent_preconsolidation_grows_with_suction():
-    from poromech.hydraulics.retention import degree_of_saturation
+    from poromech.porous_media.retention import degree_of_saturation
 
     prm = cc_params(unsaturated=True)
     suctions = np.linspace(0.0, 200e3, 41)

@@ -13,7 +13,7 @@ from poromech.io.results import read_csv
 from poromech.mpm import Grid, MPMModel, PoreFluid, block_points
 from poromech.mpm.grid import SHAPE_KINDS, shape_functions
 from poromech.scenarios import loader
-from poromech.scenarios.materials import ElasticSpec, build_law
+from poromech.scenarios.material_tables import ElasticSpec, build_law
 
 ELASTIC = build_law(ElasticSpec(model="elastic", young_modulus=1e6, poisson_ratio=0.0))
 

@@ -201,13 +201,14 @@ def test_unsaturated_split_closes_the_water_balance_of_a_sealed_specimen():
 
     scn = unsaturated_coupled("coupling.drained_faces=[]", "coupling.tolerance=1e-8", "coupling.max_iterations=60")
     spec = pc.build_specimen(scn)
-    split = pc.coupled_flow(scn, spec)
+    splitter = pc.flow_split(scn, spec)
+    split = splitter.flow
     assert split.soil is not None and not np.any(split.flow.fixed)
     solver = QuasiStaticSolver(spec.problem, 1e-8, scn.numerics.max_iterations)
     n = spec.model.size
     p_old = np.full(n, -30e3)
     load = 0.002 * spec.height
-    res, (p, eps, iterations) = pc.split_step(split, scn.coupling, solver, spec.problem, np.zeros((n, 2)), spec.state0, load,
+    res, (p, eps, iterations) = splitter.solve(solver, spec.problem, np.zeros((n, 2)), spec.state0, load,
                                               "test", p_old, np.zeros(n), load / scn.loading.platen_velocity)
     assert res.converged and 1 < iterations < 60
     soil = split.soil
@@ -229,12 +230,13 @@ def test_active_air_split_keeps_water_and_air_in_a_sealed_specimen():
     scn = unsaturated_coupled("coupling.drained_faces=[]", "coupling.tolerance=1e-8", "coupling.max_iterations=60",
                               "coupling.air='active'")
     spec = pc.build_specimen(scn)
-    split = pc.coupled_flow(scn, spec)
+    splitter = pc.flow_split(scn, spec)
+    split = splitter.flow
     solver = QuasiStaticSolver(spec.problem, 1e-8, scn.numerics.max_iterations)
     n = spec.model.size
     p_old = split.at_suction(30e3)
     load = 0.002 * spec.height
-    res, (p, eps, iterations) = pc.split_step(split, scn.coupling, solver, spec.problem, np.zeros((n, 2)), spec.state0, load,
+    res, (p, eps, iterations) = splitter.solve(solver, spec.problem, np.zeros((n, 2)), spec.state0, load,
                                               "test", p_old, np.zeros(n), load / scn.loading.platen_velocity)
     assert res.converged and 1 < iterations < 60
     volumes, inside = spec.model.cloud.volumes, spec.inside

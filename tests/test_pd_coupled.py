@@ -16,7 +16,8 @@ from poromech.scenarios.pd_consolidation import build_column, reference
 
 def column(*overrides):
     scn = loader.load("pd-consolidation", ["column.spacing=0.01", "column.width=0.04", *overrides]).model
-    problem, flow, inside, top, modulus = build_column(scn)
+    column = build_column(scn)
+    problem, flow, inside, top, modulus = column.problem, column.flow, column.inside, column.top, column.modulus
     return scn, problem, flow, inside, top, modulus
 
 
@@ -152,7 +153,8 @@ def test_bad_coupled_scenarios_are_rejected(override, message):
 def test_richards_reference_converges_under_refinement():
     """The finite-volume reference against itself on a 16x finer grid: first order, as its
     half-cell Dirichlet face makes it."""
-    from poromech.analytic.richards import VanGenuchtenSoil, richards_column
+    from poromech.porous_media.retention import VanGenuchtenSoil
+    from poromech.reference.finite_volume import richards_column
 
     soil = VanGenuchtenSoil(10e3, 2.0, 0.5, 0.4, 1e-12)
     kwargs = dict(time_step_start=1e-3, growth=1.05, time_step_max=2.0)
@@ -191,9 +193,9 @@ def test_hydrostatic_columns_stay_at_rest_under_gravity():
     potential uniform, a water table at the held base, the top a no-flux mirror that copies the
     potential) does not move, in the Richards solver and in the saturated storage solver; the
     finite-volume reference drains to the same state; the coupled solvers refuse gravity."""
-    from poromech.analytic.richards import richards_column
+    from poromech.reference.finite_volume import richards_column
     from poromech.peridynamics.flow import FlowSolver
-    from poromech.peridynamics.poroelastic import FixedStressFlow
+    from poromech.peridynamics.coupling import FixedStressFlow
     from poromech.scenarios.pd_unsaturated_flow import build
 
     scn = loader.load("pd-unsaturated-drainage").model
@@ -264,8 +266,9 @@ def test_unsaturated_consolidation_reference_converges_and_is_terzaghi_when_line
     """The 1-D finite-volume reference of the coupled unsaturated column: second order under
     refinement, and for a tiny load (linear regime) Terzaghi's solution with the coefficients
     linearised about s_0 (the remaining 0.2-0.6 % is backward Euler's time error)."""
-    from poromech.analytic.richards import VanGenuchtenSoil, unsaturated_consolidation_column
-    from poromech.analytic.terzaghi import Terzaghi
+    from poromech.porous_media.retention import VanGenuchtenSoil
+    from poromech.reference.finite_volume import unsaturated_consolidation_column
+    from poromech.reference.terzaghi import Terzaghi
 
     soil = VanGenuchtenSoil(10e3, 2.0, 0.5, 0.4, 1e-12, 1e-3, 0.0, 0.4 / 2.2e9)
     modulus, s0, height = 2.69e6, 10e3, 0.2
@@ -313,7 +316,7 @@ def test_pd_unsaturated_consolidation_follows_the_reference_and_converges(tmp_pa
 def test_adaptive_steps_hold_the_global_error_to_the_tolerance():
     """The controller on backward Euler for y' = -y to t = 5: the global error falls with the
     tolerance about in proportion, and every step's estimated ratio respects it."""
-    from poromech.scenarios.pd_consolidation import TimeStepControl
+    from poromech.stepping import TimeStepControl
 
     results = {}
     for tol in (1e-2, 1e-3):
@@ -322,7 +325,7 @@ def test_adaptive_steps_hold_the_global_error_to_the_tolerance():
         while t < 5.0 * (1 - 1e-12):
             dt = min(control.dt, 5.0 - t)
             y_new = y / (1.0 + dt)
-            if control.judge(dt, np.array([y_new - y])):
+            if control.accept(dt, np.array([y_new - y])):
                 t, y, steps = t + dt, y_new, steps + 1
         results[tol] = (abs(y / np.exp(-5.0) - 1.0), steps)
     (err_loose, steps_loose), (err_tight, steps_tight) = results[1e-2], results[1e-3]
@@ -380,14 +383,16 @@ def test_bad_unsaturated_columns_name_the_key(override, message):
 def active_air_column(*overrides):
     """The active-air example's column at dx = 1 cm, with incompressible water (Hilf's case)."""
     scn = loader.load("pd-active-air-consolidation", ["column.spacing=0.01", "column.width=0.04", *overrides]).model
-    problem, flow, inside, top, modulus = build_column(scn)
+    column = build_column(scn)
+    problem, flow, inside, top, modulus = column.problem, column.flow, column.inside, column.top, column.modulus
     return scn, problem, flow, inside, modulus
 
 
 def test_two_phase_reference_starts_as_hilf_and_converges_under_refinement():
     """The 1-D two-phase reference: its undrained step is Hilf's closed form (water volume
     kept, Boyle's law for the air), and its profiles converge under refinement."""
-    from poromech.analytic.richards import hilf_undrained_compression, two_phase_consolidation_column
+    from poromech.reference.hilf import hilf_undrained_compression
+    from poromech.reference.finite_volume import two_phase_consolidation_column
 
     scn, problem, flow, inside, modulus = active_air_column("fluid.fluid_bulk_modulus=1e20")
     soil, air, s0, load = scn.soil(), scn.unsaturated.pore_air(), scn.unsaturated.initial_suction, scn.load.stress
@@ -410,7 +415,7 @@ def test_two_phase_reference_starts_as_hilf_and_converges_under_refinement():
 
 
 def test_pd_active_air_undrained_start_is_hilf():
-    from poromech.analytic.richards import hilf_undrained_compression
+    from poromech.reference.hilf import hilf_undrained_compression
     from poromech.scenarios.pd_consolidation import air_flow
 
     scn, problem, flow, inside, modulus = active_air_column("fluid.fluid_bulk_modulus=1e20")
@@ -430,7 +435,7 @@ def test_two_phase_flow_conserves_water_and_air():
     """A sealed body (no held points, no ghosts) under a non-uniform volume change: at the
     converged split (24 iterations to 1e-8 Pa) the water and the air each balance to round-off."""
     from poromech.peridynamics.flow import FlowSolver
-    from poromech.peridynamics.poroelastic import TwoPhaseFixedStressFlow
+    from poromech.peridynamics.coupling import TwoPhaseFixedStressFlow
 
     scn, problem, flow, inside, modulus = active_air_column()
     soil, air, s0 = scn.soil(), scn.unsaturated.pore_air(), scn.unsaturated.initial_suction

@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from poromech.analytic.terzaghi import Terzaghi
+from poromech.reference.terzaghi import Terzaghi
 from poromech.geometry.cloud import box_grid, box_mask, grid_from_counts
 from poromech.geometry.families import build_families
 from poromech.materials.elastic import moduli_from_young
 from poromech.peridynamics.flow import FlowSolver, divergence_operator, gradient_operator, mirror_ghosts
 from poromech.peridynamics.model import CorrespondenceModel
-from poromech.scenarios.materials import ElasticSpec, build_law
+from poromech.scenarios.material_tables import ElasticSpec, build_law
 
 K, G = moduli_from_young(50e6, 0.3)
 LAW = build_law(ElasticSpec(model="elastic", young_modulus=50e6, poisson_ratio=0.3))

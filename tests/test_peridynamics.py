@@ -9,7 +9,7 @@ from poromech.geometry.families import build_families
 from poromech.materials.elastic import moduli_from_young
 from poromech.peridynamics.model import CorrespondenceModel
 from poromech.peridynamics.solvers import Problem, QuasiStaticSolver
-from poromech.scenarios.materials import ElasticSpec, build_law
+from poromech.scenarios.material_tables import ElasticSpec, build_law
 
 E, NU = 50e6, 0.3
 K, G = moduli_from_young(E, NU)
@@ -225,7 +225,7 @@ def test_total_force_state_is_effective_plus_fluid(rng):
     """T = T_bar + B T_a + B psi_w T_suct: with a pore pressure the force is the effective one
     plus the force of the isotropic fluid stress (linear superposition, seed 000 Eq. 78)."""
     from poromech.peridynamics.model import pore_shift
-    from poromech.poromechanics.effective_stress import mean_pore_pressure
+    from poromech.porous_media.effective_stress import mean_pore_pressure
 
     cloud = box_grid([0.0, 0.0], [0.1, 0.1], 0.01, thickness=0.01)
     model = model_for(cloud)

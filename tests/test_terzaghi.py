@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from poromech.analytic.terzaghi import Terzaghi, degree_of_consolidation, time_factor_for_degree
+from poromech.reference.terzaghi import Terzaghi, degree_of_consolidation, time_factor_for_degree
 
 
 def brute_force_fourier(z, tv, terms=200_000):

@@ -1,7 +1,7 @@
 """Calibrate c_v and the constrained modulus E from measured consolidation data.
 
 Seed 002 fitted c_v and E by hand (Fig. 4B-C). Here both are estimated by weighted nonlinear least
-squares (scipy ``least_squares``) on the Terzaghi solution (``poromech.analytic.terzaghi``):
+squares (scipy ``least_squares``) on the Terzaghi solution (``poromech.reference.terzaghi``):
 
 * pore pressure at a sensor height constrains c_v only (p / stress does not depend on E);
 * settlement constrains both (its final value gives E, its time scale c_v).
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..analytic.terzaghi import Drainage, Terzaghi, drainage_path
+from ..reference.terzaghi import Drainage, Terzaghi, drainage_path
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,7 @@ class Retention:
     biot: float = 1.0
 
     def saturation(self, suction: float) -> float:
-        from ..hydraulics.retention import degree_of_saturation
+        from ..porous_media.retention import degree_of_saturation
 
         return float(degree_of_saturation(suction, self.s_a, self.n, self.m, self.residual))
 

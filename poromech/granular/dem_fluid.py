@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_banded
 
+from ..porous_media.storage import biot_storage
 from .dem import DEM2D
 
 
@@ -85,7 +86,7 @@ class FluidColumn:
         cond = self.conductivity(n)
         faces = self.faces(sim.p.walls)
         h = faces[1] - faces[0]
-        storage = n / self.fluid_bulk_modulus
+        storage = biot_storage(n, self.fluid_bulk_modulus)
         rate = np.diff(self.face_velocities(sim)) / h  # d v_s / dy per cell (< 0 when compacting)
         c_face = 2.0 * cond[:-1] * cond[1:] / (cond[:-1] + cond[1:])  # harmonic means between cells
         m = self.cells
@@ -118,3 +119,34 @@ class FluidColumn:
         out = np.zeros((len(sim.p.radii), 2))
         out[:, 1] = -volume / (1.0 - n[cell]) * self.gradient_at(sim)
         return out
+
+
+@dataclass
+class ServoConsolidation:
+    """The DEM-fluid consolidation step: the top wall servo-controlled to the applied force
+    ``target_force`` [N] (its speed proportional to the force error, ``servo_gain`` over the
+    stiffness of the particles touching it), the fluid advanced every ``update_every`` DEM steps
+    and its forces applied to the particles. ``step_index`` counts the DEM steps taken."""
+
+    sim: DEM2D
+    fluid: FluidColumn
+    target_force: float
+    servo_gain: float
+    normal_stiffness: float
+    update_every: int
+    step_index: int = 0
+
+    def advance(self, n: int) -> int:
+        """Take ``n`` DEM steps; returns n."""
+        sim, fluid, p = self.sim, self.fluid, self.sim.p
+        for _ in range(n):
+            k = self.step_index
+            touching = max(int(np.sum(p.positions[:, 1] + p.radii > p.walls[3])), 1)
+            speed = -self.servo_gain * (self.target_force - sim.wall_force[3]) / (touching * self.normal_stiffness * sim.dt)
+            fluid.top_speed = speed
+            sim.step(np.array([0.0, 0.0, 0.0, speed]))
+            if k % self.update_every == 0:
+                fluid.step(sim, self.update_every * sim.dt)
+                sim.external_force[:] = fluid.particle_forces(sim)
+            self.step_index += 1
+        return n

@@ -182,3 +182,20 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
     if data.shape[1] != len(names):
         raise ValueError(f"{path}: header has {len(names)} columns, rows have {data.shape[1]}")
     return {name: data[:, i] for i, name in enumerate(names)}
+
+
+def merge_case_curves(curves: list[tuple[str, Mapping[str, np.ndarray]]]) -> dict[str, np.ndarray]:
+    """The curves of all cases one below the other, with a ``case`` column naming each (left out
+    when there is a single, unlabelled case); a column that some cases lack is NaN in their
+    rows (e.g. the air pressure of a sweep over passive and active air)."""
+    names = list(dict.fromkeys(["case"] + [k for _, curve in curves for k in curve]))
+    parts: dict[str, list[np.ndarray]] = {k: [] for k in names}
+    for label, curve in curves:
+        rows = len(next(iter(curve.values())))
+        cols = {"case": np.array([label or "single"] * rows), **curve}
+        for k in names:
+            parts[k].append(np.asarray(cols[k]) if k in cols else np.full(rows, np.nan))
+    merged = {k: np.concatenate(v) for k, v in parts.items()}
+    if not any(label for label, _ in curves):
+        merged.pop("case")
+    return merged

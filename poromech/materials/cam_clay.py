@@ -325,3 +325,44 @@ def update(params, strain, state_old, stress, state_new, tangent):
     for k in range(6):  # n is no longer needed: overwrite it with the stress
         stress[k] = SQRT2_3 * q * n[k] + (p if k < 3 else 0.0)
     return status
+
+
+def rederive_state(params_vector: np.ndarray, states: np.ndarray) -> None:
+    """Recompute, in place, the apparent preconsolidation pressure of each state row (N, 11)
+    from its p_c, suction and degree of saturation (after one of them was changed by hand)."""
+    for row in states:
+        row[10] = apparent_preconsolidation(params_vector, row[6], row[7], row[8])[0]
+
+
+def law(*, critical_state_slope: float, compression_index: float, swelling_index: float,
+        initial_specific_volume: float, preconsolidation_pressure: float, elasticity: str = "linear",
+        young_modulus: float | None = None, poisson_ratio: float | None = None, shear_modulus: float | None = None,
+        reference_pressure: float | None = None, suction: float = 0.0, degree_of_saturation: float = 1.0,
+        unsaturated: bool = False, ncl_void_ratio_at_unit_pressure: float = 0.0, bonding_a: float = 0.0,
+        bonding_b: float = 0.0, unit_pressure: float = 1000.0):
+    """Modified Cam-Clay (Borja-type unsaturated with ``unsaturated=True``) as a
+    :class:`poromech.materials.law.Law`, starting from the preconsolidation pressure p_c [Pa,
+    negative in compression] at ``suction`` [Pa] and ``degree_of_saturation`` [-].
+    ``elasticity="linear"`` takes E [Pa] and nu [-]; ``"pressure-dependent"`` takes G [Pa] or
+    nu and the reference pressure p_ref [Pa, negative] at which the elastic strain is zero."""
+    from .elastic import moduli_from_young
+    from .law import Law
+
+    bulk, shear, nu = None, shear_modulus, poisson_ratio
+    if elasticity == "linear":
+        if young_modulus is None or poisson_ratio is None:
+            raise ValueError("linear elasticity needs young_modulus and poisson_ratio")
+        bulk, shear = moduli_from_young(young_modulus, poisson_ratio)
+        nu = None
+    prm = params(critical_state_slope=critical_state_slope, compression_index=compression_index,
+                 swelling_index=swelling_index, initial_specific_volume=initial_specific_volume, elasticity=elasticity,
+                 bulk_modulus=bulk, shear_modulus=shear, poisson_ratio=nu, reference_pressure=reference_pressure,
+                 unsaturated=unsaturated, ncl_void_ratio_at_unit_pressure=ncl_void_ratio_at_unit_pressure,
+                 bonding_a=bonding_a, bonding_b=bonding_b, unit_pressure=unit_pressure)
+    state = initial_state(preconsolidation_pressure, suction, degree_of_saturation, prm)
+    return Law("cam-clay", update, prm, PARAM_NAMES, STATE_NAMES, state, bulk, shear if elasticity == "linear" else None,
+               suction_state="suction", saturation_state="degree_of_saturation",
+               reported={"effective_preconsolidation_pressure": ("apparent_preconsolidation_pressure", -1.0),
+                         "plastic_shear_strain": ("plastic_shear_strain", 1.0),
+                         "preconsolidation_pressure": ("preconsolidation_pressure", -1.0)},
+               rederive=rederive_state)

@@ -349,3 +349,23 @@ def update(params, strain, state_old, stress, state_new, tangent):
                 idev = (1.0 if i == j else 0.0) - (1.0 / 3.0 if (i < 3 and j < 3) else 0.0)
                 tangent[i, j] = 2.0 * shear * scale * (idev - n[i] * n[j]) + radial * n[i] * n[j]
     return status
+
+
+def law(*, young_modulus: float, poisson_ratio: float, friction_angle: float, cohesion: float,
+        dilatancy_angle: float | None = None, matching: Matching = "plane-strain",
+        softening: Literal["none", "linear", "exponential"] = "none", softening_modulus: float = 0.0,
+        softening_strain: float = 1.0, residual_cohesion: float | None = None, tension_cutoff: float | None = None,
+        softening_on_localization: bool = False):
+    """Drucker-Prager as a :class:`poromech.materials.law.Law`: E [Pa], nu [-], angles [deg],
+    cohesions [Pa]; see :func:`params` for the softening options. Starts with no plastic strain."""
+    from .elastic import moduli_from_young
+    from .law import Law
+
+    bulk, shear = moduli_from_young(young_modulus, poisson_ratio)
+    prm = params(bulk, shear, friction_angle, cohesion, dilatancy_angle=dilatancy_angle, matching=matching,
+                 softening=softening, softening_modulus=softening_modulus, softening_strain=softening_strain,
+                 residual_cohesion=residual_cohesion, tension_cutoff=tension_cutoff,
+                 softening_on_localization=softening_on_localization)
+    return Law("drucker-prager", update, prm, PARAM_NAMES, STATE_NAMES, np.zeros(len(STATE_NAMES)), bulk, shear,
+               reported={"plastic_shear_strain": ("accumulated_plastic_strain", 1.0),
+                         "decohesion": ("decohesion_active", 1.0)})

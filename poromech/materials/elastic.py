@@ -53,3 +53,11 @@ def update(params, strain, state_old, stress, state_new, tangent):
         stress[k] += 3.0 * bulk * vol
     fill_isotropic_tangent(bulk, shear, tangent)
     return 0
+
+
+def law(*, young_modulus: float, poisson_ratio: float):
+    """Linear isotropic elasticity from E [Pa] and nu [-] as a :class:`poromech.materials.law.Law`."""
+    from .law import Law
+
+    bulk, shear = moduli_from_young(young_modulus, poisson_ratio)
+    return Law("elastic", update, params(bulk, shear), PARAM_NAMES, STATE_NAMES, np.zeros(0), bulk, shear)

@@ -103,3 +103,11 @@ def fill_isotropic_tangent(bulk, shear, out):
         out[i, i] += 2.0 * shear
     for i in range(3, 6):
         out[i, i] = 2.0 * shear
+
+
+def mean_stress_and_q(stress: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean stress p (tension positive) and q = sqrt(3/2)|s| of each row of an (N, 6) Mandel
+    array: the array form of :func:`p_q`, for output fields and curves."""
+    p = stress[:, :3].mean(axis=1)
+    dev = stress - p[:, None] * IDENTITY
+    return p, np.sqrt(1.5 * np.sum(dev**2, axis=1))

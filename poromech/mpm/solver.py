@@ -33,6 +33,7 @@ from numba import njit, prange
 from ..errors import SolverError
 from ..materials.batch import batch_update
 from ..materials.law import Law
+from ..porous_media.storage import biot_modulus
 from ..materials.localization import localization_direction
 from . import kernels as K
 from .grid import SHAPE_KINDS, Grid, shape_functions
@@ -99,7 +100,7 @@ class PoreFluid:
     def biot_modulus(self, porosity: float | None = None) -> float:
         """Q = [(alpha - n)/K_s + n/K_f]^-1 [Pa]."""
         n = self.porosity if porosity is None else porosity
-        return 1.0 / ((self.biot_coefficient - n) / self.grain_bulk_modulus + n / self.fluid_bulk_modulus)
+        return biot_modulus(n, self.fluid_bulk_modulus, self.biot_coefficient, self.grain_bulk_modulus)
 
     @property
     def mixture_density(self) -> float:
@@ -567,3 +568,16 @@ def _p_wave_modulus(law: Law) -> float:
     if law.name in ("elastic", "drucker-prager"):
         return float(law.params[0] + 4.0 * law.params[1] / 3.0)
     return 0.0
+
+
+def explicit_stepping(model: MPMModel, dt: float, chunk, stops: int):
+    """``model`` advanced by steps of ``dt`` [s] in chunks between stops, as an integrator of the
+    stepping loop (:class:`poromech.stepping.ExplicitChunks`); the chunk's report is the
+    model's :class:`StepReport` and the checkpoint carries the model's points and plates."""
+    from ..stepping.chunks import ExplicitChunks
+
+    def advance(n: int):
+        report = model.advance(n, dt)
+        return report.steps, report
+
+    return ExplicitChunks(advance, chunk, stops, model.checkpoint_arrays, model.restore)

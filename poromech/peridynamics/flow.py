@@ -63,6 +63,16 @@ def divergence_operator(model: CorrespondenceModel) -> sp.csr_matrix:
     return mat.tocsr()
 
 
+def volumetric_operator(model, gradient: sp.csr_matrix | None = None) -> sp.csr_matrix:
+    """V with (V u)_i = tr(grad u)_i = sum_a (G u_a)_a, for u flattened point-major (N d);
+    ``gradient`` is the model's G if already built."""
+    n, d = model.size, model.dim
+    grad = (gradient_operator(model) if gradient is None else gradient).tocoo()  # rows d*i + b, cols j: (grad_i p)_b
+    point, comp = np.divmod(grad.row, d)
+    # (grad u_a)_a at i picks row d*i + a of G applied to component a
+    return sp.csr_matrix((grad.data, (point, d * grad.col + comp)), shape=(n, n * d))
+
+
 def _bond_pairs(model: CorrespondenceModel):
     """(owner, neighbour, coefficient 2 d w_b / m_ij) of every bond: the bond-based operator is
     this coefficient times the pair mean of the conductivity."""
@@ -355,15 +365,17 @@ class UnsaturatedFlowSolver:
     elevation head, if it has one):
     ``n dS_r/dt + S_s dp_w/dt = div(k k_r(S_e)/mu grad p_w)`` (seed 000 Eqs. 43, 118-123 with the
     retention curve's ``(1 - phi^s) dpsi/dt``), backward Euler with the modified Picard
-    iteration of ``poromech.analytic.richards`` (the same iteration as the finite-volume
-    reference, on the peridynamic operator rebuilt with the current conductivity). ``flow``
+    iteration of Celia, Bouloutas & Zarba (1990) on the peridynamic operator rebuilt with the
+    current conductivity (the saturation linearised about the last iterate, which conserves
+    water at convergence); a step whose iteration does not converge is halved. ``flow``
     supplies the body, the ghosts and their offsets (a prescribed suction s_b on a plane is an
     anti-mirror with offset -2 s_b)."""
 
     flow: FlowSolver
-    soil: object  # poromech.analytic.richards.VanGenuchtenSoil
+    soil: object  # poromech.porous_media.retention.VanGenuchtenSoil
     tolerance: float = 1e-9
     max_iterations: int = 60
+    max_cuts: int = 30
 
     def _solve(self, conductivity_free, diag, rhs):
         flow = self.flow
@@ -385,8 +397,6 @@ class UnsaturatedFlowSolver:
 
     def step(self, p: np.ndarray, dt: float) -> tuple[np.ndarray, float]:
         """(p_w at t + dt', dt') with dt' <= dt (halved until the iteration converges) [Pa]."""
-        from ..analytic.richards import cut_until_converged
-
         free = self.flow._free
         p_free = self.flow.complete(p)[free]
         self._last = p_free
@@ -394,5 +404,69 @@ class UnsaturatedFlowSolver:
         def solve(conductivity, diag, rhs):
             return self._solve(conductivity, diag, rhs)
 
-        new_free, taken = cut_until_converged(self.soil, p_free, dt, solve, self.tolerance, self.max_iterations)
-        return self.flow.complete(self._p_free_to_full(new_free)), taken
+        for _ in range(self.max_cuts):
+            try:
+                new_free = self._picard(p_free, dt, solve)
+                return self.flow.complete(self._p_free_to_full(new_free)), dt
+            except RuntimeError:
+                dt *= 0.5
+        raise RuntimeError(f"Picard iteration did not converge even with a step of {dt:.3g} s")
+
+    def _picard(self, p_old: np.ndarray, dt: float, solve) -> np.ndarray:
+        """One backward-Euler step of ``n dS/dt + S_s dp/dt + L(c) p = 0`` at the free points;
+        ``solve(conductivity, diag, rhs)`` solves ``(diag + L(c)) p = rhs``."""
+        soil = self.soil
+        sat_old = soil.saturation(-p_old)
+        p = p_old.copy()
+        scale = max(float(np.max(np.abs(p_old))), 1.0)
+        for _ in range(self.max_iterations):
+            s = -p
+            cap = soil.capacity(s)
+            # (C + S_s)/dt p^{m+1} + L p^{m+1} = C/dt p^m - n (S^m - S^n)/dt + S_s/dt p^n
+            diag = (cap + soil.storage) / dt
+            rhs = cap / dt * p - soil.porosity * (soil.saturation(s) - sat_old) / dt + soil.storage / dt * p_old
+            p_new = solve(soil.conductivity(s), diag, rhs)
+            change = float(np.max(np.abs(p_new - p)))
+            p = p_new
+            if change <= self.tolerance * scale:
+                return p
+        raise RuntimeError(f"Picard iteration did not converge in {self.max_iterations} iterations (last change {change:.3g} Pa)")
+
+
+@dataclass
+class FlowState:
+    stop: int  # output times reached
+    t: float  # [s]
+    p: np.ndarray  # pore-water pressure [Pa, compression positive]
+
+
+class FlowStepping:
+    """A flow solver with ``step(p, dt) -> (p, dt taken)`` (:class:`UnsaturatedFlowSolver`) as
+    an integrator of the stepping loop, from ``p0`` to each of ``stop_times`` [s]."""
+
+    def __init__(self, solver, stop_times, p0: np.ndarray) -> None:
+        self.solver, self.stop_times, self.p0 = solver, [float(t) for t in stop_times], p0
+        self.stops = len(self.stop_times)
+
+    def init(self) -> FlowState:
+        return FlowState(0, 0.0, self.p0)
+
+    def remaining(self, state: FlowState) -> float:
+        return self.stop_times[state.stop] - state.t
+
+    def attempt(self, state: FlowState, size: float):
+        from ..stepping.loop import Trial
+
+        target = self.stop_times[state.stop]
+        if not state.t < target * (1 - 1e-12):
+            return Trial(FlowState(state.stop + 1, state.t, state.p), empty=True)
+        p, taken = self.solver.step(state.p, size)
+        t = state.t + taken
+        return Trial(FlowState(state.stop + (0 if t < target * (1 - 1e-12) else 1), t, p), size_taken=taken)
+
+    def arrays(self, state: FlowState) -> dict:
+        return dict(stop=state.stop, t=state.t, p=state.p)
+
+    def restore(self, arrays) -> FlowState:
+        return FlowState(int(arrays["stop"]), float(arrays["t"]), arrays["p"])
+

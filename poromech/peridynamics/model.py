@@ -29,7 +29,7 @@ def pore_shift(water_pressure, air_pressure=0.0, saturation=1.0, biot=1.0) -> np
     """B (psi_w p_w + psi_a p_a) [Pa, compression positive]: the isotropic part that the fluid
     force states add to the effective one, T = T_bar + B T_a + B psi_w T_suct (Eqs. 73-78).
     Passive air at constant suction s: ``pore_shift(-s, 0, S_r)`` = -B S_r s."""
-    from ..poromechanics.effective_stress import mean_pore_pressure
+    from ..porous_media.effective_stress import mean_pore_pressure
 
     return biot * np.asarray(mean_pore_pressure(water_pressure, air_pressure, saturation), dtype=float)
 

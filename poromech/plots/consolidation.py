@@ -7,7 +7,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..analytic.terzaghi import Terzaghi
+from ..reference.terzaghi import Terzaghi
 from .style import new_figure
 
 

@@ -24,7 +24,7 @@ from pydantic import Field, ValidationInfo, field_validator, model_validator
 from ..calibration.consolidation import fit_consolidation
 from ..io.results import ResultWriter, read_csv
 from ..progress import Progress
-from .base import StrictModel
+from .schema import StrictModel
 from .terzaghi import ColumnSpec, LoadSpec
 
 

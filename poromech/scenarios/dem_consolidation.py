@@ -25,10 +25,11 @@ from pydantic import Field
 from ..calibration.consolidation import fit_consolidation
 from ..granular import contact_stress as cs
 from ..granular.dem import DEM2D, ContactLaw, polydisperse_packing, expand_radii
-from ..granular.dem_fluid import FluidColumn
+from ..granular.dem_fluid import FluidColumn, ServoConsolidation
 from ..io.results import ResultWriter
 from ..progress import Progress
-from .base import StrictModel
+from ..stepping import ExplicitChunks, RecordCurve, ShowProgress, WholeSteps, integrate
+from .schema import StrictModel
 from .dem_oedometer import ContactSpec, PackingSpec
 
 
@@ -72,51 +73,47 @@ def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Prog
     mean_d = float(np.average(2 * packing.radii, weights=packing.radii**2))
     fluid = FluidColumn(fl.cells, fl.viscosity, fl.bulk_modulus, fl.permeability, mean_d)
     top0 = packing.walls[3]
-    rows: dict[str, list] = {k: [] for k in ("time_s", "settlement_m", "pore_pressure_bottom_Pa", "mean_pore_pressure_Pa",
-                                             "contact_stress_yy_Pa", "applied_stress_Pa", "effective_plus_pressure_Pa")}
     iso: dict[str, np.ndarray] = {}
-    stats: dict[str, list] = {k: [] for k in ("time_s", "percentile", "contact_share", "force_share")}
-    orientation: dict[str, list] = {k: [] for k in ("time_s", "angle_deg", "force_N")}
     snapshots = set(np.unique(np.geomspace(ld.record_every, ld.steps, 6).round().astype(int) // ld.record_every * ld.record_every))
 
-    with progress.task("DEM-fluid consolidation", total=ld.steps) as advance:
-        for k in range(ld.steps + 1):
-            touching = max(int(np.sum(packing.positions[:, 1] + packing.radii > packing.walls[3])), 1)
-            speed = -ld.servo_gain * (target_force - sim.wall_force[3]) / (touching * law.normal_stiffness * sim.dt)
-            fluid.top_speed = speed
-            sim.step(np.array([0.0, 0.0, 0.0, speed]))
-            if k % fl.update_every == 0:
-                fluid.step(sim, fl.update_every * sim.dt)
-                sim.external_force[:] = fluid.particle_forces(sim)
-            if k % ld.record_every == 0:
-                sigma = cs.effective_stress(sim.contacts(), sim.volume, include_walls=True)
-                applied = sim.wall_force[3] / (width * packing.length)
-                rows["time_s"].append(k * sim.dt)
-                rows["settlement_m"].append(top0 - packing.walls[3])
-                rows["pore_pressure_bottom_Pa"].append(float(fluid.pressure[0]))
-                rows["mean_pore_pressure_Pa"].append(float(fluid.pressure.mean()))
-                rows["contact_stress_yy_Pa"].append(-sigma[1, 1])
-                rows["applied_stress_Pa"].append(applied)
-                rows["effective_plus_pressure_Pa"].append(-sigma[1, 1] + float(fluid.pressure.mean()))
-                if k in snapshots:
-                    iso[f"pore_pressure_Pa_t={k * sim.dt:.3g}s"] = fluid.pressure.copy()
-                    contacts_now = sim.contacts()
-                    pct, share_c, share_f = cs.force_share_above_percentiles(contacts_now)
-                    stats["time_s"] += [k * sim.dt] * len(pct)
-                    stats["percentile"] += list(pct)
-                    stats["contact_share"] += list(share_c)
-                    stats["force_share"] += list(share_f)
-                    angle, magnitude = cs.force_orientation(contacts_now)
-                    orientation["time_s"] += [k * sim.dt] * len(angle)
-                    orientation["angle_deg"] += list(angle)
-                    orientation["force_N"] += list(magnitude)
-                advance(ld.record_every)
-    data = {k: np.asarray(v) for k, v in rows.items()}
+    servo = ServoConsolidation(sim, fluid, target_force, ld.servo_gain, law.normal_stiffness, fl.update_every)
+    ends = list(range(0, ld.steps + 1, ld.record_every))  # the last step of each chunk: the records
+    if ends[-1] != ld.steps:
+        ends.append(ld.steps)  # the steps after the last record
+
+    def record(run):
+        k = ends[run.stop - 1]
+        if k % ld.record_every:
+            return {}
+        sigma = cs.effective_stress(sim.contacts(), sim.volume, include_walls=True)
+        return {"time_s": k * sim.dt, "settlement_m": top0 - packing.walls[3],
+                "pore_pressure_bottom_Pa": float(fluid.pressure[0]), "mean_pore_pressure_Pa": float(fluid.pressure.mean()),
+                "contact_stress_yy_Pa": -sigma[1, 1], "applied_stress_Pa": sim.wall_force[3] / (width * packing.length),
+                "effective_plus_pressure_Pa": -sigma[1, 1] + float(fluid.pressure.mean())}
+
+    def force_snapshot(run):
+        k = ends[run.stop - 1]
+        if k % ld.record_every or k not in snapshots:
+            return {}, {}
+        iso[f"pore_pressure_Pa_t={k * sim.dt:.3g}s"] = fluid.pressure.copy()
+        contacts_now = sim.contacts()
+        pct, share_c, share_f = cs.force_share_above_percentiles(contacts_now)
+        angle, magnitude = cs.force_orientation(contacts_now)
+        return ({"time_s": np.full(len(pct), k * sim.dt), "percentile": pct, "contact_share": share_c, "force_share": share_f},
+                {"time_s": np.full(len(angle), k * sim.dt), "angle_deg": angle, "force_N": magnitude})
+
+    stepping = ExplicitChunks(lambda n: (servo.advance(n), None),
+                              lambda st: ends[st.stop] - (ends[st.stop - 1] if st.stop else -1), len(ends))
+    curve = RecordCurve("curve", record)
+    stats = RecordCurve("stats", lambda run: run.memo("snap", lambda: force_snapshot(run))[0])
+    orientation = RecordCurve("orientation", lambda run: run.memo("snap", lambda: force_snapshot(run))[1])
+    integrate(stepping, WholeSteps(), [curve, stats, orientation, ShowProgress(progress, "DEM-fluid consolidation")])
+    data = curve.table()
     writer.csv("consolidation.csv", data)
     faces = fluid.faces(packing.walls)
     writer.csv("isochrones.csv", {"y_m": 0.5 * (faces[:-1] + faces[1:]) - faces[0], **iso})
-    writer.csv("force_statistics.csv", stats)
-    writer.csv("force_orientation.csv", orientation)
+    writer.csv("force_statistics.csv", stats.table())
+    writer.csv("force_orientation.csv", orientation.table())
 
     height = packing.walls[3] - packing.walls[2]
     later = data["time_s"] > 0
@@ -140,10 +137,10 @@ def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Prog
     ax.set_title(f"{scenario.title}: Terzaghi's partition")
     writer.figure("figures/stress_partition.png", fig)
     fig, ax = new_figure()
-    times = np.asarray(stats["time_s"])
-    for t in np.unique(times):
-        rows_t = times == t
-        ax.plot(np.asarray(stats["percentile"])[rows_t], np.asarray(stats["force_share"])[rows_t] * 100, "o-", ms=3, label=f"t = {t:.3g} s")
+    shares = stats.table()
+    for t in np.unique(shares["time_s"]):
+        rows_t = shares["time_s"] == t
+        ax.plot(shares["percentile"][rows_t], shares["force_share"][rows_t] * 100, "o-", ms=3, label=f"t = {t:.3g} s")
     ax.set_xlabel("force percentile [%]")
     ax.set_ylabel("share of the total force above it [%]")
     ax.legend(fontsize="x-small")

@@ -29,7 +29,8 @@ from ..granular import contact_stress as cs
 from ..granular.dem import DEM2D, ContactLaw, polydisperse_packing, expand_radii
 from ..io.results import ResultWriter
 from ..progress import Progress
-from .base import StrictModel
+from ..stepping import ExplicitChunks, RecordCurve, ShowProgress, WholeSteps, WriteFrames, integrate
+from .schema import StrictModel
 
 
 class PackingSpec(StrictModel):
@@ -78,44 +79,50 @@ def run(scenario: DEMOedometerScenario, writer: ResultWriter, progress: Progress
         sim.relax(ld.relax_tolerance, 500_000)
     height0 = packing.walls[3] - packing.walls[2]
     speed = ld.axial_strain * height0 / (ld.steps * sim.dt)
-    rows: dict[str, list] = {k: [] for k in ("axial_strain", "wall_stress_yy_Pa", "contact_stress_yy_Pa", "wall_stress_xx_Pa", "kinetic_energy_J")}
-
-    def record() -> None:
-        rows["axial_strain"].append(1.0 - (packing.walls[3] - packing.walls[2]) / height0)
+    def record() -> dict:
         wall = sim.wall_stress()
-        rows["wall_stress_yy_Pa"].append(-wall[1])
-        rows["wall_stress_xx_Pa"].append(-wall[0])
-        rows["contact_stress_yy_Pa"].append(-cs.effective_stress(sim.contacts(), sim.volume, include_walls=True)[1, 1])
-        rows["kinetic_energy_J"].append(sim.kinetic_energy())
+        return {"axial_strain": 1.0 - (packing.walls[3] - packing.walls[2]) / height0, "wall_stress_yy_Pa": -wall[1],
+                "contact_stress_yy_Pa": -cs.effective_stress(sim.contacts(), sim.volume, include_walls=True)[1, 1],
+                "wall_stress_xx_Pa": -wall[0], "kinetic_energy_J": sim.kinetic_energy()}
 
     def frame(t: float) -> None:
         pts = np.column_stack([packing.positions, np.zeros(len(packing.radii))])
         writer.field_frame(t, pts, [("vertex", np.arange(len(pts))[:, None])],
                            {"radius_m": packing.radii, "velocity_m_per_s": np.column_stack([packing.velocities, np.zeros(len(pts))])})
 
-    record()
-    frame(0.0)
+    ends = list(range(ld.record_every, ld.steps + 1, ld.record_every))  # the step of each record
+    if not ends or ends[-1] != ld.steps:
+        ends.append(ld.steps)  # the steps after the last record
+    wall_speed = np.array([0.0, 0.0, 0.0, -speed])
+
+    def advance(n: int):
+        for _ in range(n):
+            sim.step(wall_speed)
+        return n, None
+
+    def recorded(run) -> bool:
+        return ends[run.stop - 1] % ld.record_every == 0
+
+    curve = RecordCurve("curve", lambda run: record() if recorded(run) else {}, initial=lambda run: record())
+    frames = WriteFrames(writer, lambda run: frame(ends[run.stop - 1] * sim.dt if run.stop else 0.0),
+                         lambda run: recorded(run) and (ends[run.stop - 1] // ld.record_every) % 10 == 0)
+    stepping = ExplicitChunks(advance, lambda st: ends[st.stop] - (ends[st.stop - 1] if st.stop else 0), len(ends))
     sim.contact_steps = 0
     tic = time.perf_counter()
-    with progress.task("oedometric compression", total=ld.steps) as advance:
-        for k in range(1, ld.steps + 1):
-            sim.step(np.array([0.0, 0.0, 0.0, -speed]))
-            if k % ld.record_every == 0:
-                record()
-                if (k // ld.record_every) % 10 == 0:
-                    frame(k * sim.dt)
-            advance()
+    integrate(stepping, WholeSteps(), [curve, frames, ShowProgress(progress, "oedometric compression")])
     loop = time.perf_counter() - tic
     contact_rate = sim.contact_steps / loop
     sim.relax(ld.relax_tolerance, 1_000_000)
-    record()
+    rows = curve.table()
+    final = record()
+    rows = {k: np.append(v, final[k]) for k, v in rows.items()}
     frame(ld.steps * sim.dt)
     contacts = sim.contacts()
     wall_yy = -sim.wall_stress()[1]
     contact_yy = -cs.effective_stress(contacts, sim.volume, include_walls=True)[1, 1]
 
-    strain = np.asarray(rows["axial_strain"][:-1])
-    stress = np.asarray(rows["wall_stress_yy_Pa"][:-1])
+    strain = rows["axial_strain"][:-1]
+    stress = rows["wall_stress_yy_Pa"][:-1]
     second_half = strain >= 0.5 * ld.axial_strain
     modulus = float(np.polyfit(strain[second_half], stress[second_half], 1)[0])
     writer.csv("oedometer.csv", rows)

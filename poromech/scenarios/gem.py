@@ -31,7 +31,7 @@ from ..granular import contact_stress as cs
 from ..granular import gem
 from ..io.results import ResultWriter, read_csv
 from ..progress import Progress
-from .base import StrictModel
+from .schema import StrictModel
 from .dem_oedometer import ContactSpec, PackingSpec
 
 

@@ -49,10 +49,10 @@ from ..errors import SolverError
 from ..io.results import ResultWriter
 from ..materials import drucker_prager
 from ..materials.law import Law
-from ..materials.tensors import IDENTITY
+from ..materials.tensors import IDENTITY, mean_stress_and_q
 from ..progress import Progress
-from .base import StrictModel, SweepSpec
-from .materials import CamClaySpec, MaterialSpec, build_law
+from .schema import StrictModel, SweepSpec
+from .material_tables import CamClaySpec, MaterialSpec, build_law
 from .sweep import expand_sweep, pretty_label
 
 
@@ -220,9 +220,7 @@ def _columns(scenario: MaterialPointScenario, law, result: dict[str, np.ndarray]
     eff = result["effective_stress"]
     net = result["net_stress"]
     state = result["state"]
-    p_eff = eff[:, :3].mean(axis=1)
-    dev = eff - p_eff[:, None] * IDENTITY
-    q = np.sqrt(1.5 * np.sum(dev**2, axis=1))
+    p_eff, q = mean_stress_and_q(eff)
     ev = strain[:, :3].sum(axis=1)
     v = v0 * (1.0 + ev)
     stage = result["stage"]

@@ -27,20 +27,22 @@ snapshot displacements). Key figures: ``peak_force_N``, ``displacement_at_peak_m
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..io.results import ResultWriter
+from ..io.results import ResultWriter, merge_case_curves
 from ..mpm import Grid, MPMModel, block_points
+from ..mpm.output import write_frame
+from ..mpm.solver import explicit_stepping
 from ..progress import Progress
-from .base import StrictModel, SweepSpec, require_whole_cells
-from .cases import checkpoint_path, merge_case_curves, remove_checkpoints, snapshot_arrays, snapshots_from
-from .materials import DruckerPragerSpec, MaterialSpec, build_law
-from .mpm_common import GridSpec, MPMNumericsSpec, PoreFluidSpec, load_checkpoint, save_checkpoint, write_frame
+from ..stepping import Checkpoint, RecordCurve, ShowProgress, Snapshots, WholeSteps, WriteFrames, checkpoint_path
+from ..stepping import integrate, remove_checkpoints
+from .material_tables import DruckerPragerSpec, MaterialSpec, build_law
+from .mpm_tables import GridSpec, MPMNumericsSpec, PoreFluidSpec
+from .schema import StrictModel, SweepSpec, require_whole_cells
 from .sweep import expand_sweep, pretty_label
 
 
@@ -157,79 +159,48 @@ class CaseResult:
     summary: dict
 
 
-def _travel(model: MPMModel, h: float) -> float:
-    return h - float(model.plates[0, 2])
-
-
 def run_case(scn: MPMCompressionScenario, writer: ResultWriter, progress: Progress, label: str, resume: bool) -> CaseResult:
-    tic = time.perf_counter()
     model, factor = build_panel(scn)
     dt = scn.numerics.apply(model)
     _, h = scn.model_extent()
-    v = scn.plates.plate_velocity
-    ramp = scn.plates.ramp_time
-    # plate travel x(t) = v (t - ramp/2) after the ramp
-    t_end = scn.plates.final_displacement / v + 0.5 * ramp
+    v, ramp = scn.plates.plate_velocity, scn.plates.ramp_time
+    t_end = scn.plates.final_displacement / v + 0.5 * ramp  # plate travel x(t) = v (t - ramp/2) after the ramp
     total = int(math.ceil(t_end / dt))
     records = scn.output.records
     per_record = max(total // records, 1)
     frame_every = max(records // scn.output.frames, 1)
     snaps = sorted(scn.output.snapshot_displacements) or [scn.plates.final_displacement]
     series = label or "single"
-    curve = {k: [] for k in ("time_s", "displacement_m", "force_N", "mean_pore_pressure_Pa")}
-    snapshots: list = []
-    record = 0
-    steps = 0
-    ckpt = checkpoint_path(writer, label)
-    if resume and ckpt.exists():
-        data = load_checkpoint(ckpt, model)
-        record, steps = int(data["record"]), int(data["steps"])
-        for k in curve:
-            curve[k] = list(data[f"curve_{k}"])
-        snapshots = snapshots_from(data, "travel")
-        for s in ("", "_fluid"):
-            if f"frames{s}_times" in data:
-                writer.restore_frames(series + s, list(zip(data[f"frames{s}_times"], [str(f) for f in data[f"frames{s}_files"]])))
-    else:
-        write_frame(writer, model, series)
+    stepping = explicit_stepping(model, dt, lambda st: per_record if st.stop < records - 1 else max(total - st.steps, 1), records)
 
-    def save() -> None:
-        extra = {"record": record, "steps": steps, **snapshot_arrays(snapshots, "travel")}
-        extra.update({f"curve_{k}": np.asarray(c) for k, c in curve.items()})
-        for s in ("", "_fluid"):
-            frames = writer.frames(series + s)
-            if frames:
-                extra[f"frames{s}_times"] = np.array([t for t, _ in frames])
-                extra[f"frames{s}_files"] = np.array([f for _, f in frames])
-        save_checkpoint(ckpt, model, extra)
+    def travel() -> float:
+        return h - float(model.plates[0, 2])
 
-    with progress.task(f"MPM compression {label}".strip(), total=records) as advance:
-        advance(record)
-        while record < records:
-            n = per_record if record < records - 1 else max(total - steps, 1)
-            rep = model.advance(n, dt)
-            steps += rep.steps
-            record += 1
-            travel = _travel(model, h)
-            force = -factor * rep.reaction[0, 1]
-            curve["time_s"].append(model.time)
-            curve["displacement_m"].append(travel)
-            curve["force_N"].append(force)
-            curve["mean_pore_pressure_Pa"].append(float(np.mean(model.solid.pressure)))
-            while len(snapshots) < len(snaps) and travel >= snaps[len(snapshots)] - 0.5 * v * per_record * dt:
-                fields = {"plastic_shear_strain": model.solid.state[:, 6].copy() if model.law.name == "drucker-prager"
-                          else np.zeros(model.solid.size)}
-                if model.two_phase:
-                    fields["pore_pressure_Pa"] = model.solid.pressure.copy()
-                snapshots.append((travel, model.solid.position[:, :2].copy(), fields))
-            if record % frame_every == 0 or record == records:
-                write_frame(writer, model, series)
-            if record % scn.output.checkpoint_every == 0 and record < records:
-                save()
-            advance(1, info=f"{travel * 1e3:.2f} mm, {force / 1e3:.1f} kN")
-    data = {k: np.asarray(c) for k, c in curve.items()}
+    def snapshot(run):
+        fields = {"plastic_shear_strain": model.law.report(model.solid.state, "plastic_shear_strain")}
+        if model.two_phase:
+            fields["pore_pressure_Pa"] = model.solid.pressure.copy()
+        return travel(), model.solid.position[:, :2].copy(), fields
+
+    def snapshot_due(run, taken):
+        return taken < len(snaps) and travel() >= snaps[taken] - 0.5 * v * per_record * dt
+
+    control = WholeSteps()
+    curve = RecordCurve("curve", lambda run: {"time_s": model.time, "displacement_m": travel(),
+                                              "force_N": -factor * run.state.report.reaction[0, 1],
+                                              "mean_pore_pressure_Pa": float(np.mean(model.solid.pressure))})
+    snapshots = Snapshots(snapshot, snapshot_due, at="travel", repeat=True)
+    frames = WriteFrames(writer, lambda run: write_frame(writer, model, series),
+                         lambda run: run.stop % frame_every == 0 or run.stop == records, series=[series, f"{series}_fluid"])
+    callbacks = [curve, snapshots, frames]
+    checkpoint = Checkpoint(checkpoint_path(writer, label), scn.output.checkpoint_every, control, callbacks)
+    info = lambda run: f"{travel() * 1e3:.2f} mm, {-factor * run.state.report.reaction[0, 1] / 1e3:.1f} kN"  # noqa: E731
+    callbacks += [checkpoint, ShowProgress(progress, f"MPM compression {label}".strip(), info)]
+    run = integrate(stepping, control, callbacks, resume_from=checkpoint if resume else None)
+
+    data = curve.table()
     peak = int(np.argmax(data["force_N"]))
-    flagged = model.solid.state[:, 7] > 0 if model.law.name == "drucker-prager" else np.zeros(model.solid.size, bool)
+    flagged = model.law.report(model.solid.state, "decohesion") > 0
     angles = model.solid.band_angle[flagged & np.isfinite(model.solid.band_angle)]
     summary = {
         "case": label or "single",
@@ -240,11 +211,11 @@ def run_case(scn: MPMCompressionScenario, writer: ResultWriter, progress: Progre
         "decohesion_points": int(np.count_nonzero(flagged)),
         "band_normal_angle_deg": float(np.degrees(np.median(angles))) if angles.size else None,
         "points": int(model.solid.size),
-        "steps": steps,
+        "steps": run.state.steps,
         "time_step_s": dt,
-        "case_wall_time_s": time.perf_counter() - tic,
+        "case_wall_time_s": checkpoint.wall_time(),
     }
-    return CaseResult(label, data, snapshots, summary)
+    return CaseResult(label, data, snapshots.taken, summary)
 
 
 def run(scenario: MPMCompressionScenario, writer: ResultWriter, progress: Progress, resume: bool = False) -> dict:

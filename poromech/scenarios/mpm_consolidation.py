@@ -30,14 +30,18 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..analytic.terzaghi import Terzaghi
 from ..io.results import ResultWriter
-from ..mpm import Grid, MPMModel, block_points
 from ..materials.elastic import constrained_modulus
+from ..mpm import Grid, MPMModel, block_points
+from ..mpm.output import write_frame
+from ..mpm.solver import explicit_stepping
 from ..progress import Progress
-from .base import StrictModel, require_whole_cells
-from .materials import ElasticSpec, build_law
-from .mpm_common import GridSpec, MPMNumericsSpec, PoreFluidSpec, write_frame
+from ..reference.terzaghi import Terzaghi
+from ..stepping import RecordCurve, ShowProgress, WholeSteps, WriteFrames, integrate
+from ..verification import relative_l2_error
+from .material_tables import ElasticSpec, build_law
+from .mpm_tables import GridSpec, MPMNumericsSpec, PoreFluidSpec
+from .schema import StrictModel, require_whole_cells
 
 
 class ColumnSpec(StrictModel):
@@ -143,39 +147,40 @@ def run(scenario: MPMConsolidationScenario, writer: ResultWriter, progress: Prog
     record_times = np.linspace(0.0, t_end, scenario.output.records)
     iso_times = {tv: tv * height**2 / cv for tv in sorted(scenario.output.time_factors)}
     stops = sorted(set(record_times.tolist()) | set(iso_times.values()))
-    rows = {k: [] for k in ("time_s", "time_factor", "settlement_m", "settlement_analytic_m",
-                            "pore_pressure_base_Pa", "pore_pressure_base_analytic_Pa")}
-    iso = {k: [] for k in ("time_factor", "y_m", "pore_pressure_Pa", "pore_pressure_analytic_Pa")}
     errors: dict[str, float] = {}
-    steps = 0
-    write_frame(writer, model, "solid")
-    with progress.task("MPM consolidation", total=len(stops)) as advance:
-        for t_stop in stops:
-            n = int(round((t_stop - model.time) / dt))
-            if n > 0:
-                steps += model.advance(n, dt).steps
-            t = model.time
-            y = model.solid.position[:, 1]
-            rows["time_s"].append(t)
-            rows["time_factor"].append(cv * t / height**2)
-            rows["settlement_m"].append(y0[top] - y[top])
-            rows["settlement_analytic_m"].append(analytic_settlement(t))
-            rows["pore_pressure_base_Pa"].append(model.solid.pressure[base])
-            rows["pore_pressure_base_analytic_Pa"].append(float(analytic_pressure(np.array([y[base]]), t)[0]) if t > 0 else 0.0)
-            for tv, t_iso in iso_times.items():
-                if abs(t_iso - t_stop) < 1e-12 * max(t_end, 1.0):
-                    ref = analytic_pressure(y, t)
-                    errors[f"relative_l2_error_Tv={tv:g}"] = float(np.linalg.norm(model.solid.pressure - ref) / np.linalg.norm(ref))
-                    order = np.argsort(y)
-                    iso["time_factor"] += [tv] * len(y)
-                    iso["y_m"] += list(y[order])
-                    iso["pore_pressure_Pa"] += list(model.solid.pressure[order])
-                    iso["pore_pressure_analytic_Pa"] += list(ref[order])
-                    write_frame(writer, model, "solid")
-            advance(1, info=f"t = {t:.3g} s")
-    data = {k: np.asarray(v) for k, v in rows.items()}
+
+    def iso_due(t_stop: float):
+        return [tv for tv, t_iso in iso_times.items() if abs(t_iso - t_stop) < 1e-12 * max(t_end, 1.0)]
+
+    def record(run):
+        t, y = model.time, model.solid.position[:, 1]
+        return {"time_s": t, "time_factor": cv * t / height**2, "settlement_m": y0[top] - y[top],
+                "settlement_analytic_m": analytic_settlement(t), "pore_pressure_base_Pa": model.solid.pressure[base],
+                "pore_pressure_base_analytic_Pa": float(analytic_pressure(np.array([y[base]]), t)[0]) if t > 0 else 0.0}
+
+    def isochrone(run):
+        t, y = model.time, model.solid.position[:, 1]
+        rows = {k: [] for k in ("time_factor", "y_m", "pore_pressure_Pa", "pore_pressure_analytic_Pa")}
+        for tv in iso_due(stops[run.stop - 1]):
+            ref = analytic_pressure(y, t)
+            errors[f"relative_l2_error_Tv={tv:g}"] = relative_l2_error(model.solid.pressure, ref)
+            order = np.argsort(y)
+            rows["time_factor"] += [tv] * len(y)
+            rows["y_m"] += list(y[order])
+            rows["pore_pressure_Pa"] += list(model.solid.pressure[order])
+            rows["pore_pressure_analytic_Pa"] += list(ref[order])
+        return rows
+
+    stepping = explicit_stepping(model, dt, lambda st: int(round((stops[st.stop] - model.time) / dt)), len(stops))
+    curve, iso = RecordCurve("curve", record), RecordCurve("iso", isochrone)
+    callbacks = [curve, iso, WriteFrames(writer, lambda run: write_frame(writer, model, "solid"),
+                                         lambda run: bool(iso_due(stops[run.stop - 1])), series=["solid", "solid_fluid"]),
+                 ShowProgress(progress, "MPM consolidation", lambda run: f"t = {model.time:.3g} s")]
+    run = integrate(stepping, WholeSteps(), callbacks)
+    steps = run.state.steps
+    data = curve.table()
     writer.csv("consolidation.csv", data)
-    isochrones = {k: np.asarray(v) for k, v in iso.items()}
+    isochrones = iso.table()
     writer.csv("isochrones.csv", isochrones)
     fine = np.linspace(0.0, height, 201)
     analytic_lines = {tv: (analytic_pressure(fine, t), fine) for tv, t in iso_times.items()}

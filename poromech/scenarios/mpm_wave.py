@@ -37,11 +37,13 @@ from pydantic import Field, model_validator
 
 from ..io.results import ResultWriter
 from ..mpm import Grid, MPMModel, block_points
+from ..mpm.solver import explicit_stepping
 from ..materials.elastic import constrained_modulus
 from ..progress import Progress
-from .base import StrictModel, require_whole_cells
-from .materials import ElasticSpec, build_law
-from .mpm_common import GridSpec, MPMNumericsSpec, PoreFluidSpec
+from ..stepping import RecordCurve, ShowProgress, WholeSteps, integrate
+from .schema import StrictModel, require_whole_cells
+from .material_tables import ElasticSpec, build_law
+from .mpm_tables import GridSpec, MPMNumericsSpec, PoreFluidSpec
 
 
 class WaveColumnSpec(StrictModel):
@@ -129,21 +131,20 @@ def run(scenario: MPMWaveScenario, writer: ResultWriter, progress: Progress) -> 
               for z in depths]
     n_steps = int(np.ceil(t_end / dt))
     per = max(n_steps // scenario.records, 1)
-    hist: dict[str, list] = {"time_s": [0.0]}
-    for z in depths:
-        for name in ("solid_velocity_m_per_s", "fluid_velocity_m_per_s", "pore_pressure_Pa"):
-            hist[f"{name}_d={z:g}"] = [0.0]
-    steps = 0
-    with progress.task("MPM wave", total=n_steps) as advance:
-        while steps < n_steps:
-            steps += model.advance(min(per, n_steps - steps), dt).steps
-            hist["time_s"].append(model.time)
-            for z, p in zip(depths, probes):
-                hist[f"solid_velocity_m_per_s_d={z:g}"].append(-model.solid.velocity[p, 1])
-                hist[f"fluid_velocity_m_per_s_d={z:g}"].append(-model.fluid_points.velocity[p, 1])
-                hist[f"pore_pressure_Pa_d={z:g}"].append(model.solid.pressure[p])
-            advance(per)
-    data = {k: np.asarray(v) for k, v in hist.items()}
+
+    def probe(run, initial=False):
+        row = {"time_s": 0.0 if initial else model.time}
+        for z, p in zip(depths, probes):
+            row[f"solid_velocity_m_per_s_d={z:g}"] = 0.0 if initial else -model.solid.velocity[p, 1]
+            row[f"fluid_velocity_m_per_s_d={z:g}"] = 0.0 if initial else -model.fluid_points.velocity[p, 1]
+            row[f"pore_pressure_Pa_d={z:g}"] = 0.0 if initial else model.solid.pressure[p]
+        return row
+
+    stepping = explicit_stepping(model, dt, lambda st: min(per, n_steps - st.steps), -(-n_steps // per))
+    hist = RecordCurve("histories", probe, initial=lambda run: probe(run, initial=True))
+    run = integrate(stepping, WholeSteps(), [hist, ShowProgress(progress, "MPM wave")])
+    steps = run.state.steps
+    data = hist.table()
     writer.csv("histories.csv", data)
     t = data["time_s"]
     first, last = f"solid_velocity_m_per_s_d={depths[0]:g}", f"solid_velocity_m_per_s_d={depths[-1]:g}"

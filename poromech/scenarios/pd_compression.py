@@ -46,26 +46,24 @@ end), ``points``, ``bonds``, ``total_iterations``.
 
 from __future__ import annotations
 
-import math
-import time
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..errors import SolverError
-from ..geometry.cloud import grid_from_counts
-from ..geometry.families import build_families
-from ..io.results import ResultWriter
-from ..materials.tensors import IDENTITY
-from ..peridynamics.model import CorrespondenceModel, pore_shift
-from ..peridynamics.solvers import Problem, QuasiStaticSolver
+from ..io.results import ResultWriter, merge_case_curves
+from ..peridynamics.coupling import FixedStressFlow, FixedStressSplit, TwoPhaseFixedStressFlow, air_flow_like
+from ..peridynamics.loading import QuasiStaticLoading
+from ..peridynamics.solvers import QuasiStaticSolver
+from ..peridynamics.specimen import Specimen, compression_specimen
+from ..porous_media import VanGenuchtenSoil, biot_storage
 from ..progress import Progress
-from .base import PoreAirSpec, StrictModel, SweepSpec
+from ..stepping import Checkpoint, CutOnFailure, RecordCurve, ShowProgress, Snapshots, WriteFrames, integrate
+from ..stepping import checkpoint_path, remove_checkpoints
 from .material_point import InitialSpec, RetentionSpec, initial_material
-from .materials import CamClaySpec, MaterialSpec
-from .cases import checkpoint_path, merge_case_curves, remove_checkpoints, save_arrays, snapshot_arrays, snapshots_from
+from .material_tables import CamClaySpec, MaterialSpec
+from .schema import PoreAirSpec, StrictModel, SweepSpec
 from .sweep import expand_sweep, pretty_label
 
 
@@ -170,119 +168,43 @@ class PDCompressionScenario(StrictModel):
         return self
 
 
-# -- building the body ------------------------------------------------------------------------
-@dataclass
-class Specimen:
-    model: CorrespondenceModel
-    problem: Problem
-    top: np.ndarray  # mask of the top platen layer
-    inside: np.ndarray  # mask of the specimen proper
-    state0: np.ndarray  # initial material state per point
-    v0: float
-    area: float  # platen area [m^2]
-    height: float
-
-
-def _p_wave_modulus(spec) -> float:
-    """K + 4G/3 of the material's (linear) elasticity [Pa]."""
-    from ..materials.elastic import constrained_modulus
-
-    return constrained_modulus(spec.young_modulus, spec.poisson_ratio)
-
-
+# -- wiring ------------------------------------------------------------------------------------
 def build_specimen(scn: PDCompressionScenario) -> Specimen:
-    sp = scn.specimen
-    d = sp.dimension
-    nx = max(int(round(sp.width / sp.spacing)), 1)
-    ny = max(int(round(sp.height / sp.spacing)), 1)
-    hx, hy = sp.width / nx, sp.height / ny
-    # two horizons: the layer points bonded to the specimen then have complete families, so the
-    # uniform initial stress crosses the interface without spurious surface forces
-    layers = int(math.ceil(2.0 * sp.horizon / hy - 1e-9))
-    sizes = [hx, hy]
-    counts = [nx, ny + 2 * layers]
-    lower = [0.0, -layers * hy]
-    if d == 3:
-        nz = max(int(round(sp.thickness / sp.spacing)), 1)
-        sizes.append(sp.thickness / nz)
-        counts.append(nz)
-        lower.append(0.0)
-    cloud = grid_from_counts(lower, sizes, counts, thickness=sp.thickness if d == 2 else None)
-    y = cloud.positions[:, 1]
-    bottom = y < 0.0
-    top = y > sp.height
-    inside = ~(bottom | top)
-
-    # initial state: isotropic net stress, constant suction, passive air (B S_r s enters sigma_bar)
-    init = scn.initial
+    sp, init = scn.specimen, scn.initial
     material = initial_material(scn.material, init, scn.hydraulics)
-    law, start, v0 = material.law, material.start, material.specific_volume
-    saturation, biot = material.saturation, material.biot
-    state0 = np.tile(start.state, (cloud.size, 1))
-    if scn.imperfection is not None and law.name == "cam-clay":
-        imp = scn.imperfection
-        weak = np.hypot(cloud.positions[:, 0] - imp.center[0], cloud.positions[:, 1] - imp.center[1]) <= imp.radius
-        state0[weak, law.state_index("preconsolidation_pressure")] *= imp.preconsolidation_factor
-        from ..materials.cam_clay import apparent_preconsolidation
-
-        pc, s_, sr, pbar = (law.state_index(n) for n in ("preconsolidation_pressure", "suction", "degree_of_saturation",
-                                                         "apparent_preconsolidation_pressure"))
-        for i in np.nonzero(weak)[0]:
-            state0[i, pbar] = apparent_preconsolidation(law.params, state0[i, pc], state0[i, s_], state0[i, sr])[0]
-    initial_strain = np.tile(start.strain, (cloud.size, 1))
-
-    families = build_families(cloud, sp.horizon)
-    model = CorrespondenceModel(cloud, families, law, _p_wave_modulus(scn.material), scn.numerics.stabilization,
-                                scn.numerics.influence, initial_strain)
-    constrained = np.zeros((cloud.size, d), dtype=bool)
-    constrained[bottom | top, 1] = True
-    if scn.loading.platens == "rough":
-        constrained[bottom | top, 0] = True
-    else:  # pin one bottom point in x against rigid motion
-        pin = np.nonzero(bottom)[0][np.argmin(np.abs(cloud.positions[bottom, 0] - 0.5 * sp.width))]
-        constrained[pin, 0] = True
-    if d == 3:
-        constrained[:, 2] = True
-    rate = np.zeros((cloud.size, d))
-    rate[top, 1] = -1.0  # load = platen displacement [m]
-    total0 = -init.confining_pressure * IDENTITY  # total = net stress (passive air at p_a = 0)
-    body = -model.force_of_uniform_stress(total0)
-    body[constrained] = 0.0
-    shift = np.full(cloud.size, pore_shift(-init.suction, 0.0, saturation, biot))  # passive air, p_w = -s
-    problem = Problem(model, constrained, np.zeros((cloud.size, d)), rate, body, shift)
-    area = sp.width * sp.thickness
-    return Specimen(model, problem, top, inside, state0, v0, area, sp.height)
+    imp = scn.imperfection
+    return compression_specimen(
+        width=sp.width, height=sp.height, thickness=sp.thickness, spacing=sp.spacing, horizon=sp.horizon,
+        dimension=sp.dimension, law=material.law, confining_pressure=init.confining_pressure,
+        specific_volume=material.specific_volume, platens=scn.loading.platens, initial_strain=material.start.strain,
+        initial_state=material.start.state, suction=init.suction, saturation=material.saturation, biot=material.biot,
+        stabilization=scn.numerics.stabilization, influence=scn.numerics.influence,
+        weak_disc=None if imp is None else (tuple(imp.center), imp.radius, imp.preconsolidation_factor))
 
 
-# -- fields ------------------------------------------------------------------------------------
-def point_fields(spec: Specimen, u: np.ndarray, stress: np.ndarray, state: np.ndarray, f_grad: np.ndarray) -> dict[str, np.ndarray]:
-    """Point data in the papers' names (compression positive for pressures and volumetric strains)."""
-    law = spec.model.law
-    d = spec.model.dim
-    ev = np.trace(f_grad, axis1=1, axis2=2) - d  # volumetric strain since the reference state
-    p = stress[:, :3].mean(axis=1)
-    dev = stress - p[:, None] * IDENTITY
-    fields = {
-        "displacement_m": np.column_stack([u, np.zeros(len(u))]) if d == 2 else u,
-        "specific_volume": spec.v0 * (1.0 + ev),
-        "plastic_volumetric_strain": -state[:, :3].sum(axis=1),
-        "p_eff_Pa": -p,
-        "q_Pa": np.sqrt(1.5 * np.sum(dev**2, axis=1)),
-        "stress_xx_Pa": stress[:, 0],
-        "stress_yy_Pa": stress[:, 1],
-        "stress_xy_Pa": stress[:, 5] / math.sqrt(2.0),
-    }
-    if law.name == "cam-clay":
-        fields["effective_preconsolidation_pressure_Pa"] = -state[:, law.state_index("apparent_preconsolidation_pressure")]
-        fields["plastic_shear_strain"] = state[:, law.state_index("plastic_shear_strain")]
-    elif law.name == "drucker-prager":
-        fields["plastic_shear_strain"] = state[:, law.state_index("accumulated_plastic_strain")]
+def flow_split(scn: PDCompressionScenario, spec: Specimen) -> FixedStressSplit:
+    """The fixed-stress split of a coupled specimen: drained faces at ``p_w = -s_b``, no flux
+    elsewhere; Biot storage n / K_f; unsaturated, the ``[hydraulics]`` retention curve with
+    Mualem relative permeability (active air drains on the same faces at atmospheric pressure)."""
+    cp, init, hyd = scn.coupling, scn.initial, scn.hydraulics
+    boundary_suction = init.suction if cp.boundary_suction is None else cp.boundary_suction
+    storage = biot_storage(init.porosity, cp.fluid_bulk_modulus)
+    soil = None
+    if hyd is not None and (init.suction > 0 or boundary_suction > 0):
+        soil = VanGenuchtenSoil(hyd.air_entry_pressure, hyd.n, hyd.m, init.porosity, cp.permeability, cp.fluid_viscosity,
+                                hyd.residual_saturation, storage)
+    biot = hyd.biot if hyd is not None else 1.0
+    flow = spec.drained_flow(cp.drained_faces, cp.permeability / cp.fluid_viscosity, storage, -boundary_suction,
+                             cp.bond_fraction)
+    bulk = spec.model.law.bulk_modulus
+    if cp.air == "active":
+        air = cp.pore_air()
+        half = TwoPhaseFixedStressFlow(flow, air_flow_like(flow, soil, air, init.suction), biot, bulk, soil, air)
     else:
-        fields["plastic_shear_strain"] = np.zeros(len(u))
-    return fields
+        half = FixedStressFlow(flow, biot, bulk, soil)
+    return FixedStressSplit(half, spec.model.law, cp.tolerance, cp.max_iterations)
 
 
-# -- one case ----------------------------------------------------------------------------------
 @dataclass
 class CaseResult:
     label: str
@@ -294,238 +216,68 @@ class CaseResult:
     wall_s: float
 
 
-def _midplane(spec: Specimen) -> np.ndarray:
-    pos = spec.model.cloud.positions
-    if spec.model.dim == 2:
-        return np.ones(len(pos), dtype=bool)
-    z = np.unique(pos[:, 2])
-    return np.isclose(pos[:, 2], z[len(z) // 2])
-
-
 def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progress, label: str = "", resume: bool = False) -> CaseResult:
-    tic = time.perf_counter()
     spec = build_specimen(scn)
-    prob = spec.problem
-    solver = QuasiStaticSolver(prob, scn.numerics.tolerance, scn.numerics.max_iterations)
-    n_steps = scn.loading.steps
-    final_disp = scn.loading.final_axial_strain * spec.height
-    d_load = final_disp / n_steps
-    mid = _midplane(spec)
+    ld, out = scn.loading, scn.output
+    split = flow_split(scn, spec) if scn.coupling is not None else None
+    loading = QuasiStaticLoading(
+        spec.problem, QuasiStaticSolver(spec.problem, scn.numerics.tolerance, scn.numerics.max_iterations), spec.state0,
+        ld.final_axial_strain * spec.height, ld.steps, split=split,
+        initial_pressure=split.flow.at_suction(scn.initial.suction) if split else None, load_rate=ld.platen_velocity,
+        describe=lambda k, load: f"load step {k} of {ld.steps} (axial strain {load / spec.height:.4%})")
     series = label or "single"
+    mid_inside = spec.midplane() & spec.inside
+    snapshot_steps = {min(max(int(round(e / ld.final_axial_strain * ld.steps)), 1), ld.steps) for e in out.snapshot_strains}
+    active_air = split is not None and scn.coupling.air == "active"
 
-    u = np.zeros((spec.model.size, spec.model.dim))
-    state = spec.state0.copy()
-    u_prev = u.copy()
-    load = 0.0
-    step = 0
-    columns = ["step", "time_s", "axial_strain", "axial_stress_Pa", "platen_force_N", "iterations"]
-    coupled = scn.coupling is not None
-    if coupled:
-        split = coupled_flow(scn, spec)
-        pressure = split.at_suction(scn.initial.suction)
-        eps_committed = np.zeros(spec.model.size)
-        columns += ["mean_pore_pressure_Pa", "split_iterations"]
-        if scn.coupling.air == "active":
-            columns.insert(-1, "mean_pore_air_pressure_Pa")
-    curve = {k: [] for k in columns}
-    snapshots: list = []
-    total_iterations = 0
-    ckpt = checkpoint_path(writer, label)
-    if resume and ckpt.exists():
-        data = np.load(ckpt, allow_pickle=False)
-        u, u_prev, state = data["u"], data["u_prev"], data["state"]
-        if coupled:
-            pressure, eps_committed = data["pressure"], data["eps_committed"]
-        load, step, total_iterations = float(data["load"]), int(data["step"]), int(data["total_iterations"])
-        solver.fictitious_density = float(data["fictitious_density"])
-        for k in curve:
-            curve[k] = list(data[f"curve_{k}"])
-        snapshots = snapshots_from(data, "strain")
-        writer.restore_frames(series, list(zip(data["frame_times"], [str(f) for f in data["frame_files"]])))
-        if bool(data["finished"]):
-            return CaseResult(label, {k: np.asarray(v) for k, v in curve.items()}, snapshots, total_iterations,
-                              spec.model.size, spec.model.families.size, float(data["wall_s"]))
-    else:
-        ev = prob.model.evaluate(u, state, prob.pore_shift)
-        for k, v in (("step", 0), ("time_s", 0.0), ("axial_strain", 0.0), ("iterations", 0),
-                     ("mean_pore_pressure_Pa", 0.0), ("mean_pore_air_pressure_Pa", 0.0), ("split_iterations", 0)):
-            if k in curve:
-                curve[k].append(v)
-        force = -prob.reaction(ev.force, spec.top)[1]
-        curve["platen_force_N"].append(force)
-        curve["axial_stress_Pa"].append(force / spec.area)
-        fields = point_fields(spec, u, ev.stress, state, ev.deformation_gradient)
-        writer.field_frame(0.0, _points3(spec, u), [("vertex", np.arange(spec.model.size)[:, None])], fields, series=series)
+    def row(run, first=False):
+        st = run.state
+        force = spec.platen_force(st.force)
+        values = {"step": st.stop, "time_s": 0.0 if first else st.load / ld.platen_velocity,
+                  "axial_strain": 0.0 if first else st.load / spec.height, "axial_stress_Pa": force / spec.area,
+                  "platen_force_N": force, "iterations": 0 if first else st.iterations}
+        if split is not None:
+            values["mean_pore_pressure_Pa"] = 0.0 if first else float(np.mean(split.flow.water(st.pressure)[spec.inside]))
+            if active_air:
+                values["mean_pore_air_pressure_Pa"] = 0.0 if first else float(np.mean(st.pressure[spec.inside, 1]))
+            values["split_iterations"] = 0 if first else st.split_iterations
+        return values
 
-    def save(finished: bool) -> None:
-        arrays = dict(u=u, u_prev=u_prev, state=state, load=load, step=step, total_iterations=total_iterations,
-                      fictitious_density=solver.fictitious_density, finished=finished,
-                      wall_s=time.perf_counter() - tic, **snapshot_arrays(snapshots, "strain"),
-                      frame_times=np.array([t for t, _ in writer.frames(series)]),
-                      frame_files=np.array([f for _, f in writer.frames(series)]))
-        arrays.update({f"curve_{k}": np.asarray(v) for k, v in curve.items()})
-        if coupled:
-            arrays.update(pressure=pressure, eps_committed=eps_committed)
-        save_arrays(ckpt, arrays)
+    def fields(run):
+        st = run.state
+        f = spec.fields(st.u, st.stress, st.material, st.deformation_gradient)
+        if split is not None and run.steps > 0:
+            f["pore_pressure_Pa"] = split.flow.water(st.pressure).copy()
+            if split.flow.soil is not None:
+                f["suction_Pa"] = split.flow.suction(st.pressure)
+                f["degree_of_saturation"] = split.flow.saturation(st.pressure)
+            if st.pressure.ndim == 2:
+                f["pore_air_pressure_Pa"] = st.pressure[:, 1].copy()
+        return f
 
-    snapshot_steps = {min(max(int(round(e / scn.loading.final_axial_strain * n_steps)), 1), n_steps)
-                      for e in scn.output.snapshot_strains}
-    with progress.task(f"PD compression {label}".strip(), total=n_steps) as advance:
-        advance(step)
-        while step < n_steps:
-            target = (step + 1) * d_load
-            increment = target - load
-            cuts = 0
-            while True:
-                trial = load + increment
-                guess = u + (u - u_prev) * (increment / d_load if step > 0 else 0.0)
-                where = f"load step {step + 1} of {n_steps} (axial strain {trial / spec.height:.4%})"
-                if coupled:
-                    res, flow_step = split_step(split, scn.coupling, solver, prob, guess, state, trial, where,
-                                                pressure, eps_committed, (trial - load) / scn.loading.platen_velocity)
-                else:
-                    res = solver.solve(guess, state, trial, where)
-                if res.converged:
-                    break
-                cuts += 1
-                if cuts > scn.numerics.max_cuts:
-                    worst = prob.model.cloud.positions[res.worst_point]
-                    raise SolverError(
-                        f"{where} did not converge in {res.iterations} iterations after {cuts - 1} cuts "
-                        f"(residual {res.residual:.2e} of the reactions; worst point at x = {np.round(worst, 5)} m)"
-                    )
-                increment *= 0.5
-            u_prev, u = u, res.u
-            state = res.state
-            load = trial
-            if coupled:
-                pressure, eps_committed, split_iterations = flow_step
-            total_iterations += res.iterations
-            if abs(load - target) <= 1e-12 * final_disp:
-                load = target
-                step += 1
-            strain = load / spec.height
-            force = -prob.reaction(res.force, spec.top)[1]
-            curve["step"].append(step)
-            curve["time_s"].append(load / scn.loading.platen_velocity)
-            curve["axial_strain"].append(strain)
-            curve["axial_stress_Pa"].append(force / spec.area)
-            curve["platen_force_N"].append(force)
-            curve["iterations"].append(res.iterations)
-            if coupled:
-                curve["mean_pore_pressure_Pa"].append(float(np.mean(split.water(pressure)[spec.inside])))
-                if "mean_pore_air_pressure_Pa" in curve:
-                    curve["mean_pore_air_pressure_Pa"].append(float(np.mean(pressure[spec.inside, 1])))
-                curve["split_iterations"].append(split_iterations)
-            completed = abs(load - target) <= 1e-12 * final_disp
-            take_snapshot = completed and step in snapshot_steps
-            if completed and (step % scn.output.frame_every == 0 or step == n_steps or take_snapshot):
-                fields = point_fields(spec, u, res.stress, state, res.deformation_gradient)
-                if coupled:
-                    fields["pore_pressure_Pa"] = split.water(pressure).copy()
-                    if split.soil is not None:
-                        fields["suction_Pa"] = split.suction(pressure)
-                        fields["degree_of_saturation"] = split.saturation(pressure)
-                    if pressure.ndim == 2:
-                        fields["pore_air_pressure_Pa"] = pressure[:, 1].copy()
-                writer.field_frame(load / scn.loading.platen_velocity, _points3(spec, u), [("vertex", np.arange(spec.model.size)[:, None])],
-                                   fields, series=series)
-                if take_snapshot:
-                    xy = (prob.model.cloud.positions[:, :2] + u[:, :2])[mid & spec.inside]
-                    snapshots.append((strain, xy, {k: v[mid & spec.inside] for k, v in fields.items() if v.ndim == 1}))
-            if completed and step % scn.output.checkpoint_every == 0 and step < n_steps:
-                save(finished=False)
-            advance(1 if completed else 0, info=f"eps {strain:.2%}  {force / spec.area / 1e3:.1f} kPa  {res.iterations} it")
-    save(finished=True)  # a resumed sweep skips this case
-    return CaseResult(label, {k: np.asarray(v) for k, v in curve.items()}, snapshots, total_iterations,
-                      spec.model.size, spec.model.families.size, time.perf_counter() - tic)
+    def frame(run):
+        f = run.memo("fields", lambda: fields(run))
+        time_s = run.state.load / ld.platen_velocity
+        writer.field_frame(time_s, spec.points3(), [("vertex", np.arange(spec.model.size)[:, None])], f, series=series)
 
+    def snapshot(run):
+        f = run.memo("fields", lambda: fields(run))
+        xy = (spec.model.cloud.positions[:, :2] + run.state.u[:, :2])[mid_inside]
+        return run.state.load / spec.height, xy, {k: v[mid_inside] for k, v in f.items() if v.ndim == 1}
 
-def coupled_flow(scn: PDCompressionScenario, spec: Specimen):
-    """The fixed-stress flow half: the drained faces held at ``p_w = -s_b`` (the platen layers,
-    and/or the outermost columns of specimen points), no flux elsewhere; storage n / K_f, and
-    for an unsaturated specimen the retention curve of ``[hydraulics]`` with Mualem relative
-    permeability (with active air, the air held at p_a = 0 on the same faces); beta from the
-    drained bulk modulus of the elasticity."""
-    from ..analytic.richards import VanGenuchtenSoil
-    from ..materials.elastic import moduli_from_young
-    from ..peridynamics.flow import FlowSolver
-    from ..peridynamics.poroelastic import FixedStressFlow, TwoPhaseFixedStressFlow, air_flow_like
-
-    cp, init, hyd = scn.coupling, scn.initial, scn.hydraulics
-    n = spec.model.size
-    pos = spec.model.cloud.positions
-    dx = scn.specimen.width / max(int(round(scn.specimen.width / scn.specimen.spacing)), 1)
-    faces = {
-        "top": ~spec.inside & (pos[:, 1] > 0.5 * spec.height),
-        "bottom": ~spec.inside & (pos[:, 1] < 0.5 * spec.height),
-        "left": spec.inside & (pos[:, 0] < 0.5 * dx + 1e-9),
-        "right": spec.inside & (pos[:, 0] > scn.specimen.width - 0.5 * dx - 1e-9),
-    }
-    fixed = np.zeros(n, bool)
-    for face in cp.drained_faces:
-        fixed |= faces[face]
-    boundary_suction = init.suction if cp.boundary_suction is None else cp.boundary_suction
-    storage = scn.initial.porosity / cp.fluid_bulk_modulus
-    soil = None
-    if hyd is not None and (init.suction > 0 or boundary_suction > 0):
-        soil = VanGenuchtenSoil(hyd.air_entry_pressure, hyd.n, hyd.m, init.porosity, cp.permeability, cp.fluid_viscosity,
-                                hyd.residual_saturation, storage)
-    biot = hyd.biot if hyd is not None else 1.0
-    flow = FlowSolver(spec.model, np.full(n, cp.permeability / cp.fluid_viscosity), np.full(n, storage), fixed,
-                      -boundary_suction, bond_fraction=cp.bond_fraction)
-    bulk, _ = moduli_from_young(scn.material.young_modulus, scn.material.poisson_ratio)
-    if cp.air == "active":  # the air drains on the same faces, at atmospheric pressure
-        air = cp.pore_air()
-        return TwoPhaseFixedStressFlow(flow, air_flow_like(flow, soil, air, init.suction), biot, bulk, soil, air)
-    return FixedStressFlow(flow, biot, bulk, soil)
-
-
-def split_step(split, coupling: CouplingSpec, solver, prob, guess, state, load, where, p_old, eps_old, dt):
-    """One coupled load step: ADR mechanics with the current pore pressure in the force state
-    (and, for Cam-Clay, the current suction and saturation in each point's state), then the
-    flow, until the pressure settles. Returns (mechanics result, (p, eps_v, iterations))."""
-    scn_tol, max_it = coupling.tolerance, coupling.max_iterations
-    law = prob.model.law
-    hydraulic_state = law.name == "cam-clay" and split.soil is not None
-    if hydraulic_state:
-        i_suction, i_saturation = law.state_index("suction"), law.state_index("degree_of_saturation")
-    p_k = p_old.copy()
-    res = None
-    floor = 1.0  # [Pa]: pressures this small count as settled
-    omega, r_prev = 1.0, None
-    for iteration in range(1, max_it + 1):
-        prob.pore_shift = split.pore_shift(p_k)
-        state_k = state
-        if hydraulic_state:
-            state_k = state.copy()
-            state_k[:, i_suction] = np.maximum(split.suction(p_k), 0.0)
-            state_k[:, i_saturation] = split.saturation(p_k)
-        res = solver.solve(guess if res is None else res.u, state_k, load, where)
-        if not res.converged:
-            return res, None
-        eps_k = split.volumetric_strain(res.u)
-        r = split.solve(p_old, p_k, eps_old, eps_k, dt) - p_k
-        # relative to the excess over the drained pressure (the suction itself can be far larger)
-        change = np.linalg.norm(r) / max(np.linalg.norm(p_k + r - split.drained_pressure), floor * np.sqrt(r.size))
-        if change < scn_tol:
-            p_k = p_k + r
-            break
-        # Aitken's dynamic relaxation of the split (Irons & Tuck 1969; Kuettler & Wall 2008):
-        # plastic states soften the skeleton, the plain fixed-stress iteration then crawls
-        if r_prev is not None:
-            dr = r - r_prev
-            omega = float(np.clip(-omega * np.vdot(r_prev, dr) / max(np.vdot(dr, dr), 1e-300), 0.05, 2.0))
-        p_k = p_k + omega * r
-        r_prev = r
-    prob.pore_shift = split.pore_shift(p_k)
-    return res, (p_k, eps_k, iteration)
-
-
-def _points3(spec: Specimen, u: np.ndarray) -> np.ndarray:
-    """Reference positions as 3-D points (ParaView's 'Warp by vector' applies the displacement)."""
-    pos = spec.model.cloud.positions
-    return np.column_stack([pos, np.zeros(len(pos))]) if pos.shape[1] == 2 else pos
+    control = CutOnFailure(scn.numerics.max_cuts)
+    curve = RecordCurve("curve", row, initial=lambda run: row(run, first=True))
+    snapshots = Snapshots(snapshot, lambda run, taken: run.at_stop and run.stop in snapshot_steps, at="strain")
+    frames = WriteFrames(writer, frame, lambda run: run.at_stop and (run.stop % out.frame_every == 0 or run.stop == ld.steps
+                                                                     or run.stop in snapshot_steps), series=[series])
+    callbacks = [curve, frames, snapshots]
+    checkpoint = Checkpoint(checkpoint_path(writer, label), out.checkpoint_every, control, callbacks, keep_final=True)
+    info = lambda run: (f"eps {run.state.load / spec.height:.2%}  {spec.platen_stress(run.state.force) / 1e3:.1f} kPa  "  # noqa: E731
+                        f"{run.state.iterations} it")
+    callbacks += [checkpoint, ShowProgress(progress, f"PD compression {label}".strip(), info, every_step=True)]
+    run = integrate(loading, control, callbacks, resume_from=checkpoint if resume else None)
+    return CaseResult(label, curve.table(), snapshots.taken, run.state.total_iterations, spec.model.size,
+                      spec.model.families.size, checkpoint.wall_time())
 
 
 def run(scenario: PDCompressionScenario, writer: ResultWriter, progress: Progress, resume: bool = False) -> dict:

@@ -3,7 +3,7 @@ peridynamic flow and deformation (seed 000 Eqs. 78, 105, 118-123), against Terza
 (saturated) or a 1-D finite-volume solution of the same nonlinear equations (unsaturated).
 
 Set-up (2-D plane strain): a column ``width x height`` with ``y = 0`` the drained and fixed face,
-as in ``poromech.analytic.terzaghi``; with ``column.drainage = "base-and-top"`` the top row of
+as in ``poromech.reference.terzaghi``; with ``column.drainage = "base-and-top"`` the top row of
 points is also held at the drained pressure (two-sided drainage, H_dr = L/2, the drained plane
 half a spacing below the top surface). Fictitious layers two horizons thick surround the column
 on the sides and below it: mirror ghosts for the mechanics (lateral confinement, and a smooth
@@ -20,17 +20,17 @@ checkerboards when the fluid is nearly incompressible, see ``poromech.peridynami
 Unsaturated (``[unsaturated]``, passive air): the column starts at the uniform suction s_0 (the
 reference state, u = 0), the base holds p_w = -s_0, and the load enters as one undrained step
 of the coupled solver (fixed-stress split, modified Picard for the retention curve and the
-relative permeability). The reference, :func:`poromech.analytic.richards.unsaturated_consolidation_column`,
+relative permeability). The reference, :func:`poromech.reference.finite_volume.unsaturated_consolidation_column`,
 takes the same step times on ``unsaturated.reference_cells`` cells, so the comparison measures
 the peridynamic discretisation; T_v uses c_v of the equations linearised about s_0.
 With ``unsaturated.air = "active"`` the pore air is a second unknown, starting at atmospheric
 pressure and drained at the base with the water (:class:`poromech.peridynamics.poroelastic.TwoPhaseFixedStressFlow`);
-the reference is then :func:`poromech.analytic.richards.two_phase_consolidation_column`.
+the reference is then :func:`poromech.reference.finite_volume.two_phase_consolidation_column`.
 
 Time steps (backward Euler): ``numerics.time_stepping = "geometric"`` grows them from
 ``time_step_start`` (as a fraction of the consolidation time H^2 / c_v) by ``growth`` up to
 ``time_step_max``; ``"adaptive"`` sizes them from a local error estimate against
-``error_tolerance`` (see :class:`TimeStepControl`). Either lands on every output time factor.
+``error_tolerance`` (see :class:`poromech.stepping.TimeStepControl`). Either lands on every output time factor.
 
 Files: ``isochrones.csv`` (``time_factor``, ``y_m``, ``pore_pressure_Pa``,
 ``pore_pressure_reference_Pa``, one row per point of the column), ``settlement.csv``
@@ -49,26 +49,25 @@ Key figures: ``relative_l2_error_Tv=...`` (of the excess pressure over the colum
 from __future__ import annotations
 
 import math
-import time
 from typing import Literal
 
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..analytic.terzaghi import Terzaghi
-from ..errors import SolverError
-from ..geometry.cloud import grid_with_layers
-from ..geometry.families import build_families
 from ..io.results import ResultWriter
-from ..peridynamics.flow import FlowSolver, mirror_ghosts
-from ..peridynamics.model import CorrespondenceModel
-from ..peridynamics.poroelastic import PoroelasticSolver, air_flow_like
-from ..peridynamics.solvers import Problem
-from ..materials.elastic import constrained_modulus
+from ..peridynamics.column import Column, consolidation_column
+from ..peridynamics.coupling import air_flow_like
+from ..peridynamics.flow import FlowSolver
+from ..peridynamics.poroelastic import CoupledTimeStepping, PoroelasticSolver
+from ..porous_media import biot_storage
+from ..porous_media.consolidation import saturated_consolidation, unsaturated_consolidation
 from ..progress import Progress
-from .base import PoreAirSpec, StrictModel, VanGenuchtenSpec, require_whole_cells
-from .cases import checkpoint_path, remove_checkpoints, save_arrays
-from .materials import ElasticSpec, build_law
+from ..reference.terzaghi import Terzaghi
+from ..stepping import Checkpoint, DivergenceGuard, RecordCurve, ShowProgress, TimeStepControl, WriteFrames
+from ..stepping import checkpoint_path, integrate, remove_checkpoints
+from ..verification import relative_l2_error, rms_error
+from .material_tables import ElasticSpec, build_law
+from .schema import PoreAirSpec, StrictModel, VanGenuchtenSpec, require_whole_cells
 
 
 class PDColumnSpec(StrictModel):
@@ -97,8 +96,8 @@ class SaturatedFluidSpec(StrictModel):
 
     def storage(self) -> float:
         """S = (alpha - n) / K_s + n / K_f [1/Pa]."""
-        grains = 0.0 if self.grain_bulk_modulus is None else (self.biot_coefficient - self.porosity) / self.grain_bulk_modulus
-        return grains + self.porosity / self.fluid_bulk_modulus
+        return biot_storage(self.porosity, self.fluid_bulk_modulus, self.biot_coefficient,
+                            math.inf if self.grain_bulk_modulus is None else self.grain_bulk_modulus)
 
 
 class UnsaturatedColumnSpec(VanGenuchtenSpec, PoreAirSpec):
@@ -159,46 +158,19 @@ class PDConsolidationScenario(StrictModel):
         return "fixed-stress" if self.unsaturated is not None else "monolithic"
 
     def soil(self):
-        """The unsaturated soil (``poromech.analytic.richards.VanGenuchtenSoil``), or None."""
+        """The unsaturated soil (``poromech.porous_media.retention.VanGenuchtenSoil``), or None."""
         un, fl = self.unsaturated, self.fluid
         return None if un is None else un.soil(fl.porosity, fl.permeability, fl.fluid_viscosity, fl.storage())
 
 
-def build_column(scn: PDConsolidationScenario):
-    """(problem, flow, inside mask, top mask, constrained modulus)."""
-    col = scn.column
-    dx = col.spacing
-    horizon = col.horizon_factor * dx
-    layers = int(math.ceil(2.0 * horizon / dx - 1e-9))
-    cloud = grid_with_layers([col.width, col.height], dx, (layers, layers, layers, 0), col.thickness)
-    mat = scn.material
-    modulus = constrained_modulus(mat.young_modulus, mat.poisson_ratio)
-    model = CorrespondenceModel(cloud, build_families(cloud, horizon), build_law(mat), modulus,
-                                scn.numerics.stabilization)
-    n, d = cloud.size, 2
-    problem = Problem(model, np.zeros((n, d), bool), np.zeros((n, d)), np.zeros((n, d)), np.zeros((n, d)))
-    problem.add_symmetry_plane(0, 0.0, side=-1)
-    problem.add_symmetry_plane(0, col.width, side=+1)
-    problem.add_symmetry_plane(1, 0.0, side=-1)
-    problem.body_force = -model.force_of_uniform_stress(np.array([0.0, -scn.load.stress, 0.0, 0.0, 0.0, 0.0]))
-    x, y = cloud.positions.T
-    inside = (x > 0) & (x < col.width) & (y > 0)
-    ghosts, partners, signs = mirror_ghosts(cloud.positions, inside, [(0, 0.0, 1), (0, col.width, 1), (1, 0.0, -1)], dx)
-    fl = scn.fluid
-    p_drained = drained_pressure(scn)
-    conductivity = np.full(n, fl.permeability / fl.fluid_viscosity)
-    top = inside & (y > col.height - dx)
-    held = np.zeros(n, bool)
-    keep = np.ones(len(ghosts), bool)
-    if col.drainage == "base-and-top":
-        held = top.copy()
-        keep = ~held[partners]  # lateral ghosts of held points are held too
-        held[ghosts[~keep]] = True
-    ghosts, partners, signs = ghosts[keep], partners[keep], signs[keep]
-    offsets = np.where(signs < 0, 2.0 * p_drained, 0.0) if p_drained != 0.0 else None  # p = p_drained on the base plane
-    flow = FlowSolver(model, conductivity, np.full(n, fl.storage()), held, p_drained, ghosts, partners, signs,
-                      scn.numerics.bond_fraction, offsets)
-    return problem, flow, inside, top, modulus
+def build_column(scn: PDConsolidationScenario) -> Column:
+    col, fl = scn.column, scn.fluid
+    return consolidation_column(
+        height=col.height, width=col.width, spacing=col.spacing, horizon_factor=col.horizon_factor,
+        thickness=col.thickness, law=build_law(scn.material), load_stress=scn.load.stress,
+        conductivity=fl.permeability / fl.fluid_viscosity, storage=fl.storage(), drainage=col.drainage,
+        drained_pressure=drained_pressure(scn), stabilization=scn.numerics.stabilization,
+        bond_fraction=scn.numerics.bond_fraction)
 
 
 def air_flow(scn: PDConsolidationScenario, water: FlowSolver) -> FlowSolver | None:
@@ -216,177 +188,95 @@ def drained_pressure(scn: PDConsolidationScenario) -> float:
 
 
 def reference(scn: PDConsolidationScenario, modulus: float) -> tuple[Terzaghi, float, float]:
-    """(Terzaghi solution, initial excess pore pressure p0 [Pa], c_v [m^2/s]). Unsaturated, the
-    coefficients are those of the water balance linearised about s_0 (storage
-    ``C + S_s + alpha S_r phi'/M`` with ``phi' = alpha (S_r + p dS_r/dp)``): they set the time
-    factor T_v; the reference itself is then the nonlinear 1-D column
-    (:func:`poromech.analytic.richards.unsaturated_consolidation_column`)."""
+    """(Terzaghi solution, initial excess pore pressure p0 [Pa], c_v [m^2/s]); unsaturated, of
+    the water balance linearised about s_0 (they set the time factor T_v; the reference itself
+    is the nonlinear 1-D column, :func:`unsaturated_reference`)."""
     fl = scn.fluid
-    a, s = fl.biot_coefficient, fl.storage()
     drainage = "two-sided" if scn.column.drainage == "base-and-top" else "one-sided"
     soil = scn.soil()
     if soil is None:
-        cv = fl.permeability / fl.fluid_viscosity / (s + a * a / modulus)
-        p0 = a * scn.load.stress / (a * a + s * modulus)
+        cv, p0 = saturated_consolidation(fl.permeability / fl.fluid_viscosity, fl.storage(), fl.biot_coefficient,
+                                         modulus, scn.load.stress)
     else:
-        s0 = scn.unsaturated.initial_suction
-        sat, cap = float(soil.saturation(s0)), float(soil.capacity(s0))
-        dshift = a * (sat - cap / soil.porosity * s0)
-        cv = float(soil.conductivity(s0)) / (cap + s + a * sat * dshift / modulus)
-        p0 = a * sat * scn.load.stress / (modulus * (cap + s) + a * sat * dshift)
+        cv, p0 = unsaturated_consolidation(soil, scn.unsaturated.initial_suction, fl.storage(), fl.biot_coefficient,
+                                           modulus, scn.load.stress)
     return Terzaghi(scn.column.height, cv, modulus, p0, drainage=drainage), p0, cv
-
-
-class TimeStepControl:
-    """Step sizes for backward Euler. ``geometric``: each step ``growth`` times the last.
-    ``adaptive``: the local error of a step in a monitored quantity x is estimated from the change
-    of its rate, ``e = dt / (dt + dt_prev) |dx - (dt / dt_prev) dx_prev|`` (the leading error
-    term of backward Euler, ``dt^2/2 x''``, by a divided difference), and held to ``tolerance``
-    times the step's own change ``|dx|``: this ratio is first order in dt, so the global error,
-    which accumulates the local ones, ends up roughly proportional to the tolerance, where a
-    bound on e alone lets it grow as its square root. A step over the tolerance is repeated with
-    a smaller one; the next step is ``dt 0.9 tolerance / ratio``, within a factor 0.2-2 of the
-    last, between the first step ``dt`` and ``dt_max``. The floor matters: just after the load
-    the pressure is not smooth in time at the drained face. The column monitors the settlement
-    of its top: a global, smooth measure, where single points near the drained face are not
-    smooth in time just after the load."""
-
-    def __init__(self, kind: str, dt: float, dt_max: float, growth: float, tolerance: float) -> None:
-        self.kind, self.dt, self.dt_max, self.growth, self.tolerance = kind, dt, dt_max, growth, tolerance
-        self.dt_min = dt
-        self.rejected = 0
-        self._previous: tuple[float, np.ndarray] | None = None
-
-    def judge(self, dt: float, dp: np.ndarray) -> bool:
-        """Whether the step of size ``dt`` that changed the monitored quantity by ``dp`` is
-        accepted; sets the next step size either way."""
-        if self.kind == "geometric":
-            self.dt = min(self.dt * self.growth, self.dt_max)
-            return True
-        change = float(np.linalg.norm(dp))
-        if self._previous is None or change == 0.0:
-            ratio = 0.0  # the first step has no rate to compare with; it is taken small
-        else:
-            dt_prev, dp_prev = self._previous
-            ratio = dt / (dt + dt_prev) * float(np.linalg.norm(dp - dt / dt_prev * dp_prev)) / change
-        factor = 2.0 if ratio == 0.0 else min(2.0, max(0.2, 0.9 * self.tolerance / ratio))
-        self.dt = min(max(dt * factor, self.dt_min), self.dt_max)
-        if ratio > self.tolerance and dt > self.dt_min * (1 + 1e-9):
-            self.rejected += 1
-            return False
-        self._previous = (dt, dp.copy())
-        return True
-
-    def state(self) -> dict:
-        prev = self._previous
-        return dict(control_dt=self.dt, control_rejected=self.rejected, control_prev_dt=prev[0] if prev else 0.0,
-                    control_prev_dp=prev[1] if prev else np.zeros(0))
-
-    def restore(self, data) -> None:
-        self.dt, self.rejected = float(data["control_dt"]), int(data["control_rejected"])
-        dp = np.asarray(data["control_prev_dp"])
-        self._previous = (float(data["control_prev_dt"]), dp) if dp.size else None
 
 
 def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progress, resume: bool = False) -> dict:
     from ..plots.mpm import consolidation_figure  # shared with the MPM column
 
-    tic = time.perf_counter()
-    problem, flow, inside, top, modulus = build_column(scenario)
+    column = build_column(scenario)
+    problem, flow, inside, top, modulus = column.problem, column.flow, column.inside, column.top, column.modulus
     sol, p0, cv = reference(scenario, modulus)
     soil = scenario.soil()
     air = scenario.unsaturated.pore_air() if soil is not None else None
     p_drained = drained_pressure(scenario)
     height, load, alpha = scenario.column.height, scenario.load.stress, scenario.fluid.biot_coefficient
-    state = np.zeros((problem.model.size, 0))
     initial = np.full(problem.model.size, p_drained)
     if air is not None:  # (p_w, p_a): the air starts at atmospheric pressure
         initial = np.column_stack([initial, np.zeros(problem.model.size)])
-    solver = PoroelasticSolver(problem, flow, state, biot=alpha, strategy=scenario.strategy,
+    solver = PoroelasticSolver(problem, flow, np.zeros((problem.model.size, 0)), biot=alpha, strategy=scenario.strategy,
                                drained_bulk_modulus=modulus, tolerance=scenario.numerics.tolerance, soil=soil,
                                initial_pressure=initial if soil is not None else None, air=air,
                                air_flow=air_flow(scenario, flow))
     water = solver.split.water if solver.split is not None else (lambda p: p)
     suction = solver.split.suction if solver.split is not None else None
-
-    y = problem.model.cloud.positions[:, 1]
-    t_c = sol.drainage_path**2 / cv  # T_v = c_v t / H_dr^2
-    num = scenario.numerics
-    control = TimeStepControl(num.time_stepping, num.time_step_start * t_c, num.time_step_max * t_c, num.growth,
-                              num.error_tolerance)
-    ckpt = checkpoint_path(writer, "column")
-    targets = sorted(scenario.time_factors)
-    iso = {k: [] for k in ("time_factor", "y_m", "pore_pressure_Pa") + (("pore_air_pressure_Pa",) if air is not None else ())}
-    curve = {k: [] for k in ("time_s", "time_factor", "settlement_m")}
-    done, steps, iterations, t = 0, 0, 0, 0.0
-    if resume and ckpt.exists():
-        data = np.load(ckpt, allow_pickle=False)
-        u, p = data["u"], data["p"]
-        done, steps, iterations, t = int(data["done"]), int(data["steps"]), int(data["iterations"]), float(data["t"])
-        control.restore(data)
-        for table, prefix in ((iso, "iso_"), (curve, "curve_")):
-            for k in table:
-                table[k] = list(data[prefix + k])
-    elif soil is None:
-        start = solver.equilibrium(np.where(inside, p0, 0.0), 1.0)
-        u, p = start.u, start.p
-    else:  # the undrained step itself: the unsaturated storage keeps it well posed
-        start = solver.undrained_start(1.0, initial)
-        u, p = start.u, start.p
+    y = column.y
     y_top = float(np.mean(y[top]))
     if soil is not None:  # the divergence guard's scale: the nonlinear undrained excess (trapped air raises it)
         p0 = max(abs(p0), float(np.max(np.abs(unsaturated_reference(scenario, modulus, [], y_top)[0][0] - p_drained))))
 
-    def record(tv: float) -> None:
-        order = np.argsort(y[inside], kind="stable")
-        iso["time_factor"] += [tv] * int(inside.sum())
-        iso["y_m"] += list(y[inside][order])
-        iso["pore_pressure_Pa"] += list(water(p)[inside][order])
-        pts = problem.model.cloud.positions
-        fields = {"displacement_m": u, "pore_pressure_Pa": water(p), "volumetric_strain": solver.volumetric_strain(u),
+    t_c = sol.drainage_path**2 / cv  # T_v = c_v t / H_dr^2
+    targets = sorted(scenario.time_factors)
+    if soil is None:  # the classical start: p0 everywhere, the skeleton in equilibrium with it
+        start = lambda: solver.equilibrium(np.where(inside, p0, 0.0), 1.0)  # noqa: E731
+    else:  # the undrained step itself: the unsaturated storage keeps it well posed
+        start = lambda: solver.undrained_start(1.0, initial)  # noqa: E731
+    stepping = CoupledTimeStepping(solver, [tv * t_c for tv in targets], start)
+    num = scenario.numerics
+    control = TimeStepControl(num.time_stepping, num.time_step_start * t_c, num.time_step_max * t_c, num.growth,
+                              num.error_tolerance,
+                              monitor=lambda old, new: np.atleast_1d(np.mean(new.u[top, 1] - old.u[top, 1])))  # settlement
+    order = np.argsort(y[inside], kind="stable")
+
+    def isochrone(run):
+        st, tv = run.state, targets[run.stop - 1]
+        rows = {"time_factor": np.full(order.size, tv), "y_m": y[inside][order], "pore_pressure_Pa": water(st.p)[inside][order]}
+        if air is not None:
+            rows["pore_air_pressure_Pa"] = st.p[:, 1][inside][order]
+        return rows
+
+    def frame(run):
+        st = run.state
+        fields = {"displacement_m": st.u, "pore_pressure_Pa": water(st.p), "volumetric_strain": solver.volumetric_strain(st.u),
                   "column": inside.astype(float)}
         if soil is not None:
-            fields.update(suction_Pa=suction(p), degree_of_saturation=soil.saturation(suction(p)))
+            fields.update(suction_Pa=suction(st.p), degree_of_saturation=soil.saturation(suction(st.p)))
         if air is not None:
-            iso["pore_air_pressure_Pa"] += list(p[:, 1][inside][order])
-            fields["pore_air_pressure_Pa"] = p[:, 1]
-        writer.field_frame(t, pts, [("vertex", np.arange(len(pts))[:, None])], fields)
+            fields["pore_air_pressure_Pa"] = st.p[:, 1]
+        pts = problem.model.cloud.positions
+        writer.field_frame(st.t, pts, [("vertex", np.arange(len(pts))[:, None])], fields)
 
-    def save() -> None:
-        arrays = dict(u=u, p=p, done=done, steps=steps, iterations=iterations, t=t, **control.state())
-        arrays.update({f"iso_{k}": np.asarray(v) for k, v in iso.items()})
-        arrays.update({f"curve_{k}": np.asarray(v) for k, v in curve.items()})
-        save_arrays(ckpt, arrays)
+    def diverged(run, trial):
+        st = trial.state
+        excess = water(st.p) - p_drained
+        if np.all(np.isfinite(st.p)) and np.max(np.abs(excess)) <= 10.0 * abs(p0) + 1.0:
+            return None
+        worst = int(np.argmax(np.abs(np.nan_to_num(excess, nan=np.inf))))
+        return (f"the pore pressure diverged at step {run.steps + 1} (t = {st.t:.4g} s, T_v = {st.t / t_c:.4g}): "
+                f"{water(st.p)[worst]:.4g} Pa at x = {np.round(problem.model.cloud.positions[worst], 5)} m, "
+                f"more than 10 times the undrained excess {p0:.4g} Pa")
 
-    with progress.task("PD consolidation", total=len(targets)) as advance:
-        advance(done)
-        while done < len(targets):
-            t_target = targets[done] * t_c
-            while t < t_target * (1 - 1e-12):
-                step = min(control.dt, t_target - t)
-                result = solver.step(u, p, step, 1.0)
-                iterations += result.iterations
-                excess = water(result.p) - p_drained
-                if not np.all(np.isfinite(result.p)) or np.max(np.abs(excess)) > 10.0 * abs(p0) + 1.0:
-                    worst = int(np.argmax(np.abs(np.nan_to_num(excess, nan=np.inf))))
-                    raise SolverError(f"the pore pressure diverged at step {steps + 1} (t = {t + step:.4g} s, T_v = {(t + step) / t_c:.4g}): "
-                                      f"{water(result.p)[worst]:.4g} Pa at x = {np.round(problem.model.cloud.positions[worst], 5)} m, "
-                                      f"more than 10 times the undrained excess {p0:.4g} Pa")
-                if not control.judge(step, np.atleast_1d(np.mean(result.u[top, 1] - u[top, 1]))):  # settlement
-                    continue
-                u, p = result.u, result.p
-                t += step
-                steps += 1
-                curve["time_s"].append(t)
-                curve["time_factor"].append(t / t_c)
-                curve["settlement_m"].append(-float(np.mean(u[top, 1])))
-            record(targets[done])
-            done += 1
-            if done % scenario.checkpoint_every == 0 and done < len(targets):
-                save()
-            advance(1, info=f"T_v = {targets[done - 1]:g}  {steps} steps")
-    iso_data = {k: np.asarray(v) for k, v in iso.items()}
-    curve_data = {k: np.asarray(v) for k, v in curve.items()}
+    curve = RecordCurve("curve", lambda run: {"time_s": run.state.t, "time_factor": run.state.t / t_c,
+                                              "settlement_m": column.settlement(run.state.u)})
+    iso = RecordCurve("iso", isochrone, at_stops_only=True)
+    callbacks = [DivergenceGuard(diverged), curve, iso, WriteFrames(writer, frame, lambda run: run.at_stop, initial=False)]
+    checkpoint = Checkpoint(checkpoint_path(writer, "column"), scenario.checkpoint_every, control, callbacks)
+    callbacks += [checkpoint, ShowProgress(progress, "PD consolidation", lambda run: f"T_v = {targets[run.stop - 1]:g}  {run.steps} steps")]
+    run = integrate(stepping, control, callbacks, resume_from=checkpoint if resume else None)
+
+    iso_data, curve_data = iso.table(), curve.table()
     fine = np.linspace(0.0, height, 201)
     if soil is None:
         label = "Terzaghi"
@@ -414,12 +304,12 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
         air_undrained = float(np.mean(air_profiles[0]))
         for tv in targets:  # the air pressure dies out early: measured against its undrained value
             rows = np.isclose(iso_data["time_factor"], tv)
-            diff = iso_data["pore_air_pressure_Pa"][rows] - iso_data["pore_air_pressure_reference_Pa"][rows]
-            errors[f"air_error_over_undrained_Tv={tv:g}"] = float(np.linalg.norm(diff) / (air_undrained * np.sqrt(rows.sum())))
+            errors[f"air_error_over_undrained_Tv={tv:g}"] = rms_error(iso_data["pore_air_pressure_Pa"][rows],
+                                                                      iso_data["pore_air_pressure_reference_Pa"][rows], air_undrained)
     for tv in targets:
         rows = np.isclose(iso_data["time_factor"], tv)
-        diff = iso_data["pore_pressure_Pa"][rows] - iso_data["pore_pressure_reference_Pa"][rows]
-        errors[f"relative_l2_error_Tv={tv:g}"] = float(np.linalg.norm(diff) / np.linalg.norm(iso_data["pore_pressure_reference_Pa"][rows] - p_drained))
+        errors[f"relative_l2_error_Tv={tv:g}"] = relative_l2_error(iso_data["pore_pressure_Pa"][rows],
+                                                                   iso_data["pore_pressure_reference_Pa"][rows], p_drained)
     errors["settlement_relative_error_end"] = float(abs(curve_data["settlement_m"][-1] / curve_data["settlement_reference_m"][-1] - 1.0))
     writer.csv("isochrones.csv", iso_data)
     writer.csv("settlement.csv", curve_data)
@@ -439,13 +329,13 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
         "consolidation_coefficient_m2_per_s": cv,
         "initial_pore_pressure_Pa": p0,
         **({"initial_pore_air_pressure_Pa": air_undrained} if air is not None else {}),
-        "steps": steps,
+        "steps": run.steps,
         "rejected_steps": control.rejected,
-        "fixed_stress_iterations": iterations if scenario.strategy == "fixed-stress" else None,
+        "fixed_stress_iterations": stepping.iterations if scenario.strategy == "fixed-stress" else None,
         "points": int(problem.model.size),
         "column_points": int(inside.sum()),
         "bonds": int(problem.model.families.size),
-        "solve_wall_time_s": time.perf_counter() - tic,
+        "solve_wall_time_s": checkpoint.wall_time(),
     }
 
 
@@ -453,7 +343,7 @@ def unsaturated_reference(scn: PDConsolidationScenario, modulus: float, step_tim
     """The 1-D finite-volume column of the same equations on ``unsaturated.reference_cells``
     cells and the given step times: (p_w rows, p_a rows or None, settlement per row), the first
     row the undrained state."""
-    from ..analytic.richards import two_phase_consolidation_column, unsaturated_consolidation_column
+    from ..reference.finite_volume import two_phase_consolidation_column, unsaturated_consolidation_column
 
     un, soil, alpha = scn.unsaturated, scn.soil(), scn.fluid.biot_coefficient
     args = (modulus, alpha, scn.column.height, un.reference_cells, un.initial_suction, scn.load.stress, step_times)

@@ -1,6 +1,6 @@
 """``kind = "pd-unsaturated-flow"``: drying, wetting or gravity drainage of an unsaturated soil
 column by peridynamic Richards flow (seed 000 Eqs. 43, 103-105, 118-123 with van
-Genuchten-Mualem), against the finite-volume reference of ``poromech.analytic.richards`` on a
+Genuchten-Mualem), against the finite-volume reference of ``poromech.reference.finite_volume`` on a
 much finer grid.
 
 Set-up (2-D, rigid skeleton, passive air): a column ``length`` along x and ``width`` along y at
@@ -26,15 +26,19 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..analytic.richards import VanGenuchtenSoil, richards_column
+
 from ..geometry.cloud import grid_with_layers
 from ..geometry.families import build_families
 from ..io.results import ResultWriter
-from ..peridynamics.flow import FlowSolver, UnsaturatedFlowSolver, mirror_ghosts
+from ..materials import elastic_law
+from ..peridynamics.flow import FlowSolver, FlowStepping, UnsaturatedFlowSolver, mirror_ghosts
 from ..peridynamics.model import CorrespondenceModel
+from ..porous_media.retention import VanGenuchtenSoil
 from ..progress import Progress
-from .base import StrictModel, VanGenuchtenSpec, require_whole_cells
-from .materials import ElasticSpec, build_law
+from ..reference.finite_volume import richards_column
+from ..stepping import RecordCurve, ShowProgress, TimeStepControl, WriteFrames, integrate
+from ..verification import relative_l2_error
+from .schema import StrictModel, VanGenuchtenSpec, require_whole_cells
 
 
 class FlowColumnSpec(StrictModel):
@@ -90,7 +94,7 @@ def build(scn: PDUnsaturatedFlowScenario):
     horizon = col.horizon_factor * dx
     layers = int(math.ceil(2.0 * horizon / dx - 1e-9))
     cloud = grid_with_layers([col.length, col.width], dx, (layers,) * 4, dx)
-    law = build_law(ElasticSpec(model="elastic", young_modulus=1.0, poisson_ratio=0.0))  # rigid skeleton: unused
+    law = elastic_law(young_modulus=1.0, poisson_ratio=0.0)  # rigid skeleton: unused
     model = CorrespondenceModel(cloud, build_families(cloud, horizon), law, 1.0, 0.0)
     x, y = cloud.positions.T
     inside = (x > 0) & (x < col.length) & (y > 0) & (y < col.width)
@@ -121,35 +125,34 @@ def run(scenario: PDUnsaturatedFlowScenario, writer: ResultWriter, progress: Pro
                               time_step_start=num.time_step_start, growth=num.growth, time_step_max=num.time_step_max,
                               unit_weight=scenario.soil.water_unit_weight if scenario.column.gravity else 0.0)
     x_ref = (np.arange(num.reference_cells) + 0.5) * scenario.column.length / num.reference_cells
-    p = flow.complete(np.full(pos.shape[0], -s0))
     centre = inside & np.isclose(y, np.unique(y[inside])[len(np.unique(y[inside])) // 2])
-    rows = {k: [] for k in ("time_s", "x_m", "suction_Pa", "suction_reference_Pa", "saturation", "saturation_reference")}
     figures: dict[str, float] = {}
-    t, dt, steps = 0.0, num.time_step_start, 0
     change = max(abs(sb - s0), max(float(np.max(np.abs(r - s0))) for r in ref.values()), 1.0)  # the largest change
-    with progress.task("PD unsaturated flow", total=len(times)) as advance:
-        for target in times:
-            while t < target * (1 - 1e-12):
-                p, taken = solver.step(p, min(dt, target - t))
-                t += taken
-                steps += 1
-                dt = min(taken * num.growth, num.time_step_max)
-            s = -p
-            s_ref = np.interp(x[inside], x_ref, ref[target])
-            figures[f"max_suction_error_t={target:g}"] = float(np.max(np.abs(s[inside] - s_ref)) / change)
-            figures[f"relative_l2_error_t={target:g}"] = float(np.linalg.norm(s[inside] - s_ref) / np.linalg.norm(s_ref - s0))
-            order = np.argsort(x[centre])
-            xc = x[centre][order]
-            rows["time_s"] += [target] * xc.size
-            rows["x_m"] += list(xc)
-            rows["suction_Pa"] += list(s[centre][order])
-            rows["suction_reference_Pa"] += list(np.interp(xc, x_ref, ref[target]))
-            rows["saturation"] += list(soil.saturation(s[centre][order]))
-            rows["saturation_reference"] += list(soil.saturation(np.interp(xc, x_ref, ref[target])))
-            writer.field_frame(t, pos, [("vertex", np.arange(len(pos))[:, None])],
-                               {"suction_Pa": s, "saturation": soil.saturation(s), "column": inside.astype(float)})
-            advance(1, info=f"t = {t:g} s")
-    data = {k: np.asarray(v) for k, v in rows.items()}
+    order = np.argsort(x[centre])
+    xc = x[centre][order]
+
+    def profile(run):
+        target, s = times[run.stop - 1], -run.state.p
+        s_ref = np.interp(x[inside], x_ref, ref[target])
+        figures[f"max_suction_error_t={target:g}"] = float(np.max(np.abs(s[inside] - s_ref)) / change)
+        figures[f"relative_l2_error_t={target:g}"] = relative_l2_error(s[inside], s_ref, s0)
+        return {"time_s": np.full(xc.size, target), "x_m": xc, "suction_Pa": s[centre][order],
+                "suction_reference_Pa": np.interp(xc, x_ref, ref[target]), "saturation": soil.saturation(s[centre][order]),
+                "saturation_reference": soil.saturation(np.interp(xc, x_ref, ref[target]))}
+
+    def frame(run):
+        s = -run.state.p
+        writer.field_frame(run.state.t, pos, [("vertex", np.arange(len(pos))[:, None])],
+                           {"suction_Pa": s, "saturation": soil.saturation(s), "column": inside.astype(float)})
+
+    stepping = FlowStepping(solver, times, flow.complete(np.full(pos.shape[0], -s0)))
+    control = TimeStepControl("geometric", num.time_step_start, num.time_step_max, num.growth, grow_from="taken")
+    profiles = RecordCurve("profiles", profile, at_stops_only=True)
+    callbacks = [profiles, WriteFrames(writer, frame, lambda run: run.at_stop, initial=False),
+                 ShowProgress(progress, "PD unsaturated flow", lambda run: f"t = {run.state.t:g} s")]
+    run = integrate(stepping, control, callbacks)
+    steps = run.steps
+    data = profiles.table()
     writer.csv("profiles.csv", data)
     fig, (left, right) = new_figure(ncols=2)
     for k, target in enumerate(times):

@@ -23,10 +23,10 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..analytic.terzaghi import Terzaghi, time_factor_for_degree
+from ..reference.terzaghi import Terzaghi, time_factor_for_degree
 from ..io.results import ResultWriter
 from ..progress import Progress
-from .base import StrictModel
+from .schema import StrictModel
 
 
 class ColumnSpec(StrictModel):

@@ -35,8 +35,8 @@ class VanGenuchtenSpec(StrictModel):
     residual_saturation: float = Field(0.0, ge=0, lt=1, description="S_res [-]")
 
     def soil(self, porosity: float, permeability: float, viscosity: float, storage: float):
-        """The soil as the flow solvers take it (``poromech.analytic.richards.VanGenuchtenSoil``)."""
-        from ..analytic.richards import VanGenuchtenSoil
+        """The soil as the flow solvers take it (``poromech.porous_media.retention.VanGenuchtenSoil``)."""
+        from ..porous_media.retention import VanGenuchtenSoil
 
         m = self.m if self.m is not None else 1.0 - 1.0 / self.n
         return VanGenuchtenSoil(self.air_entry_pressure, self.n, m, porosity, permeability, viscosity,
@@ -52,8 +52,8 @@ class PoreAirSpec(StrictModel):
     atmospheric_pressure: float = Field(101325.0, gt=0, description="active air: absolute pressure of the atmosphere [Pa]")
 
     def pore_air(self):
-        """The active pore air (``poromech.analytic.richards.PoreAir``), or None when passive."""
-        from ..analytic.richards import PoreAir
+        """The active pore air (``poromech.porous_media.pore_air.PoreAir``), or None when passive."""
+        from ..porous_media.pore_air import PoreAir
 
         return PoreAir(self.air_viscosity, self.atmospheric_pressure) if self.air == "active" else None
 

@@ -7,7 +7,7 @@ Equation (rigid skeleton, passive air at p_a = 0, water pressure p_w = -s)::
 
 (a vertical column, x upward, with ``unit_weight`` rho_w g > 0; horizontal without it)
 
-with van Genuchten retention and Mualem relative permeability (``poromech.hydraulics``),
+with van Genuchten retention and Mualem relative permeability (``poromech.porous_media.retention``),
 ``S_s`` a small storage of the water and skeleton that keeps the saturated zone parabolic.
 Boundary conditions: the suction ``boundary_suction`` held at x = 0 from t = 0+, no flux at
 x = L; initial suction uniform.
@@ -24,114 +24,21 @@ Second order in space, first order in time; its own convergence under refinement
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import solve_banded
 from scipy.sparse.linalg import spsolve
 
-from ..hydraulics import retention as rt
-
-
-@dataclass(frozen=True)
-class VanGenuchtenSoil:
-    air_entry_pressure: float  # s_a [Pa]
-    n: float  # van Genuchten n [-]
-    m: float  # van Genuchten m [-]
-    porosity: float  # [-]
-    permeability: float  # intrinsic k [m^2]
-    viscosity: float = 1.0e-3  # mu [Pa s]
-    residual_saturation: float = 0.0  # S_res [-]
-    storage: float = 1.0e-8  # S_s [1/Pa]
-    regularisation: float = 1.0e-3  # Mualem linear cap above S_e = 1 - delta
-
-    def saturation(self, suction):
-        return rt.degree_of_saturation(np.asarray(suction, dtype=float), self.air_entry_pressure, self.n, self.m, self.residual_saturation)
-
-    def capacity(self, suction):
-        """n dS_r/dp_w = -n dS_r/ds [1/Pa] (>= 0)."""
-        ds = rt.effective_saturation_derivative(np.asarray(suction, dtype=float), self.air_entry_pressure, self.n, self.m)
-        return -self.porosity * (1.0 - self.residual_saturation) * ds
-
-    def conductivity(self, suction):
-        """k k_r / mu [m^2 / (Pa s)]."""
-        se = rt.effective_saturation(np.asarray(suction, dtype=float), self.air_entry_pressure, self.n, self.m)
-        return self.permeability * rt.relative_permeability(se, self.m, self.regularisation) / self.viscosity
-
-
-@dataclass(frozen=True)
-class PoreAir:
-    """Active pore air: an ideal gas at constant temperature (density proportional to the
-    absolute pressure), flowing by Darcy's law with the Mualem-van Genuchten air relative
-    permeability (``poromech.hydraulics.retention.air_relative_permeability``). Pressures are
-    gauge, relative to ``atmospheric_pressure``; air amounts are volumes at atmospheric
-    pressure."""
-
-    viscosity: float = 1.8e-5  # mu_a [Pa s]
-    atmospheric_pressure: float = 101325.0  # [Pa]
-
-    def density_ratio(self, p_a):
-        """rho_a / rho_a(atmospheric) = (p_a + p_atm) / p_atm [-] (Boyle)."""
-        return (np.asarray(p_a, dtype=float) + self.atmospheric_pressure) / self.atmospheric_pressure
-
-    def conductivity(self, soil: VanGenuchtenSoil, suction):
-        """k k_ra / mu_a [m^2 / (Pa s)]."""
-        se = rt.effective_saturation(np.asarray(suction, dtype=float), soil.air_entry_pressure, soil.n, soil.m)
-        return soil.permeability * rt.air_relative_permeability(se, soil.m) / self.viscosity
-
-
-def two_phase_storage(soil: VanGenuchtenSoil, air: PoreAir, p_w, p_a):
-    """What a unit volume holds and how it changes with the two pressures: (water, air,
-    d water/d p_w, d water/d p_a, d air/d p_w, d air/d p_a), with ``water = n S_r + S_s p_w``
-    [-] and ``air = n (1 - S_r) rho_a / rho_atm`` [-] (a volume at atmospheric pressure),
-    ``S_r = S_r(p_a - p_w)``. Shared by the peridynamic two-phase flow and its 1-D reference."""
-    suction = p_a - p_w
-    sat = soil.saturation(suction)
-    cap = soil.capacity(suction)  # -n dS_r/ds
-    rho = air.density_ratio(p_a)
-    water = soil.porosity * sat + soil.storage * p_w
-    gas = soil.porosity * (1.0 - sat) * rho
-    return (water, gas, cap + soil.storage, -cap, -rho * cap,
-            soil.porosity * (1.0 - sat) / air.atmospheric_pressure + rho * cap)
-
-
-def hilf_undrained_compression(soil: VanGenuchtenSoil, air: PoreAir, modulus: float, load: float,
-                               initial_suction: float) -> tuple[float, float, float]:
-    """Hilf's (1948) undrained compression of an unsaturated soil, with the van Genuchten
-    curve: neither fluid leaves, the water is incompressible (its volume ``(n + eps) S_r``
-    stays ``n S_r0``), the air obeys Boyle's law (``(n + eps)(1 - S_r) (p_a + p_atm)`` stays
-    ``n (1 - S_r0) p_atm``), no air dissolves, incompressible grains (alpha = 1); a uniform
-    oedometric strain eps (tension positive) under the total stress ``load`` (compression
-    positive) with ``M eps = -load + pbar - pbar_0``, ``pbar = S_r p_w + (1 - S_r) p_a``
-    (Bishop, chi = S_r). Starts at ``p_w = -s_0``, ``p_a = 0``. Returns (p_w, p_a, eps)."""
-    from scipy.optimize import brentq
-
-    n, atm = soil.porosity, air.atmospheric_pressure
-    if soil.residual_saturation != 0.0:
-        raise ValueError("hilf_undrained_compression takes a soil without residual saturation")
-    sat0 = float(soil.saturation(initial_suction))
-    pbar0 = -sat0 * initial_suction
-
-    def state(eps):
-        sat = n * sat0 / (n + eps)
-        suction = float(rt.suction_from_effective_saturation(sat, soil.air_entry_pressure, soil.n, soil.m))
-        p_a = atm * (n * (1.0 - sat0) / ((n + eps) * (1.0 - sat)) - 1.0)
-        return p_a - suction, p_a, sat
-
-    def residual(eps):
-        p_w, p_a, sat = state(eps)
-        return modulus * eps + load - (sat * p_w + (1.0 - sat) * p_a - pbar0)
-
-    eps = brentq(residual, -load / modulus, 0.0, xtol=1e-16, rtol=1e-14)
-    p_w, p_a, _ = state(eps)
-    return p_w, p_a, eps
+from ..porous_media.retention import VanGenuchtenSoil
+from ..porous_media.pore_air import PoreAir, two_phase_storage
 
 
 def picard_step(soil: VanGenuchtenSoil, p_old: np.ndarray, dt: float, apply_operator, tol: float, max_iterations: int):
     """One backward-Euler step of ``n dS/dt + S_s dp/dt + A(c) p = 0`` by modified Picard;
     ``apply_operator(conductivity, diag, rhs)`` solves ``(diag + A(conductivity)) p = rhs`` with
-    the boundary conditions (shared by the finite-volume reference and the peridynamic solver).
+    the boundary conditions. The reference's own iteration: the peridynamic solver it checks has
+    its own (:class:`poromech.peridynamics.flow.UnsaturatedFlowSolver`).
     Returns (p_new, iterations); raises RuntimeError without convergence."""
     sat_old = soil.saturation(-p_old)
     p = p_old.copy()

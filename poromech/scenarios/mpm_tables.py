@@ -1,21 +1,16 @@
-"""Tables shared by the material point scenarios (``mpm-*`` kinds) and the helpers that turn
-them into an :class:`poromech.mpm.MPMModel`, step it with a progress bar, checkpoints and
-output frames."""
+"""Tables shared by the material point scenarios (``mpm-*`` kinds): the background grid, the
+pore fluid and the numerics of an :class:`poromech.mpm.MPMModel`."""
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Literal
 
-import numpy as np
 from pydantic import Field, model_validator
 
-from ..io.results import ResultWriter
 from ..mpm import PoreFluid
 from ..mpm.solver import MPMModel
-from .base import StrictModel
-from .cases import save_arrays
+from .schema import StrictModel
 
 
 class GridSpec(StrictModel):
@@ -79,51 +74,3 @@ class MPMNumericsSpec(StrictModel):
                 raise ValueError(f"numerics.time_step = {self.time_step:.4g} s exceeds the stable step {stable:.4g} s")
             return self.time_step
         return self.courant * stable
-
-
-def point_fields(model: MPMModel) -> dict[str, np.ndarray]:
-    """Fields of the solid points for VTU output (stress tension positive, p compression positive)."""
-    s = model.solid
-    stress = s.stress
-    mean = stress[:, :3].mean(axis=1)
-    dev = stress.copy()
-    dev[:, :3] -= mean[:, None]
-    q = np.sqrt(1.5 * np.sum(dev * dev, axis=1))
-    fields = {
-        "displacement_m": s.position - s.reference_position,
-        "velocity_m_per_s": s.velocity,
-        "effective_stress_xx_Pa": stress[:, 0],
-        "effective_stress_yy_Pa": stress[:, 1],
-        "effective_stress_xy_Pa": stress[:, 5] / math.sqrt(2.0),
-        "mean_effective_stress_Pa": mean,
-        "deviatoric_stress_q_Pa": q,
-        "volume_m3": s.volume,
-    }
-    if model.law.name == "drucker-prager":
-        fields["plastic_shear_strain"] = s.state[:, 6]
-        fields["decohesion"] = s.state[:, 7]
-    if model.two_phase:
-        fields["pore_pressure_Pa"] = s.pressure
-        fields["porosity"] = s.porosity
-    return fields
-
-
-def write_frame(writer: ResultWriter, model: MPMModel, series: str) -> None:
-    """One VTU frame of the solid points (and of the fluid points, series ``SERIES_fluid``)."""
-    n = model.solid.size
-    cells = [("vertex", np.arange(n)[:, None])]
-    writer.field_frame(model.time, model.solid.position, cells, point_fields(model), series=series)
-    if model.fluid_points is not None:
-        f = model.fluid_points
-        writer.field_frame(model.time, f.position, [("vertex", np.arange(len(f.mass))[:, None])],
-                           {"velocity_m_per_s": f.velocity, "mass_kg": f.mass}, series=f"{series}_fluid")
-
-
-def save_checkpoint(path: Path, model: MPMModel, extra: dict) -> None:
-    save_arrays(path, {**model.checkpoint_arrays(), **extra})
-
-
-def load_checkpoint(path: Path, model: MPMModel) -> dict:
-    data = dict(np.load(path, allow_pickle=False))
-    model.restore(data)
-    return data

@@ -1,5 +1,6 @@
 """Scenario tables of the constitutive laws (``[material]``) and their translation into a
-:class:`poromech.materials.law.Law`. Shared by every scenario kind that needs a material.
+:class:`poromech.materials.law.Law` through the laws' own constructors. Shared by every
+scenario kind that needs a material.
 
 Inputs use engineering names and signs: pressures and cohesions are positive numbers, angles are
 in degrees. The kernels' internal convention (tension positive) is applied here, once.
@@ -9,12 +10,11 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
-import numpy as np
 from pydantic import Field, model_validator
 
 from ..materials import cam_clay, drucker_prager, elastic
 from ..materials.law import Law
-from .base import StrictModel
+from .schema import StrictModel
 
 
 class ElasticSpec(StrictModel):
@@ -93,48 +93,40 @@ MaterialSpec = Annotated[Union[ElasticSpec, DruckerPragerSpec, CamClaySpec], Fie
 def build_law(
     spec: ElasticSpec | DruckerPragerSpec | CamClaySpec,
     *,
-    initial_specific_volume: float = 2.0,
-    initial_mean_stress: float = -1.0,
-    preconsolidation_pressure: float = -1.0,
+    initial_specific_volume: float | None = None,
+    initial_mean_stress: float | None = None,
+    preconsolidation_pressure: float | None = None,
     suction: float = 0.0,
     saturation: float = 1.0,
 ) -> Law:
-    """The Law of a material table. Pressures here follow the kernels: negative in compression.
+    """The Law of a material table, through the law module's own constructor. Pressures here
+    follow the kernels: negative in compression.
 
-    ``initial_mean_stress`` p'_0 is the reference pressure of pressure-dependent elasticity (so the
-    elastic strain is zero in the initial state); ``preconsolidation_pressure`` p_c0 and the
-    initial suction/saturation seed the Cam-Clay state."""
+    A Cam-Clay table needs its initial state: the specific volume v_0, the preconsolidation
+    pressure p_c0, the mean effective stress p'_0 (the reference pressure of pressure-dependent
+    elasticity, so the elastic strain is zero in the initial state) and the suction and degree of
+    saturation that seed its state."""
     if isinstance(spec, ElasticSpec):
-        k, g = elastic.moduli_from_young(spec.young_modulus, spec.poisson_ratio)
-        return Law("elastic", elastic.update, elastic.params(k, g), elastic.STATE_NAMES, _zeros(elastic.STATE_NAMES))
+        return elastic.law(young_modulus=spec.young_modulus, poisson_ratio=spec.poisson_ratio)
     if isinstance(spec, DruckerPragerSpec):
-        k, g = elastic.moduli_from_young(spec.young_modulus, spec.poisson_ratio)
-        prm = drucker_prager.params(
-            k, g, spec.friction_angle, spec.cohesion, dilatancy_angle=spec.dilatancy_angle, matching=spec.matching,
+        return drucker_prager.law(
+            young_modulus=spec.young_modulus, poisson_ratio=spec.poisson_ratio, friction_angle=spec.friction_angle,
+            cohesion=spec.cohesion, dilatancy_angle=spec.dilatancy_angle, matching=spec.matching,
             softening=spec.softening, softening_modulus=spec.softening_modulus, softening_strain=spec.softening_strain,
             residual_cohesion=spec.residual_cohesion, tension_cutoff=spec.tension_cutoff,
             softening_on_localization=spec.softening_on_localization,
         )
-        return Law("drucker-prager", drucker_prager.update, prm, drucker_prager.STATE_NAMES, _zeros(drucker_prager.STATE_NAMES))
-    nu = None
-    if spec.elasticity == "linear":
-        k, g = elastic.moduli_from_young(spec.young_modulus, spec.poisson_ratio)
-    else:
-        k, g, nu = None, spec.shear_modulus, spec.poisson_ratio
+    if initial_specific_volume is None or preconsolidation_pressure is None or initial_mean_stress is None:
+        raise ValueError("a Cam-Clay law needs its initial specific volume, preconsolidation pressure and mean effective stress")
     closure = spec.unsaturated
-    prm = cam_clay.params(
+    return cam_clay.law(
         critical_state_slope=spec.critical_state_slope, compression_index=spec.compression_index,
         swelling_index=spec.swelling_index, initial_specific_volume=initial_specific_volume,
-        elasticity=spec.elasticity, bulk_modulus=k, shear_modulus=g, poisson_ratio=nu,
-        reference_pressure=initial_mean_stress,
+        preconsolidation_pressure=preconsolidation_pressure, elasticity=spec.elasticity,
+        young_modulus=spec.young_modulus, poisson_ratio=spec.poisson_ratio, shear_modulus=spec.shear_modulus,
+        reference_pressure=initial_mean_stress, suction=suction, degree_of_saturation=saturation,
         unsaturated=closure is not None,
         ncl_void_ratio_at_unit_pressure=closure.ncl_void_ratio_at_unit_pressure if closure else 0.0,
         bonding_a=closure.bonding_a if closure else 0.0, bonding_b=closure.bonding_b if closure else 0.0,
         unit_pressure=closure.unit_pressure if closure else 1000.0,
     )
-    state = cam_clay.initial_state(preconsolidation_pressure, suction, saturation, prm)
-    return Law("cam-clay", cam_clay.update, prm, cam_clay.STATE_NAMES, state, suction_index=7, saturation_index=8)
-
-
-def _zeros(names: tuple[str, ...]) -> np.ndarray:
-    return np.zeros(len(names))

@@ -33,6 +33,9 @@ All functions are Numba ufuncs: they broadcast over arrays from Python and can b
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+
+import numpy as np
 
 from numba import float64, vectorize
 
@@ -95,3 +98,29 @@ def air_relative_permeability(se, m):
     if se <= 0.0:
         return 1.0
     return math.sqrt(1.0 - se) * (1.0 - se ** (1.0 / m)) ** (2.0 * m)
+
+
+@dataclass(frozen=True)
+class VanGenuchtenSoil:
+    air_entry_pressure: float  # s_a [Pa]
+    n: float  # van Genuchten n [-]
+    m: float  # van Genuchten m [-]
+    porosity: float  # [-]
+    permeability: float  # intrinsic k [m^2]
+    viscosity: float = 1.0e-3  # mu [Pa s]
+    residual_saturation: float = 0.0  # S_res [-]
+    storage: float = 1.0e-8  # S_s [1/Pa]
+    regularisation: float = 1.0e-3  # Mualem linear cap above S_e = 1 - delta
+
+    def saturation(self, suction):
+        return degree_of_saturation(np.asarray(suction, dtype=float), self.air_entry_pressure, self.n, self.m, self.residual_saturation)
+
+    def capacity(self, suction):
+        """n dS_r/dp_w = -n dS_r/ds [1/Pa] (>= 0)."""
+        ds = effective_saturation_derivative(np.asarray(suction, dtype=float), self.air_entry_pressure, self.n, self.m)
+        return -self.porosity * (1.0 - self.residual_saturation) * ds
+
+    def conductivity(self, suction):
+        """k k_r / mu [m^2 / (Pa s)]."""
+        se = effective_saturation(np.asarray(suction, dtype=float), self.air_entry_pressure, self.n, self.m)
+        return self.permeability * relative_permeability(se, self.m, self.regularisation) / self.viscosity

@@ -1,0 +1,117 @@
+"""Quasi-static load stepping of a peridynamic body, as an integrator of the stepping loop
+(:mod:`poromech.stepping`): each load step is solved by adaptive dynamic relaxation
+(:class:`poromech.peridynamics.solvers.QuasiStaticSolver`), or, coupled, by the fixed-stress
+split around it (:class:`poromech.peridynamics.coupling.FixedStressSplit`) with the flow
+advanced over the step's time ``increment / load_rate``.
+
+The load is the parameter of :class:`~poromech.peridynamics.solvers.Problem` (prescribed
+displacements ``base + load * rate``, e.g. a platen displacement [m]); it grows by
+``final_load / steps`` per stop. A step that does not converge is reported to the control
+(:class:`poromech.stepping.CutOnFailure` halves it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Callable
+
+import numpy as np
+
+from ..stepping.loop import Trial
+from .coupling import FixedStressSplit
+from .solvers import Problem, QuasiStaticSolver
+
+
+@dataclass
+class LoadingState:
+    """A committed load step: ``stop`` load steps done, at ``load``; the displacement ``u`` [m]
+    and that of the step before (for the next guess), the material state; the stress [Pa],
+    force density [N/m^3] and deformation gradient of the last solve; coupled, the pressure
+    state [Pa] and the committed volumetric strain."""
+
+    stop: int
+    load: float
+    u: np.ndarray
+    u_prev: np.ndarray
+    material: np.ndarray
+    stress: np.ndarray | None = None
+    force: np.ndarray | None = None
+    deformation_gradient: np.ndarray | None = None
+    iterations: int = 0  # ADR iterations of the last step
+    total_iterations: int = 0
+    pressure: np.ndarray | None = None
+    volumetric_strain: np.ndarray | None = None
+    split_iterations: int = 0
+
+
+_TRANSIENT = ("stress", "force", "deformation_gradient")  # recomputed by the next solve, not checkpointed
+
+
+class QuasiStaticLoading:
+    """``steps`` load steps to ``final_load`` of ``problem`` from ``initial_state`` (material
+    state per point); ``split`` (with ``initial_pressure`` and ``load_rate`` [load units per
+    s]) couples the flow. ``describe(step, load)`` names a step in messages."""
+
+    def __init__(self, problem: Problem, solver: QuasiStaticSolver, initial_state: np.ndarray, final_load: float,
+                 steps: int, split: FixedStressSplit | None = None, initial_pressure: np.ndarray | None = None,
+                 load_rate: float | None = None, describe: Callable[[int, float], str] | None = None) -> None:
+        if split is not None and (initial_pressure is None or not load_rate):
+            raise ValueError("a coupled loading needs the initial pressure and a positive load rate")
+        self.problem, self.solver, self.split = problem, solver, split
+        self.initial_state, self.initial_pressure = initial_state, initial_pressure
+        self.final_load, self.stops, self.load_rate = final_load, steps, load_rate
+        self.increment = final_load / steps
+        self.describe = describe or (lambda step, load: f"load step {step} of {steps} (load {load:.6g})")
+
+    def init(self) -> LoadingState:
+        prob = self.problem
+        u = np.zeros((prob.model.size, prob.model.dim))
+        material = self.initial_state.copy()
+        ev = prob.model.evaluate(u, material, prob.pore_shift)
+        coupled = self.split is not None
+        return LoadingState(0, 0.0, u, u.copy(), material, ev.stress, ev.force, ev.deformation_gradient,
+                            pressure=self.initial_pressure if coupled else None,
+                            volumetric_strain=np.zeros(prob.model.size) if coupled else None)
+
+    def target(self, state: LoadingState) -> float:
+        return (state.stop + 1) * self.increment
+
+    def remaining(self, state: LoadingState) -> float:
+        return self.target(state) - state.load
+
+    def attempt(self, state: LoadingState, size: float) -> Trial[LoadingState]:
+        trial = state.load + size
+        guess = state.u + (state.u - state.u_prev) * (size / self.increment if state.stop > 0 else 0.0)
+        where = self.describe(state.stop + 1, trial)
+        flow_step = None
+        if self.split is not None:
+            res, flow_step = self.split.solve(self.solver, self.problem, guess, state.material, trial, where,
+                                              state.pressure, state.volumetric_strain, size / self.load_rate)
+        else:
+            res = self.solver.solve(guess, state.material, trial, where)
+        if not res.converged:
+            worst = self.problem.model.cloud.positions[res.worst_point]
+            return Trial(state, False, f"{where} did not converge in {res.iterations} iterations after {{cuts}} cuts "
+                                       f"(residual {res.residual:.2e} of the reactions; worst point at x = {np.round(worst, 5)} m)")
+        target = self.target(state)
+        reached = abs(trial - target) <= 1e-12 * self.final_load
+        new = LoadingState(state.stop + 1 if reached else state.stop, target if reached else trial, res.u, state.u, res.state,
+                           res.stress, res.force, res.deformation_gradient, res.iterations,
+                           state.total_iterations + res.iterations)
+        if flow_step is not None:
+            new.pressure, new.volumetric_strain, new.split_iterations = flow_step
+        return Trial(new)
+
+    def arrays(self, state: LoadingState) -> dict:
+        out = {f.name: getattr(state, f.name) for f in fields(state) if f.name not in _TRANSIENT}
+        out = {k: v for k, v in out.items() if v is not None}
+        out["fictitious_density"] = self.solver.fictitious_density
+        return out
+
+    def restore(self, arrays) -> LoadingState:
+        self.solver.fictitious_density = float(arrays["fictitious_density"])
+        get = lambda k: arrays[k] if k in arrays else None  # noqa: E731
+        return LoadingState(int(arrays["stop"]), float(arrays["load"]), arrays["u"], arrays["u_prev"], arrays["material"],
+                            iterations=int(arrays["iterations"]), total_iterations=int(arrays["total_iterations"]),
+                            pressure=get("pressure"), volumetric_strain=get("volumetric_strain"),
+                            split_iterations=int(arrays["split_iterations"]))

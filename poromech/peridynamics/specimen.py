@@ -1,0 +1,177 @@
+"""The plane-strain compression specimen of seed 000 Section 5 as a peridynamic body, built
+from named arguments (the ``pd-compression`` scenario and a Python script alike).
+
+A specimen ``width x height`` (x, y) and ``thickness`` (z); in 3-D the cloud has points through
+the thickness and ``u_z = 0`` everywhere (plane strain), in 2-D it is a plane-strain cloud with
+that thickness. Fictitious layers two horizons thick above and below the specimen carry the
+platens (seed 000 end of Sec. 2.3; two horizons, so that the layer points bonded to the specimen
+have complete families and the uniform initial stress crosses the interface without spurious
+surface forces): the bottom one is fixed, the top one moves down by the load [m];
+``platens = "rough"`` also fixes their x displacement, ``"smooth"`` leaves it free (one point
+pinned). The confining pressure acts on the lateral faces as the peridynamic force of the
+uniform initial total stress, so the initial state is in exact equilibrium.
+
+Stress positive in tension; pressures (confining, pore) positive in compression.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from ..geometry.cloud import grid_from_counts
+from ..geometry.families import build_families
+from ..materials.law import Law
+from ..materials.tensors import IDENTITY, mean_stress_and_q
+from .flow import FlowSolver
+from .model import CorrespondenceModel, pore_shift
+from .solvers import Problem
+
+Face = Literal["top", "bottom", "left", "right"]
+
+
+@dataclass
+class Specimen:
+    model: CorrespondenceModel
+    problem: Problem
+    top: np.ndarray  # mask of the top platen layer
+    inside: np.ndarray  # mask of the specimen proper
+    state0: np.ndarray  # initial material state per point
+    specific_volume: float  # initial v_0 [-]
+    area: float  # platen area [m^2]
+    height: float  # [m]
+    width: float  # [m]
+    spacing: float  # grid spacing along x [m]
+
+    def platen_stress(self, force: np.ndarray) -> float:
+        """Compressive stress on the top platen [Pa] from the force density of a solve."""
+        return self.platen_force(force) / self.area
+
+    def platen_force(self, force: np.ndarray) -> float:
+        """Compressive force on the top platen [N]."""
+        return float(-self.problem.reaction(force, self.top)[1])
+
+    def midplane(self) -> np.ndarray:
+        """The points of the middle z plane (all points in 2-D)."""
+        pos = self.model.cloud.positions
+        if self.model.dim == 2:
+            return np.ones(len(pos), dtype=bool)
+        z = np.unique(pos[:, 2])
+        return np.isclose(pos[:, 2], z[len(z) // 2])
+
+    def points3(self) -> np.ndarray:
+        """Reference positions as 3-D points (ParaView's 'Warp by vector' applies the displacement)."""
+        pos = self.model.cloud.positions
+        return np.column_stack([pos, np.zeros(len(pos))]) if pos.shape[1] == 2 else pos
+
+    def faces(self) -> dict[str, np.ndarray]:
+        """Masks of the faces through which a fluid may drain: top/bottom are the platen layers,
+        left/right the outermost column of specimen points."""
+        pos, dx = self.model.cloud.positions, self.spacing
+        return {
+            "top": ~self.inside & (pos[:, 1] > 0.5 * self.height),
+            "bottom": ~self.inside & (pos[:, 1] < 0.5 * self.height),
+            "left": self.inside & (pos[:, 0] < 0.5 * dx + 1e-9),
+            "right": self.inside & (pos[:, 0] > self.width - 0.5 * dx - 1e-9),
+        }
+
+    def fields(self, u: np.ndarray, stress: np.ndarray, state: np.ndarray, deformation_gradient: np.ndarray) -> dict[str, np.ndarray]:
+        """Point data in the papers' names (compression positive for pressures and volumetric strains)."""
+        law = self.model.law
+        d = self.model.dim
+        ev = np.trace(deformation_gradient, axis1=1, axis2=2) - d  # volumetric strain since the reference state
+        p, q = mean_stress_and_q(stress)
+        fields = {
+            "displacement_m": np.column_stack([u, np.zeros(len(u))]) if d == 2 else u,
+            "specific_volume": self.specific_volume * (1.0 + ev),
+            "plastic_volumetric_strain": -state[:, :3].sum(axis=1),
+            "p_eff_Pa": -p,
+            "q_Pa": q,
+            "stress_xx_Pa": stress[:, 0],
+            "stress_yy_Pa": stress[:, 1],
+            "stress_xy_Pa": stress[:, 5] / math.sqrt(2.0),
+        }
+        if law.reports("effective_preconsolidation_pressure"):
+            fields["effective_preconsolidation_pressure_Pa"] = law.report(state, "effective_preconsolidation_pressure")
+        fields["plastic_shear_strain"] = law.report(state, "plastic_shear_strain")
+        return fields
+
+    def drained_flow(self, drained_faces, conductivity: float, storage: float, drained_pressure: float,
+                     bond_fraction: float = 0.3) -> FlowSolver:
+        """Darcy flow through the specimen with the points of ``drained_faces`` held at
+        ``drained_pressure`` [Pa] and no flux elsewhere; ``conductivity`` k / mu [m^2/(Pa s)],
+        ``storage`` [1/Pa]."""
+        n = self.model.size
+        faces = self.faces()
+        fixed = np.zeros(n, bool)
+        for face in drained_faces:
+            fixed |= faces[face]
+        return FlowSolver(self.model, np.full(n, conductivity), np.full(n, storage), fixed, drained_pressure,
+                          bond_fraction=bond_fraction)
+
+
+def compression_specimen(*, width: float, height: float, thickness: float, spacing: float, horizon: float,
+                         law: Law, confining_pressure: float, specific_volume: float, dimension: Literal[2, 3] = 3,
+                         platens: Literal["rough", "smooth"] = "rough", initial_strain: np.ndarray | None = None,
+                         initial_state: np.ndarray | None = None,
+                         suction: float = 0.0, saturation: float = 1.0, biot: float = 1.0,
+                         stabilization: float = 0.1, influence: str = "constant",
+                         weak_disc: tuple[tuple[float, float], float, float] | None = None) -> Specimen:
+    """The specimen (sizes [m]) of ``law`` (constant elasticity: its P-wave modulus scales the
+    stabilisation) at the isotropic net stress ``confining_pressure`` [Pa] and a constant
+    ``suction`` [Pa] with passive air (the pore shift ``-B S_r s``). ``initial_strain`` (6,)
+    Mandel is the elastic strain that carries the initial effective stress, ``initial_state``
+    the law's state there (default ``law.initial_state``); ``weak_disc``
+    ``((x, y), radius, factor)`` scales the preconsolidation pressure inside a disc."""
+    d = dimension
+    nx = max(int(round(width / spacing)), 1)
+    ny = max(int(round(height / spacing)), 1)
+    hx, hy = width / nx, height / ny
+    layers = int(math.ceil(2.0 * horizon / hy - 1e-9))
+    sizes = [hx, hy]
+    counts = [nx, ny + 2 * layers]
+    lower = [0.0, -layers * hy]
+    if d == 3:
+        nz = max(int(round(thickness / spacing)), 1)
+        sizes.append(thickness / nz)
+        counts.append(nz)
+        lower.append(0.0)
+    cloud = grid_from_counts(lower, sizes, counts, thickness=thickness if d == 2 else None)
+    y = cloud.positions[:, 1]
+    bottom = y < 0.0
+    top = y > height
+    inside = ~(bottom | top)
+
+    state0 = np.tile(law.initial_state if initial_state is None else initial_state, (cloud.size, 1))
+    if weak_disc is not None and "preconsolidation_pressure" in law.state_names:
+        (cx, cy), radius, factor = weak_disc
+        weak = np.hypot(cloud.positions[:, 0] - cx, cloud.positions[:, 1] - cy) <= radius
+        state0[weak, law.state_index("preconsolidation_pressure")] *= factor
+        if law.rederive is not None:
+            rows = state0[weak]
+            law.rederive(law.params, rows)
+            state0[weak] = rows
+    strain0 = np.tile(np.zeros(6) if initial_strain is None else initial_strain, (cloud.size, 1))
+
+    families = build_families(cloud, horizon)
+    model = CorrespondenceModel(cloud, families, law, law.p_wave_modulus, stabilization, influence, strain0)
+    constrained = np.zeros((cloud.size, d), dtype=bool)
+    constrained[bottom | top, 1] = True
+    if platens == "rough":
+        constrained[bottom | top, 0] = True
+    else:  # pin one bottom point in x against rigid motion
+        pin = np.nonzero(bottom)[0][np.argmin(np.abs(cloud.positions[bottom, 0] - 0.5 * width))]
+        constrained[pin, 0] = True
+    if d == 3:
+        constrained[:, 2] = True
+    rate = np.zeros((cloud.size, d))
+    rate[top, 1] = -1.0  # load = platen displacement [m]
+    total0 = -confining_pressure * IDENTITY  # total = net stress (passive air at p_a = 0)
+    body = -model.force_of_uniform_stress(total0)
+    body[constrained] = 0.0
+    shift = np.full(cloud.size, pore_shift(-suction, 0.0, saturation, biot))  # passive air, p_w = -s
+    problem = Problem(model, constrained, np.zeros((cloud.size, d)), rate, body, shift)
+    return Specimen(model, problem, top, inside, state0, specific_volume, width * thickness, height, width, hx)
