@@ -8,7 +8,7 @@ with the law's consistent tangent; a step that fails is cut in halves, down to 1
 
 Unsaturated points (passive air, p_a = 0): the law sees the effective stress
 ``sigma_bar = sigma_net - B S_r s 1`` (seed 000 Eq. 156) and holds ``s`` and ``S_r`` in its
-state (Cam-Clay indices 7 and 8), both set from the retention curve before each step.
+state (the law's suction and saturation slots), both set from the retention curve before each step.
 
 Conventions: stress positive in tension inside; the recorded curves use the soil-mechanics
 presentation (compression positive) and say so in their names' documentation
@@ -25,22 +25,7 @@ import numpy as np
 from ..errors import SolverError
 from ..materials.law import Law
 from ..materials.tensors import IDENTITY, SQRT2
-
-@dataclass(frozen=True)
-class Retention:
-    """Van Genuchten retention (``poromech.hydraulics.retention``) and the Biot coefficient."""
-
-    s_a: float
-    n: float
-    m: float
-    residual: float = 0.0
-    biot: float = 1.0
-
-    def saturation(self, suction: float) -> float:
-        from ..porous_media.retention import degree_of_saturation
-
-        return float(degree_of_saturation(suction, self.s_a, self.n, self.m, self.residual))
-
+from ..porous_media.retention import VanGenuchtenCurve
 
 @dataclass(frozen=True)
 class Stage:
@@ -93,9 +78,11 @@ class PathResult:
 
 
 class MaterialPointDriver:
-    def __init__(self, law: Law, retention: Retention | None = None, tolerance: float = 1e-10, max_iterations: int = 40):
+    def __init__(self, law: Law, retention: VanGenuchtenCurve | None = None, biot: float = 1.0, tolerance: float = 1e-10,
+                 max_iterations: int = 40):
         self.law = law
         self.retention = retention
+        self.biot = biot
         self.tolerance = tolerance
         self.max_iterations = max_iterations
 
@@ -104,7 +91,7 @@ class MaterialPointDriver:
         """B S_r s: what the suction adds to the effective stress's compression."""
         if self.retention is None:
             return 0.0
-        return self.retention.biot * saturation * suction
+        return self.biot * saturation * suction
 
     def _with_suction(self, state: np.ndarray, suction: float, saturation: float) -> np.ndarray:
         state = state.copy()
@@ -123,7 +110,7 @@ class MaterialPointDriver:
 
     def initial_point(self, effective_stress: np.ndarray, state: np.ndarray, suction: float = 0.0) -> PointState:
         """Point at the given effective stress, reached elastically from zero strain."""
-        saturation = self.retention.saturation(suction) if self.retention else 1.0
+        saturation = float(self.retention.saturation(suction)) if self.retention else 1.0
         state = self._with_suction(state, suction, saturation)
         strain = np.zeros(6)
         target = np.asarray(effective_stress, dtype=float)
@@ -145,7 +132,7 @@ class MaterialPointDriver:
 
     def _step(self, point: PointState, target_strain, target_net, control, suction):
         """Solve one increment; returns (new point, status) or None when it fails."""
-        saturation = self.retention.saturation(suction) if self.retention else 1.0
+        saturation = float(self.retention.saturation(suction)) if self.retention else 1.0
         state_old = self._with_suction(point.state, suction, saturation)
         shift = self._suction_shift(suction, saturation)
         strain = point.strain.copy()

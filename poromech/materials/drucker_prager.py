@@ -368,4 +368,11 @@ def law(*, young_modulus: float, poisson_ratio: float, friction_angle: float, co
                  softening_on_localization=softening_on_localization)
     return Law("drucker-prager", update, prm, PARAM_NAMES, STATE_NAMES, np.zeros(len(STATE_NAMES)), bulk, shear,
                reported={"plastic_shear_strain": ("accumulated_plastic_strain", 1.0),
-                         "decohesion": ("decohesion_active", 1.0)})
+                         "accumulated_plastic_strain": ("accumulated_plastic_strain", 1.0),
+                         "decohesion": ("decohesion_active", 1.0)},
+               derived={"cohesion": cohesion_of_states})
+
+
+def cohesion_of_states(params_vector: np.ndarray, states: np.ndarray) -> np.ndarray:
+    """The cohesion c [Pa] of each state row (N, 9)."""
+    return np.array([cohesion(params_vector, s[6], s[7], s[8])[0] for s in states])

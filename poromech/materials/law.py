@@ -39,6 +39,8 @@ class Law:
     reported: Mapping[str, tuple[str, float]] = field(default_factory=dict)
     # rederive(params, states): recompute, in place, state variables derived from others (rows (N, n_state))
     rederive: Callable[[np.ndarray, np.ndarray], None] | None = None
+    # reported quantity -> f(params, states) -> (N,): quantities computed from the state (a cohesion)
+    derived: Mapping[str, Callable[[np.ndarray, np.ndarray], np.ndarray]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.initial_state.shape != (len(self.state_names),):
@@ -88,11 +90,13 @@ class Law:
         return self.suction_state is not None
 
     def reports(self, quantity: str) -> bool:
-        return quantity in self.reported
+        return quantity in self.reported or quantity in self.derived
 
     def report(self, state: np.ndarray, quantity: str) -> np.ndarray:
         """The reported ``quantity`` of each point's state (N, n_state) -> (N,): e.g.
         ``plastic_shear_strain``; zeros when the law has no such variable (an elastic law)."""
+        if quantity in self.derived:
+            return self.derived[quantity](self.params, state)
         if quantity not in self.reported:
             return np.zeros(len(state))
         slot, factor = self.reported[quantity]

@@ -133,7 +133,9 @@ def _solid_kernel(update):
     @njit(parallel=True)
     def solid_update(params, node, grad, vs_grid, vf_grid, dt, two_phase, biot, strain, stress, state, state_new,
                      tangent, status, deformation, volume0, volume, porosity0, porosity, rate,
-                     check_localization, plane_strain, angles, time, band_angle, decohesion_time):
+                     check_localization, plane_strain, angles, decohesion_slots, time, band_angle, decohesion_time):
+        # the law's state slots of (accumulated plastic strain, decohesion flag, strain at decohesion)
+        i_strain, i_flag, i_onset = decohesion_slots[0], decohesion_slots[1], decohesion_slots[2]
         for p in prange(strain.shape[0]):
             # velocity gradient L = sum v_I (x) grad N_I, kept in scalars (no allocation per point)
             l00 = l01 = l02 = l10 = l11 = l12 = l20 = l21 = l22 = 0.0
@@ -165,11 +167,11 @@ def _solid_kernel(update):
                 if not math.isfinite(stress[p, j]):
                     st = -99
             status[p] = st
-            if check_localization and st > 0 and state_new[p, 7] == 0.0:
+            if check_localization and st > 0 and state_new[p, i_flag] == 0.0:
                 indicator, theta, _ = localization_direction(tangent[p], plane_strain, angles)
                 if indicator <= 0.0:
-                    state_new[p, 7] = 1.0
-                    state_new[p, 8] = state_new[p, 6]
+                    state_new[p, i_flag] = 1.0
+                    state_new[p, i_onset] = state_new[p, i_strain]
                     band_angle[p] = theta
                     decohesion_time[p] = time
             if st < 0:
@@ -206,7 +208,7 @@ def _stepper(update):
                 nodes, fix, fix_value, plates, vs_old, vs_new, vf_old, vf_new, vs_remap, vf_remap,
                 node_reaction, node_plate, params, flip, explicit_drag, two_phase, damping, damping_end, project, ramp_time, gravity,
                 biot, inv_ks, inv_kf, rho_s, rho_f, drained_modulus,
-                check_localization, localization_interval, plane_strain, angles,
+                check_localization, localization_interval, plane_strain, angles, decohesion_slots,
                 reaction_sum, report):
         n_nodes = nodes.shape[0]
         report[0] = K.ERR_NONE
@@ -256,7 +258,7 @@ def _stepper(update):
             check = check_localization and (step % localization_interval == 0)
             solid_update(params, s_node, s_grad, vs_remap, vf_remap, dt, two_phase, biot, strain, stress, state,
                          state_new, tangent, status, F, vol0, vol, n0, porosity, rate,
-                         check, plane_strain, angles, time, band_angle, decohesion_time)
+                         check, plane_strain, angles, decohesion_slots, time, band_angle, decohesion_time)
             for p in range(status.shape[0]):
                 if status[p] < 0:
                     report[0] = K.ERR_NOT_FINITE if status[p] == -99 else K.ERR_RETURN_MAP
@@ -370,11 +372,11 @@ class MPMModel:
         # and its stress at zero strain is the initial stress (non-zero for pressure-dependent laws)
         batch_update(self.law.update)(self.law.params, self.solid.strain, self.solid.state, self.solid.stress,
                                       self._state_new, self._tangent, self._status)
-        self._decohesion = (
-            self.law.name == "drucker-prager" and self.law.params[10] > 0.0
-        )
-        if self._decohesion and self.law.state_names[7] != "decohesion_active":
-            raise ValueError("unexpected Drucker-Prager state layout")
+        # seed 001's strong decohesion: a law that softens only once the bifurcation check fires
+        law = self.law
+        self._decohesion = law.has_param("softening_trigger") and law.param("softening_trigger") > 0.0
+        slots = ("accumulated_plastic_strain", "decohesion_active", "plastic_strain_at_decohesion")
+        self._decohesion_slots = np.array([law.state_index(n) for n in slots] if self._decohesion else [0, 0, 0], np.int64)
 
     # -- set-up ------------------------------------------------------------------------------
     @property
@@ -509,7 +511,7 @@ class MPMModel:
             1.0 / fl.fluid_bulk_modulus if fl else 0.0, fl.solid_density if fl else self.density,
             fl.fluid_density if fl else 1.0, self.drained_modulus,
             self._decohesion, max(1, self.localization_interval), self.grid.dim == 2, self.localization_angles,
-            reaction_sum, report,
+            self._decohesion_slots, reaction_sum, report,
         )
 
     def _failure_message(self, code: int, point: int, done: int, start: float, dt: float, limit: float) -> str:
@@ -562,12 +564,10 @@ class MPMModel:
 
 
 def _p_wave_modulus(law: Law) -> float:
-    """Elastic K + 4G/3 of elastic and Drucker-Prager laws (their first two parameters), the
-    floor of the stable-step check, which otherwise reads the points' current tangents (so that
-    a plastic, softer tangent cannot hide the elastic unloading stiffness). 0 for other laws."""
-    if law.name in ("elastic", "drucker-prager"):
-        return float(law.params[0] + 4.0 * law.params[1] / 3.0)
-    return 0.0
+    """Elastic K + 4G/3 of a law with constant elasticity, the floor of the stable-step check,
+    which otherwise reads the points' current tangents (so that a plastic, softer tangent cannot
+    hide the elastic unloading stiffness); 0 for pressure-dependent elasticity."""
+    return float(law.p_wave_modulus) if law.has_constant_elasticity else 0.0
 
 
 def explicit_stepping(model: MPMModel, dt: float, chunk, stops: int):

@@ -87,7 +87,7 @@ class Specimen:
         fields = {
             "displacement_m": np.column_stack([u, np.zeros(len(u))]) if d == 2 else u,
             "specific_volume": self.specific_volume * (1.0 + ev),
-            "plastic_volumetric_strain": -state[:, :3].sum(axis=1),
+            "plastic_volumetric_strain": -law.plastic_strain(state)[:, :3].sum(axis=1),
             "p_eff_Pa": -p,
             "q_Pa": q,
             "stress_xx_Pa": stress[:, 0],

@@ -14,8 +14,8 @@ Curves = list[tuple[str, dict[str, np.ndarray]]]
 def yield_curve(material, law, cols) -> dict:
     """Initial and final yield loci in the (p', q) plane of triaxial compression (kPa later)."""
     p_max = 1.2 * max(np.max(cols["p_eff_Pa"]), 1.0)
-    if law.name == "cam-clay":
-        m = law.params[5]
+    if law.has_param("critical_state_slope"):
+        m = law.param("critical_state_slope")
 
         def ellipse(pbar):
             p = np.linspace(0.0, pbar, 200)
@@ -23,8 +23,8 @@ def yield_curve(material, law, cols) -> dict:
 
         pc = cols["apparent_preconsolidation_pressure_Pa"]
         return {"initial": ellipse(pc[0]), "final": ellipse(pc[-1]), "line": ("critical state line", m)}
-    if law.name == "drucker-prager":
-        eta, xi = law.params[2], law.params[3]
+    if law.reports("cohesion"):
+        eta, xi = law.param("eta"), law.param("xi")
         p = np.linspace(0.0, p_max, 50)
         c = cols["cohesion_Pa"]
         # triaxial compression: sqrt(J2) = q / sqrt(3), mean stress -p'

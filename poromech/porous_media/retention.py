@@ -101,7 +101,27 @@ def air_relative_permeability(se, m):
 
 
 @dataclass(frozen=True)
+class VanGenuchtenCurve:
+    """The retention curve alone: air-entry pressure s_a [Pa], n, m [-] and the residual
+    degree of saturation S_res [-] (a material point needs no more)."""
+
+    air_entry_pressure: float
+    n: float
+    m: float
+    residual_saturation: float = 0.0
+
+    def saturation(self, suction):
+        """S_r at the suction s [Pa]."""
+        return degree_of_saturation(np.asarray(suction, dtype=float), self.air_entry_pressure, self.n, self.m,
+                                    self.residual_saturation)
+
+
+@dataclass(frozen=True)
 class VanGenuchtenSoil:
+    """The retention curve with the soil a flow needs: porosity, intrinsic permeability, the
+    water's viscosity, the storage S_s of water and skeleton, and Mualem's relative
+    permeability (regularised near saturation)."""
+
     air_entry_pressure: float  # s_a [Pa]
     n: float  # van Genuchten n [-]
     m: float  # van Genuchten m [-]

@@ -36,7 +36,6 @@ from ..drivers.material_point import (
     MaterialPointDriver,
     PathResult,
     PointState,
-    Retention,
     Stage,
     drained_triaxial_stage,
     isotropic_stage,
@@ -47,11 +46,10 @@ from ..drivers.material_point import (
 )
 from ..errors import SolverError
 from ..io.results import ResultWriter
-from ..materials import drucker_prager
 from ..materials.law import Law
 from ..materials.tensors import IDENTITY, mean_stress_and_q
 from ..progress import Progress
-from .schema import StrictModel, SweepSpec
+from .schema import StrictModel, SweepSpec, VanGenuchtenSpec
 from .material_tables import CamClaySpec, MaterialSpec, build_law
 from .sweep import expand_sweep, pretty_label
 
@@ -111,11 +109,9 @@ PathStage = Annotated[
 ]
 
 
-class RetentionSpec(StrictModel):
-    air_entry_pressure: float = Field(gt=0, description="van Genuchten s_a [Pa]")
-    n: float = Field(gt=1, description="van Genuchten n [-]")
-    m: float = Field(gt=0, lt=1, description="van Genuchten m [-]")
-    residual_saturation: float = Field(0.0, ge=0, lt=1, description="residual degree of saturation [-]")
+class RetentionSpec(VanGenuchtenSpec):
+    """The ``[hydraulics]`` table of a material: the retention curve and the Biot coefficient."""
+
     biot: float = Field(1.0, gt=0, le=1, description="B = 1 - K/K_s [-]")
 
 
@@ -193,9 +189,8 @@ def initial_material(material, initial: InitialSpec, hydraulics: RetentionSpec |
     retention = None
     saturation = 1.0
     if hydraulics is not None:
-        retention = Retention(hydraulics.air_entry_pressure, hydraulics.n, hydraulics.m,
-                              hydraulics.residual_saturation, hydraulics.biot)
-        saturation = retention.saturation(initial.suction)
+        retention = hydraulics.curve()
+        saturation = float(retention.saturation(initial.suction))
     biot = hydraulics.biot if hydraulics else 1.0
     p_eff0 = -(initial.confining_pressure + biot * saturation * initial.suction)
     if initial.preconsolidation_pressure is not None:
@@ -205,7 +200,7 @@ def initial_material(material, initial: InitialSpec, hydraulics: RetentionSpec |
     v0 = 1.0 / (1.0 - initial.porosity)
     law = build_law(material, initial_specific_volume=v0, initial_mean_stress=p_eff0,
                     preconsolidation_pressure=p_c0, suction=initial.suction, saturation=saturation)
-    driver = MaterialPointDriver(law, retention)
+    driver = MaterialPointDriver(law, retention, biot)
     start = driver.initial_point(p_eff0 * IDENTITY, law.initial_state, initial.suction)
     return InitialMaterial(law, driver, start, v0, saturation, biot)
 
@@ -231,7 +226,7 @@ def _columns(scenario: MaterialPointScenario, law, result: dict[str, np.ndarray]
             start_row = np.nonzero(rows)[0][0] - 1
             # excess pore pressure: lateral effective stress minus the constant lateral total stress
             pore[rows] = eff[rows, 0] - net[start_row, 0]
-    plastic = state[:, :6] if law.name != "elastic" else np.zeros((len(p_eff), 6))
+    plastic = law.plastic_strain(state)
     plastic_dev = plastic - plastic[:, :3].mean(axis=1)[:, None] * IDENTITY
     cols = {
         "case": np.array([case] * len(p_eff)),
@@ -250,18 +245,15 @@ def _columns(scenario: MaterialPointScenario, law, result: dict[str, np.ndarray]
         "specific_volume": v,
         "plastic_volumetric_strain": -plastic[:, :3].sum(axis=1),
     }
-    if law.name == "cam-clay":
-        cols["plastic_shear_strain"] = state[:, law.state_index("plastic_shear_strain")]
-        cols["preconsolidation_pressure_Pa"] = -state[:, law.state_index("preconsolidation_pressure")]
-        cols["apparent_preconsolidation_pressure_Pa"] = -state[:, law.state_index("apparent_preconsolidation_pressure")]
+    if law.reports("preconsolidation_pressure"):  # Cam-Clay: its own shear strain measure
+        cols["plastic_shear_strain"] = law.report(state, "plastic_shear_strain")
+        cols["preconsolidation_pressure_Pa"] = law.report(state, "preconsolidation_pressure")
+        cols["apparent_preconsolidation_pressure_Pa"] = law.report(state, "effective_preconsolidation_pressure")
     else:
         cols["plastic_shear_strain"] = np.sqrt(2.0 / 3.0) * np.linalg.norm(plastic_dev, axis=1)
-    if law.name == "drucker-prager":
-        ebar = state[:, law.state_index("accumulated_plastic_strain")]
-        cols["accumulated_plastic_strain"] = ebar
-        cols["cohesion_Pa"] = np.array([
-            drucker_prager.cohesion(law.params, e, s[7], s[8])[0] for e, s in zip(ebar, state)
-        ])
+    if law.reports("cohesion"):
+        cols["accumulated_plastic_strain"] = law.report(state, "accumulated_plastic_strain")
+        cols["cohesion_Pa"] = law.report(state, "cohesion")
     return cols
 
 

@@ -57,7 +57,7 @@ from ..peridynamics.coupling import FixedStressFlow, FixedStressSplit, TwoPhaseF
 from ..peridynamics.loading import QuasiStaticLoading
 from ..peridynamics.solvers import QuasiStaticSolver
 from ..peridynamics.specimen import Specimen, compression_specimen
-from ..porous_media import VanGenuchtenSoil, biot_storage
+from ..porous_media import biot_storage
 from ..progress import Progress
 from ..stepping import Checkpoint, CutOnFailure, RecordCurve, ShowProgress, Snapshots, WriteFrames, integrate
 from ..stepping import checkpoint_path, remove_checkpoints
@@ -191,8 +191,7 @@ def flow_split(scn: PDCompressionScenario, spec: Specimen) -> FixedStressSplit:
     storage = biot_storage(init.porosity, cp.fluid_bulk_modulus)
     soil = None
     if hyd is not None and (init.suction > 0 or boundary_suction > 0):
-        soil = VanGenuchtenSoil(hyd.air_entry_pressure, hyd.n, hyd.m, init.porosity, cp.permeability, cp.fluid_viscosity,
-                                hyd.residual_saturation, storage)
+        soil = hyd.soil(init.porosity, cp.permeability, cp.fluid_viscosity, storage)
     biot = hyd.biot if hyd is not None else 1.0
     flow = spec.drained_flow(cp.drained_faces, cp.permeability / cp.fluid_viscosity, storage, -boundary_suction,
                              cp.bond_fraction)

@@ -26,20 +26,30 @@ class SweepSpec(StrictModel):
 
 
 class VanGenuchtenSpec(StrictModel):
-    """Van Genuchten retention with Mualem relative permeability, the fields every unsaturated
-    flow table shares (``poromech.hydraulics.retention``)."""
+    """Van Genuchten retention with Mualem relative permeability, the fields every table of an
+    unsaturated soil shares (``poromech.porous_media.retention``)."""
 
     air_entry_pressure: float = Field(gt=0, description="van Genuchten s_a [Pa]")
     n: float = Field(gt=1, description="van Genuchten n [-]")
     m: float | None = Field(None, gt=0, lt=1, description="van Genuchten m [-]; default 1 - 1/n")
     residual_saturation: float = Field(0.0, ge=0, lt=1, description="S_res [-]")
 
+    @property
+    def m_value(self) -> float:
+        """m, or 1 - 1/n when not given [-]."""
+        return self.m if self.m is not None else 1.0 - 1.0 / self.n
+
+    def curve(self):
+        """The retention curve (``poromech.porous_media.retention.VanGenuchtenCurve``)."""
+        from ..porous_media.retention import VanGenuchtenCurve
+
+        return VanGenuchtenCurve(self.air_entry_pressure, self.n, self.m_value, self.residual_saturation)
+
     def soil(self, porosity: float, permeability: float, viscosity: float, storage: float):
         """The soil as the flow solvers take it (``poromech.porous_media.retention.VanGenuchtenSoil``)."""
         from ..porous_media.retention import VanGenuchtenSoil
 
-        m = self.m if self.m is not None else 1.0 - 1.0 / self.n
-        return VanGenuchtenSoil(self.air_entry_pressure, self.n, m, porosity, permeability, viscosity,
+        return VanGenuchtenSoil(self.air_entry_pressure, self.n, self.m_value, porosity, permeability, viscosity,
                                 self.residual_saturation, storage)
 
 
