@@ -1,5 +1,20 @@
+"""Shared fixtures and the suite's layers: ``unit/`` (kernels, schemas, I/O, the CLI),
+``verification/`` (solvers against closed forms and independent references, with observed
+orders of convergence), ``examples/`` (built-in examples run small, pinned to their key
+figures). Tests under ``examples/`` carry the ``example`` marker; runs longer than a few
+seconds carry ``slow`` (``pytest -m "not slow"`` is the developer's quick check)."""
+
+from pathlib import Path
+
 import numpy as np
 import pytest
+
+
+def pytest_collection_modifyitems(config, items):
+    examples = Path(__file__).parent / "examples"
+    for item in items:
+        if examples in Path(item.fspath).parents:
+            item.add_marker(pytest.mark.example)
 
 
 def central_difference_tangent(update, params, strain, state, h):

@@ -1,0 +1,21 @@
+"""State-based correspondence peridynamics of porous media (seed 000): the body and its force
+state, boundary-value problems, quasi-static and explicit solvers, peridynamic flow, the coupled
+hydro-mechanical solvers, and the seed's specimen and consolidation column as builders.
+
+Stress positive in tension; pore pressures positive in compression; suction s = p_a - p_w."""
+
+from .column import Column, consolidation_column
+from .coupling import FixedStressFlow, FixedStressSplit, FlowSplit, TwoPhaseFixedStressFlow, air_flow_like
+from .flow import FlowSolver, FlowStepping, UnsaturatedFlowSolver, mirror_ghosts
+from .loading import LoadingState, QuasiStaticLoading
+from .model import CorrespondenceModel, pore_shift
+from .poroelastic import CoupledState, CoupledTimeStepping, PoroelasticSolver
+from .solvers import ExplicitSolver, Problem, QuasiStaticSolver
+from .specimen import Specimen, compression_specimen
+
+__all__ = [
+    "Column", "CorrespondenceModel", "CoupledState", "CoupledTimeStepping", "ExplicitSolver", "FixedStressFlow",
+    "FixedStressSplit", "FlowSolver", "FlowSplit", "FlowStepping", "LoadingState", "PoroelasticSolver", "Problem",
+    "QuasiStaticLoading", "QuasiStaticSolver", "Specimen", "TwoPhaseFixedStressFlow", "UnsaturatedFlowSolver",
+    "air_flow_like", "compression_specimen", "consolidation_column", "mirror_ghosts", "pore_shift",
+]

@@ -35,6 +35,19 @@ class Column:
     inside: np.ndarray  # mask of the column proper
     top: np.ndarray  # mask of its top row of points
     modulus: float  # constrained (P-wave) modulus of the skeleton [Pa]
+    conductivity: float = 0.0  # k / mu [m^2/(Pa s)]
+    storage: float = 0.0  # [1/Pa]
+    load_stress: float = 0.0  # [Pa, compression positive]
+
+    def consolidation(self, biot: float = 1.0) -> tuple[float, float]:
+        """(c_v [m^2/s], undrained excess p_0 [Pa]) of the saturated column."""
+        from ..porous_media.consolidation import saturated_consolidation
+
+        return saturated_consolidation(self.conductivity, self.storage, biot, self.modulus, self.load_stress)
+
+    def column_pressure(self, value: float) -> np.ndarray:
+        """``value`` [Pa] in the column, 0 in the fictitious layers (e.g. the undrained start)."""
+        return np.where(self.inside, value, 0.0)
 
     @property
     def y(self) -> np.ndarray:
@@ -78,4 +91,4 @@ def consolidation_column(*, height: float, width: float, spacing: float, law: La
     offsets = np.where(signs < 0, 2.0 * drained_pressure, 0.0) if drained_pressure != 0.0 else None  # p on the base plane
     flow = FlowSolver(model, np.full(n, conductivity), np.full(n, storage), held, drained_pressure, ghosts, partners, signs,
                       bond_fraction, offsets)
-    return Column(problem, flow, inside, top, modulus)
+    return Column(problem, flow, inside, top, modulus, conductivity, storage, load_stress)

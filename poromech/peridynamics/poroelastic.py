@@ -134,7 +134,7 @@ class PoroelasticSolver:
     ``flow`` the Darcy operator, the storage S [1/Pa] and the pressure conditions. ``biot`` is
     alpha [-], ``drained_bulk_modulus`` K_dr [Pa] sets the fixed-stress stabilisation."""
 
-    def __init__(self, problem: Problem, flow: FlowSolver, state: np.ndarray, biot: float = 1.0,
+    def __init__(self, problem: Problem, flow: FlowSolver, state: np.ndarray | None = None, biot: float = 1.0,
                  strategy: str = "monolithic", drained_bulk_modulus: float | None = None,
                  tolerance: float = 1e-10, max_iterations: int = 200, soil=None,
                  initial_pressure: np.ndarray | None = None, air=None, air_flow: FlowSolver | None = None) -> None:
@@ -151,6 +151,8 @@ class PoroelasticSolver:
         if flow.elevation_head is not None or (air_flow is not None and air_flow.elevation_head is not None):
             raise ValueError("the coupled solver neglects gravity in the flow: give the FlowSolver no elevation_head")
         self.problem, self.flow, self.biot, self.strategy = problem, flow, biot, strategy
+        if state is None:  # the law's initial state at every point
+            state = np.tile(problem.model.law.initial_state, (problem.model.size, 1))
         self.tolerance, self.max_iterations = tolerance, max_iterations
         model = problem.model
         n, d = model.size, model.dim

@@ -123,8 +123,9 @@ def compression_specimen(*, width: float, height: float, thickness: float, spaci
     """The specimen (sizes [m]) of ``law`` (constant elasticity: its P-wave modulus scales the
     stabilisation) at the isotropic net stress ``confining_pressure`` [Pa] and a constant
     ``suction`` [Pa] with passive air (the pore shift ``-B S_r s``). ``initial_strain`` (6,)
-    Mandel is the elastic strain that carries the initial effective stress, ``initial_state``
-    the law's state there (default ``law.initial_state``); ``weak_disc``
+    Mandel is the elastic strain that carries the initial effective stress (default: that of the
+    law's constant elasticity), ``initial_state`` the law's state there (default
+    ``law.initial_state``); ``weak_disc``
     ``((x, y), radius, factor)`` scales the preconsolidation pressure inside a disc."""
     d = dimension
     nx = max(int(round(width / spacing)), 1)
@@ -154,7 +155,9 @@ def compression_specimen(*, width: float, height: float, thickness: float, spaci
             rows = state0[weak]
             law.rederive(law.params, rows)
             state0[weak] = rows
-    strain0 = np.tile(np.zeros(6) if initial_strain is None else initial_strain, (cloud.size, 1))
+    if initial_strain is None:  # elastic, isotropic: p' = -(confining + B S_r s) = 3 K eps_v / 3 per component
+        initial_strain = -(confining_pressure + biot * saturation * suction) / (3.0 * law.bulk_modulus) * IDENTITY
+    strain0 = np.tile(initial_strain, (cloud.size, 1))
 
     families = build_families(cloud, horizon)
     model = CorrespondenceModel(cloud, families, law, law.p_wave_modulus, stabilization, influence, strain0)

@@ -1,0 +1,1 @@
+"""Figure recipes reproducing the papers' figures (matplotlib, headless)."""

@@ -26,3 +26,66 @@ def force_orientation(angle_deg: np.ndarray, magnitude: np.ndarray, title: str =
     ax.set_xlim(0, 90)
     ax.set_title(title or "Contact forces against orientation")
     return fig
+
+
+def oedometer_stress_strain(rows, title: str, modulus: float):
+    """Wall and contact-force stress against the axial strain of an oedometric compression."""
+    fig, ax = new_figure()
+    e = np.asarray(rows["axial_strain"]) * 100
+    ax.plot(e, np.asarray(rows["wall_stress_yy_Pa"]) / 1e3, label="wall")
+    ax.plot(e, np.asarray(rows["contact_stress_yy_Pa"]) / 1e3, "--", label="contact forces (Eq. 16)")
+    ax.set_xlabel("axial strain [%]")
+    ax.set_ylabel("vertical stress (compression +) [kPa]")
+    ax.set_title(f"{title}\nconstrained modulus {modulus / 1e6:.3g} MPa")
+    ax.legend(fontsize="small")
+    return fig
+
+
+def force_chains(positions: np.ndarray, radii: np.ndarray, walls: np.ndarray, contacts, title: str):
+    """The discs and their contact forces as lines of width proportional to the force (2-D)."""
+    from matplotlib.patches import Circle
+
+    fig, ax = new_figure(5.0, 5.0)
+    for (x, y), r in zip(positions, radii):
+        ax.add_patch(Circle((x * 100, y * 100), r * 100, fill=False, lw=0.5, color="0.5"))
+    inner = contacts.between_particles()
+    magnitude = np.linalg.norm(inner.force, axis=1)
+    scale = 4.0 / max(magnitude.max(), 1e-300)
+    for a, b, m in zip(inner.centroid_a, inner.centroid_b, magnitude):
+        ax.plot([a[0] * 100, b[0] * 100], [a[1] * 100, b[1] * 100], color="C3", lw=0.3 + scale * m)
+    w = walls * 100
+    ax.plot([w[0], w[1], w[1], w[0], w[0]], [w[2], w[2], w[3], w[3], w[2]], "k-", lw=1)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [cm]")
+    ax.set_ylabel("y [cm]")
+    ax.set_title(f"{title}: force chains")
+    ax.grid(False)
+    return fig
+
+
+def stress_partition(data, title: str):
+    """Terzaghi's partition over time: contact-force stress, mean pore pressure, their sum and
+    the applied stress (compression positive)."""
+    fig, ax = new_figure()
+    ax.plot(data["time_s"], data["contact_stress_yy_Pa"] / 1e3, label="$\\sigma'_{yy}$ from contact forces (Eq. 16)")
+    ax.plot(data["time_s"], data["mean_pore_pressure_Pa"] / 1e3, label="mean pore pressure $p$")
+    ax.plot(data["time_s"], data["effective_plus_pressure_Pa"] / 1e3, "k--", label="$\\sigma'_{yy} + p$")
+    ax.plot(data["time_s"], data["applied_stress_Pa"] / 1e3, ":", color="0.4", label="applied stress")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("stress [kPa] (compression +)")
+    ax.legend(fontsize="small")
+    ax.set_title(f"{title}: Terzaghi's partition")
+    return fig
+
+
+def force_share_over_time(shares, title: str):
+    """The share of the total force above each force percentile, one line per time (Fig. A.1)."""
+    fig, ax = new_figure()
+    for t in np.unique(shares["time_s"]):
+        rows_t = shares["time_s"] == t
+        ax.plot(shares["percentile"][rows_t], shares["force_share"][rows_t] * 100, "o-", ms=3, label=f"t = {t:.3g} s")
+    ax.set_xlabel("force percentile [%]")
+    ax.set_ylabel("share of the total force above it [%]")
+    ax.legend(fontsize="x-small")
+    ax.set_title(f"{title}: strong contacts over time (Fig. A.1)")
+    return fig

@@ -48,3 +48,22 @@ def contour_panels(panels: list[tuple[str, np.ndarray, np.ndarray]], name: str, 
         ax.set_visible(False)
     fig.colorbar(sc, ax=list(axes[:n]), shrink=0.8, label=LABELS.get(name, name))
     return fig
+
+
+def flow_profiles(data, times, x_ref, ref, saturation, axis_label: str, title: str):
+    """Suction and degree of saturation along a flow column at each time: dots the peridynamic
+    points (``data`` of ``profiles.csv``), lines the reference ``ref[t]`` at ``x_ref``."""
+    fig, (left, right) = new_figure(ncols=2)
+    for k, target in enumerate(times):
+        sel = data["time_s"] == target
+        left.plot(data["x_m"][sel] * 100, data["suction_Pa"][sel] / 1e3, "o", ms=3, color=f"C{k}")
+        left.plot(x_ref * 100, ref[target] / 1e3, "-", lw=1, color=f"C{k}", label=f"t = {target:g} s")
+        right.plot(data["x_m"][sel] * 100, data["saturation"][sel], "o", ms=3, color=f"C{k}")
+        right.plot(x_ref * 100, saturation(ref[target]), "-", lw=1, color=f"C{k}")
+    left.set_xlabel(axis_label)
+    left.set_ylabel("suction [kPa]")
+    left.legend(fontsize="small", title="dots PD, lines finite volumes", title_fontsize="small")
+    left.set_title(title, fontsize="medium")
+    right.set_xlabel(axis_label)
+    right.set_ylabel("degree of saturation [-]")
+    return fig

@@ -59,7 +59,7 @@ class DEMConsolidationScenario(StrictModel):
 
 def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Progress) -> dict:
     from ..plots import consolidation as cplots
-    from ..plots.style import new_figure
+    from ..plots import granular as plots
 
     pk, ct, fl, ld = scenario.packing, scenario.contact, scenario.fluid, scenario.load
     law = ContactLaw(ct.normal_stiffness, ct.tangential_stiffness, ct.friction, ct.damping)
@@ -126,26 +126,8 @@ def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Prog
         "pore pressure at the bottom [kPa]", f"{scenario.title}: pore pressure", scale=1e-3))
     writer.figure("figures/fit_settlement.png", cplots.data_against_fit(
         data["time_s"], data["settlement_m"], t_curve, sol.settlement(t_curve), "settlement [mm]", f"{scenario.title}: settlement", scale=1e3))
-    fig, ax = new_figure()
-    ax.plot(data["time_s"], data["contact_stress_yy_Pa"] / 1e3, label="$\\sigma'_{yy}$ from contact forces (Eq. 16)")
-    ax.plot(data["time_s"], data["mean_pore_pressure_Pa"] / 1e3, label="mean pore pressure $p$")
-    ax.plot(data["time_s"], data["effective_plus_pressure_Pa"] / 1e3, "k--", label="$\\sigma'_{yy} + p$")
-    ax.plot(data["time_s"], data["applied_stress_Pa"] / 1e3, ":", color="0.4", label="applied stress")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("stress [kPa] (compression +)")
-    ax.legend(fontsize="small")
-    ax.set_title(f"{scenario.title}: Terzaghi's partition")
-    writer.figure("figures/stress_partition.png", fig)
-    fig, ax = new_figure()
-    shares = stats.table()
-    for t in np.unique(shares["time_s"]):
-        rows_t = shares["time_s"] == t
-        ax.plot(shares["percentile"][rows_t], shares["force_share"][rows_t] * 100, "o-", ms=3, label=f"t = {t:.3g} s")
-    ax.set_xlabel("force percentile [%]")
-    ax.set_ylabel("share of the total force above it [%]")
-    ax.legend(fontsize="x-small")
-    ax.set_title(f"{scenario.title}: strong contacts over time (Fig. A.1)")
-    writer.figure("figures/force_share.png", fig)
+    writer.figure("figures/stress_partition.png", plots.stress_partition(data, scenario.title))
+    writer.figure("figures/force_share.png", plots.force_share_over_time(stats.table(), scenario.title))
 
     half = data["time_s"] >= 0.5 * data["time_s"][-1]
     partition = np.abs(data["effective_plus_pressure_Pa"][half] - data["applied_stress_Pa"][half]) / ld.stress

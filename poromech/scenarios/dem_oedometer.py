@@ -127,8 +127,8 @@ def run(scenario: DEMOedometerScenario, writer: ResultWriter, progress: Progress
     modulus = float(np.polyfit(strain[second_half], stress[second_half], 1)[0])
     writer.csv("oedometer.csv", rows)
     writer.csv("contacts_final.csv", cs.contact_columns(contacts))
-    writer.figure("figures/stress_strain.png", _stress_strain_figure(rows, scenario.title, modulus))
-    writer.figure("figures/force_chains.png", _force_chain_figure(sim, contacts, scenario.title))
+    writer.figure("figures/stress_strain.png", plots.oedometer_stress_strain(rows, scenario.title, modulus))
+    writer.figure("figures/force_chains.png", plots.force_chains(sim.p.positions, sim.p.radii, sim.p.walls, contacts, scenario.title))
     pct, share_c, share_f = cs.force_share_above_percentiles(contacts)
     writer.figure("figures/force_share.png", plots.force_share(pct, share_c, share_f))
     angle, magnitude = cs.force_orientation(contacts)
@@ -146,41 +146,3 @@ def run(scenario: DEMOedometerScenario, writer: ResultWriter, progress: Progress
         "time_step_s": sim.dt,
         "contact_steps_per_second": contact_rate,
     }
-
-
-def _stress_strain_figure(rows, title: str, modulus: float):
-    from ..plots.style import new_figure
-
-    fig, ax = new_figure()
-    e = np.asarray(rows["axial_strain"]) * 100
-    ax.plot(e, np.asarray(rows["wall_stress_yy_Pa"]) / 1e3, label="wall")
-    ax.plot(e, np.asarray(rows["contact_stress_yy_Pa"]) / 1e3, "--", label="contact forces (Eq. 16)")
-    ax.set_xlabel("axial strain [%]")
-    ax.set_ylabel("vertical stress (compression +) [kPa]")
-    ax.set_title(f"{title}\nconstrained modulus {modulus / 1e6:.3g} MPa")
-    ax.legend(fontsize="small")
-    return fig
-
-
-def _force_chain_figure(sim: DEM2D, contacts: cs.Contacts, title: str):
-    from matplotlib.patches import Circle
-
-    from ..plots.style import new_figure
-
-    fig, ax = new_figure(5.0, 5.0)
-    p = sim.p
-    for (x, y), r in zip(p.positions, p.radii):
-        ax.add_patch(Circle((x * 100, y * 100), r * 100, fill=False, lw=0.5, color="0.5"))
-    inner = contacts.between_particles()
-    magnitude = np.linalg.norm(inner.force, axis=1)
-    scale = 4.0 / max(magnitude.max(), 1e-300)
-    for a, b, m in zip(inner.centroid_a, inner.centroid_b, magnitude):
-        ax.plot([a[0] * 100, b[0] * 100], [a[1] * 100, b[1] * 100], color="C3", lw=0.3 + scale * m)
-    w = p.walls * 100
-    ax.plot([w[0], w[1], w[1], w[0], w[0]], [w[2], w[2], w[3], w[3], w[2]], "k-", lw=1)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [cm]")
-    ax.set_ylabel("y [cm]")
-    ax.set_title(f"{title}: force chains")
-    ax.grid(False)
-    return fig

@@ -110,7 +110,7 @@ def build(scn: PDUnsaturatedFlowScenario):
 
 
 def run(scenario: PDUnsaturatedFlowScenario, writer: ResultWriter, progress: Progress) -> dict:
-    from ..plots.style import new_figure
+    from ..plots.peridynamics import flow_profiles
 
     solver, inside = build(scenario)
     soil = solver.soil
@@ -154,20 +154,7 @@ def run(scenario: PDUnsaturatedFlowScenario, writer: ResultWriter, progress: Pro
     steps = run.steps
     data = profiles.table()
     writer.csv("profiles.csv", data)
-    fig, (left, right) = new_figure(ncols=2)
-    for k, target in enumerate(times):
-        sel = data["time_s"] == target
-        left.plot(data["x_m"][sel] * 100, data["suction_Pa"][sel] / 1e3, "o", ms=3, color=f"C{k}")
-        left.plot(x_ref * 100, ref[target] / 1e3, "-", lw=1, color=f"C{k}", label=f"t = {target:g} s")
-        right.plot(data["x_m"][sel] * 100, data["saturation"][sel], "o", ms=3, color=f"C{k}")
-        right.plot(x_ref * 100, soil.saturation(ref[target]), "-", lw=1, color=f"C{k}")
     axis_label = "height x above the water table [cm]" if scenario.column.gravity else "x [cm]"
-    left.set_xlabel(axis_label)
-    left.set_ylabel("suction [kPa]")
-    left.legend(fontsize="small", title="dots PD, lines finite volumes", title_fontsize="small")
-    left.set_title(scenario.title, fontsize="medium")
-    right.set_xlabel(axis_label)
-    right.set_ylabel("degree of saturation [-]")
-    writer.figure("figures/profiles.png", fig)
+    writer.figure("figures/profiles.png", flow_profiles(data, times, x_ref, ref, soil.saturation, axis_label, scenario.title))
     return {**figures, "steps": steps, "points": int(pos.shape[0]), "column_points": int(inside.sum()),
             "reference_cells": num.reference_cells}

@@ -11,6 +11,7 @@ from poromech.cli import main
 from poromech.io.results import read_csv
 from poromech.peridynamics.poroelastic import PoroelasticSolver
 from poromech.scenarios import loader
+from poromech.verification import observed_order
 from poromech.scenarios.pd_consolidation import build_column, reference
 
 
@@ -86,7 +87,8 @@ def test_terzaghi_within_two_percent_and_converging_under_refinement(tmp_path):
     coarse = json.loads((run(tmp_path, "coarse", "column.spacing=0.01", "column.width=0.04") / "summary.json").read_text())
     keys = [f"relative_l2_error_Tv={tv:g}" for tv in (0.05, 0.1, 0.2, 0.5, 1.0)]
     assert max(fine[k] for k in keys) < 0.02
-    assert all(fine[k] < coarse[k] for k in keys)
+    # at least first order from dx = 1 to 0.5 cm (measured 1.57 / 1.45 / 1.58 / 1.19 / 1.04)
+    assert all(observed_order([0.01, 0.005], [coarse[k], fine[k]]) > 1.0 for k in keys)
     curve = read_csv(tmp_path / "fine" / "settlement.csv")
     later = curve["time_factor"] >= 0.05
     assert np.allclose(curve["settlement_m"][later], curve["settlement_reference_m"][later], rtol=0.03)
@@ -113,8 +115,13 @@ def test_resume_after_a_crash_gives_the_same_isochrones(tmp_path, monkeypatch):
     monkeypatch.setattr(PoroelasticSolver, "step", original)
     assert main(["run", "--resume", str(out), "--quiet"]) == 0
     assert (out / "isochrones.csv").read_text() == (reference_dir / "isochrones.csv").read_text()
+    assert (out / "settlement.csv").read_text() == (reference_dir / "settlement.csv").read_text()
+    # the frame series of the resumed run lists every output time, as the uninterrupted one
+    assert (out / "fields" / "series.pvd").read_text() == (reference_dir / "fields" / "series.pvd").read_text()
+    assert sorted(p.name for p in (out / "fields").glob("*.vtu")) == sorted(p.name for p in (reference_dir / "fields").glob("*.vtu"))
 
 
+@pytest.mark.slow
 def test_active_air_run_resumes_to_the_same_isochrones(tmp_path, monkeypatch):
     """The (N, 2) pressures of active air go through the checkpoint and back."""
     args = ["--quiet", "--set", "column.spacing=0.01", "--set", "column.width=0.04", "--set", "time_factors=[0.0002, 0.001, 0.002]",
@@ -166,10 +173,11 @@ def test_richards_reference_converges_under_refinement():
         x = (np.arange(cells) + 0.5) * 0.2 / cells
         errors.append(np.max(np.abs(coarse - np.interp(x, x_fine, fine))))
     rates = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
-    assert np.all(rates > 0.8)
+    assert np.all(rates > 0.8) and observed_order([1 / 25, 1 / 50, 1 / 100], errors) > 0.8
     assert errors[-1] < 0.02 * 25e3
 
 
+@pytest.mark.slow
 def test_pd_unsaturated_drying_follows_the_reference_and_improves_with_the_horizon(tmp_path):
     out = tmp_path / "fine"
     assert main(["run", "pd-unsaturated-drying", "--out", str(out), "--quiet", "--set", "numerics.reference_cells=400"]) == 0
@@ -222,6 +230,7 @@ def test_hydrostatic_columns_stay_at_rest_under_gravity():
         FixedStressFlow(saturated, 1.0, 1e7)
 
 
+@pytest.mark.slow
 def test_pd_gravity_drainage_follows_the_reference_and_converges(tmp_path):
     summaries = {}
     for name, spacing in (("fine", 0.01), ("coarse", 0.02)):
@@ -233,7 +242,7 @@ def test_pd_gravity_drainage_follows_the_reference_and_converges(tmp_path):
     for t in (100, 1000, 10000):
         key = f"relative_l2_error_t={t}"
         assert summaries["fine"][key] < 0.005
-        assert summaries["fine"][key] < summaries["coarse"][key] / 3.0
+        assert observed_order([0.02, 0.01], [summaries["coarse"][key], summaries["fine"][key]]) > 1.8  # measured about 2
 
 
 def test_coupled_column_with_prescribed_inflow_reaches_the_darcy_pressure():
@@ -259,7 +268,7 @@ def test_two_sided_drainage_follows_terzaghi_and_converges(tmp_path):
                              "column.width=0.04") / "summary.json").read_text())
     keys = [f"relative_l2_error_Tv={tv:g}" for tv in (0.05, 0.1, 0.2, 0.5, 1.0)]
     assert max(fine[k] for k in keys) < 0.04  # measured 3.7 % at T_v = 0.05, 2.3-2.7 % later
-    assert all(fine[k] < coarse[k] for k in keys)
+    assert all(observed_order([0.01, 0.005], [coarse[k], fine[k]]) > 1.2 for k in keys)  # measured 1.36-1.75
 
 
 def test_unsaturated_consolidation_reference_converges_and_is_terzaghi_when_linear():
@@ -293,9 +302,10 @@ def test_unsaturated_consolidation_reference_converges_and_is_terzaghi_when_line
     for cells in (50, 100):
         coarse, _ = unsaturated_consolidation_column(soil, modulus, 1.0, height, cells, s0, 200e3, times[:200])
         errors.append(np.max(np.abs(coarse[-1] - fine[-1].reshape(cells, -1).mean(axis=1))))
-    assert errors[1] < errors[0] / 3.0  # measured 4.2x
+    assert observed_order([1 / 50, 1 / 100], errors) > 1.8  # second order: measured 4.2x per halving (2.07)
 
 
+@pytest.mark.slow
 def test_pd_unsaturated_consolidation_follows_the_reference_and_converges(tmp_path):
     fine_dir, coarse_dir = tmp_path / "fine", tmp_path / "coarse"
     assert main(["run", "pd-unsaturated-consolidation", "--out", str(fine_dir), "--quiet"]) == 0
@@ -306,7 +316,7 @@ def test_pd_unsaturated_consolidation_follows_the_reference_and_converges(tmp_pa
     keys = [f"relative_l2_error_Tv={tv:g}" for tv in (0.05, 0.2, 1.0)]
     # measured 0.36 / 0.15 / 0.37 % at dx = 0.5 cm and 1.6 / 0.71 / 1.3 % at 1 cm
     assert max(fine[k] for k in keys) < 0.006
-    assert all(fine[k] < coarse[k] / 3.0 for k in keys)
+    assert all(observed_order([0.01, 0.005], [coarse[k], fine[k]]) > 1.7 for k in keys)  # measured 2.2 / 2.2 / 1.8
     assert fine["settlement_relative_error_end"] < 1e-4
     assert fine["fixed_stress_iterations"] > fine["steps"]  # the split iterates
     fields = sorted((fine_dir / "fields").glob("*.vtu"))
@@ -384,8 +394,7 @@ def active_air_column(*overrides):
     """The active-air example's column at dx = 1 cm, with incompressible water (Hilf's case)."""
     scn = loader.load("pd-active-air-consolidation", ["column.spacing=0.01", "column.width=0.04", *overrides]).model
     column = build_column(scn)
-    problem, flow, inside, top, modulus = column.problem, column.flow, column.inside, column.top, column.modulus
-    return scn, problem, flow, inside, modulus
+    return scn, column.problem, column.flow, column.inside, column.modulus
 
 
 def test_two_phase_reference_starts_as_hilf_and_converges_under_refinement():
@@ -411,7 +420,7 @@ def test_two_phase_reference_starts_as_hilf_and_converges_under_refinement():
                        for k in (40, 60) for x, ref in ((w, fine_w), (a, fine_a))])
     # RMS errors of p_w and p_a at T_v = 4.4e-4 and 3.0e-3: measured 3.3x, 2.9x, 4.8x, 3.2x per
     # halving (at earlier times the air's boundary layer is still thinner than a coarse cell)
-    assert all(fine < coarse / 2.2 for fine, coarse in zip(errors[1], errors[0]))
+    assert all(observed_order([1 / 50, 1 / 100], pair) > 1.14 for pair in zip(errors[0], errors[1]))
 
 
 def test_pd_active_air_undrained_start_is_hilf():
@@ -465,6 +474,7 @@ def test_two_phase_flow_conserves_water_and_air():
         assert abs(terms.sum()) < 1e-11 * np.abs(vol * coupling).sum()  # and none was lost (measured 3e-13, 7e-13)
 
 
+@pytest.mark.slow
 def test_pd_active_air_consolidation_follows_the_reference_and_converges(tmp_path):
     """Two-stage consolidation with active air (the air escapes first): PD against the 1-D
     two-phase reference, at dx = 0.5 and 1 cm, to T_v = 0.05."""
@@ -481,4 +491,5 @@ def test_pd_active_air_consolidation_follows_the_reference_and_converges(tmp_pat
     gas = [f"air_error_over_undrained_Tv={tv:g}" for tv in (0.0002, 0.002)]
     assert fine["initial_pore_air_pressure_Pa"] > 0.3 * 200e3  # the load compresses the air
     assert max(fine[k] for k in water) < 0.08 and max(fine[k] for k in gas) < 0.01
-    assert all(fine[k] < coarse[k] / 2.0 for k in water + gas)
+    # at least first order (measured 1.86 / 1.16 / 2.18 for the water, 1.63 for the air at T_v = 2e-4)
+    assert all(observed_order([0.01, 0.005], [coarse[k], fine[k]]) > 1.0 for k in water + gas)

@@ -113,6 +113,7 @@ def test_bad_coupling_is_caught_before_work(capsys, override, message):
     assert message in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_seed_trends_on_a_coarse_cloud(tmp_path):
     """Coarse 2-D cloud (dx = 0.5 cm): the platen stress peaks and softens, the peak grows with
     suction, the softening is stronger at higher suction, and plastic shear strain localises."""

@@ -119,6 +119,7 @@ def test_3d_packing_contact_stress_equals_wall_stress():
     assert np.all(sim.wall_stress() < 0)
 
 
+@pytest.mark.slow
 def test_dem_fluid_consolidation_obeys_terzaghi_partition(tmp_path):
     """Seed 002 Fig. 4: during consolidation the contact-force stress plus the pore pressure
     carries the applied stress; the pore pressure decays and a Terzaghi fit finds a c_v of the

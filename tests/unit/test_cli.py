@@ -169,7 +169,7 @@ def test_consolidation_fit_example(tmp_path):
 
 
 def test_fit_with_missing_data_file(tmp_path):
-    text = (Path(__file__).parents[1] / "poromech/examples/consolidation-fit.toml").read_text()
+    text = (Path(__file__).parents[2] / "poromech/examples/consolidation-fit.toml").read_text()
     out = run_cli("check", str(write(tmp_path, text)))
     assert out.returncode == 2
     assert "data.file" in out.stderr and "not found" in out.stderr

@@ -40,6 +40,7 @@ def test_shape_functions_partition_unity_and_reproduce_linear_fields(shape, dim,
     assert np.allclose(grad_x, eye, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_point_off_the_grid_is_reported():
     grid = Grid.covering([0.0, 0.0], [1.0, 1.0], 0.1, padding=2)
     pos, vol = block_points([0.0, 0.0], [1.0, 1.0], 0.1, 2)
@@ -250,6 +251,7 @@ def _read_case_csv(path):
     return {k: np.array([r[k] for r in rows]) if k == "case" else np.array([float(r[k]) for r in rows]) for k in rows[0]}
 
 
+@pytest.mark.slow
 def test_seed_panel_softens_into_a_band(tmp_path):
     out = _panel(tmp_path, "panel")
     s = json.loads((out / "summary.json").read_text())

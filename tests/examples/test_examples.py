@@ -1,0 +1,40 @@
+"""Built-in examples pinned to their key figures (as scikit-fem's ``tests/test_examples.py``):
+each runs as a user would (``poromech run NAME``) and its ``summary.json`` must give the values
+below within the stated relative tolerance. The values are those the examples gave before the
+stepping loop replaced the runners' own loops (unchanged to the last digit by that change);
+tolerances allow round-off of another machine's BLAS and Numba (1e-9 for closed forms, 1e-6
+for direct linear solves and explicit steps, 1e-4 for iterative ADR). A change that moves one
+of them must say why in its commit and update the value here."""
+
+import json
+
+import pytest
+
+from poromech.cli import main
+
+PINNED = {
+    "terzaghi": (1e-9, {"final_settlement_m": 0.0003438395415472779, "time_factor_at_50_percent": 0.19673073952370507,
+                        "time_at_90_percent_s": 10.04311667422925}),
+    "consolidation-fit": (1e-6, {"consolidation_coefficient_m2_per_s": 0.0003022259646870015,
+                                 "constrained_modulus_Pa": 3501394.852384279}),
+    "mcc-drained-nc": (1e-6, {"peak_q_Pa": 149154.20333798812, "final_void_ratio": 0.9101763482738745}),
+    "mcc-undrained-oc": (1e-6, {"peak_q_Pa": 76083.97965897057, "final_p_eff_Pa": 76083.9796589697}),
+    "drucker-prager-softening": (1e-6, {"peak_q_Pa": 108891.29903063826, "final_q_Pa": 63405.52051201071}),
+    "pd-consolidation": (1e-6, {"relative_l2_error_Tv=0.05": 0.005302815152638097, "relative_l2_error_Tv=1": 0.010163214643543288,
+                                "settlement_relative_error_end": 0.0007571369213141832, "steps": 543}),
+    "mpm-wave": (1e-6, {"measured_speed_undrained_threshold_m_per_s": 359.0246271259351,
+                        "measured_speed_fast_threshold_m_per_s": 363.9568106100252, "steps": 483}),
+    "pd-compression-coarse": (1e-4, {"peak_axial_stress_Pa": 487862.1956241328, "final_axial_stress_Pa": 469824.06169724313,
+                                     "axial_strain_at_peak": 0.011250000000000001}),
+}
+SLOW = {"mpm-wave", "pd-compression-coarse"}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in PINNED])
+def test_example_reproduces_its_pinned_figures(tmp_path, name):
+    out = tmp_path / name
+    assert main(["run", name, "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    tolerance, expected = PINNED[name]
+    for key, value in expected.items():
+        assert summary[key] == pytest.approx(value, rel=tolerance), key
