@@ -25,17 +25,16 @@ import numba
 import numpy as np
 
 from poromech.mpm import Grid, MPMModel, block_points
-from poromech.scenarios.material_tables import DruckerPragerSpec, build_law
+from poromech.materials import drucker_prager_law
 
 DX, RHO, YOUNG, NU = 0.025, 2000.0, 10e6, 0.3
 
 
 def reference_panel(threads: int) -> MPMModel:
-    spec = DruckerPragerSpec(model="drucker-prager", young_modulus=YOUNG, poisson_ratio=NU, friction_angle=20.0,
-                             dilatancy_angle=0.0, cohesion=20e3, softening="linear",
-                             softening_modulus=(4e3 - 20e3) / 0.05, residual_cohesion=4e3)
+    law = drucker_prager_law(young_modulus=YOUNG, poisson_ratio=NU, friction_angle=20.0, dilatancy_angle=0.0, cohesion=20e3,
+                             softening="linear", softening_modulus=(4e3 - 20e3) / 0.05, residual_cohesion=4e3)
     pos, vol = block_points([0.0, 0.0], [1.0, 2.0], DX, 2)
-    model = MPMModel(Grid.covering([0.0, 0.0], [1.0, 2.0], DX, padding=3), build_law(spec), pos, vol, density=RHO,
+    model = MPMModel(Grid.covering([0.0, 0.0], [1.0, 2.0], DX, padding=3), law, pos, vol, density=RHO,
                      shape="gimp", threads=threads)
     model.fixed_face(1, 0.0, side=-1, rough=True)
     model.add_plate(1, 2.0, -0.02)  # rough (no slip)

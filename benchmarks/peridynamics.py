@@ -33,7 +33,7 @@ from poromech.geometry.cloud import box_grid
 from poromech.geometry.families import build_families
 from poromech.materials.elastic import moduli_from_young
 from poromech.peridynamics.model import CorrespondenceModel
-from poromech.scenarios.material_tables import ElasticSpec, build_law
+from poromech.materials import elastic_law
 
 E, NU = 50e6, 0.3
 
@@ -48,7 +48,7 @@ def poromech_force(size: int, repeats: int) -> tuple[int, float, float, float]:
     cloud = box_grid([0.0] * 3, [float(size)] * 3, 1.0)
     families = build_families(cloud, 3.0002, exact_horizon=True)
     k, g = moduli_from_young(E, NU)
-    law = build_law(ElasticSpec(model="elastic", young_modulus=E, poisson_ratio=NU))
+    law = elastic_law(young_modulus=E, poisson_ratio=NU)
     model = CorrespondenceModel(cloud, families, law, k + 4 * g / 3, stabilization=0.005)
     u = np.random.default_rng(0).normal(0.0, 1e-4, (cloud.size, 3))
     state = np.zeros((cloud.size, 0))

@@ -4,7 +4,7 @@ against a reference and the observed order of convergence by a log-log fit (as s
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -30,3 +30,24 @@ def observed_order(sizes: Sequence[float], errors: Sequence[float]) -> float:
     if sizes.size < 2 or np.any(sizes <= 0) or np.any(errors <= 0):
         raise ValueError("observed_order needs at least two positive sizes and positive errors")
     return float(np.polyfit(np.log(sizes), np.log(errors), 1)[0])
+
+
+def reference_at(table: Mapping[str, np.ndarray], reference: Callable[[np.ndarray, float], np.ndarray],
+                 time_key: str = "time_factor", position_key: str = "y_m") -> np.ndarray:
+    """The reference ``reference(positions, time)`` at every row of a table of profiles (one
+    block of rows per output time)."""
+    out = np.empty_like(table[position_key])
+    for time in np.unique(table[time_key]):
+        rows = np.isclose(table[time_key], time)
+        out[rows] = reference(table[position_key][rows], time)
+    return out
+
+
+def errors_at_times(table: Mapping[str, np.ndarray], times, value_key: str, reference_key: str,
+                    norm: Callable[..., float] = relative_l2_error, *args, time_key: str = "time_factor") -> dict[float, float]:
+    """``norm(values, reference, *args)`` over the rows of each output time of a profile table."""
+    out = {}
+    for time in times:
+        rows = np.isclose(table[time_key], time)
+        out[time] = norm(table[value_key][rows], table[reference_key][rows], *args)
+    return out

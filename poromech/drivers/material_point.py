@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import SolverError
 from ..materials.law import Law
-from ..materials.tensors import IDENTITY, SQRT2
+from ..materials.tensors import IDENTITY, SQRT2, mean_stress_and_q
 from ..porous_media.retention import VanGenuchtenCurve
 
 @dataclass(frozen=True)
@@ -75,6 +75,58 @@ class PathResult:
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.asarray(getattr(self, k)) for k in (
             "strain", "net_stress", "effective_stress", "state", "suction", "saturation", "stage", "status")}
+
+    def soil_mechanics_table(self, law: Law, specific_volume: float, undrained_stages=(), case: str = "") -> dict[str, np.ndarray]:
+        """The histories in the soil-mechanics presentation (compression positive): strains,
+        p', q, net stresses, the excess pore pressure of the ``undrained_stages`` (indices of
+        isochoric stages), suction, saturation, void ratio and specific volume from
+        ``specific_volume`` v_0 [-], and the law's internal variables (columns documented in
+        ``poromech.scenarios.material_point``)."""
+        result = self.arrays()
+        v0 = specific_volume
+        strain = result["strain"] - result["strain"][0]
+        eff = result["effective_stress"]
+        net = result["net_stress"]
+        state = result["state"]
+        p_eff, q = mean_stress_and_q(eff)
+        ev = strain[:, :3].sum(axis=1)
+        v = v0 * (1.0 + ev)
+        stage = result["stage"]
+        pore = np.zeros_like(p_eff)
+        for index in undrained_stages:
+            rows = stage == index
+            start_row = np.nonzero(rows)[0][0] - 1
+            # excess pore pressure: lateral effective stress minus the constant lateral total stress
+            pore[rows] = eff[rows, 0] - net[start_row, 0]
+        plastic = law.plastic_strain(state)
+        plastic_dev = plastic - plastic[:, :3].mean(axis=1)[:, None] * IDENTITY
+        cols = {
+            "case": np.array([case] * len(p_eff)),
+            "stage": stage + 1,
+            "axial_strain": -strain[:, 2],
+            "volumetric_strain": -ev,
+            "p_eff_Pa": -p_eff,
+            "q_Pa": q,
+            "p_net_Pa": -net[:, :3].mean(axis=1),
+            "axial_stress_Pa": -net[:, 2],
+            "lateral_stress_Pa": -net[:, 0],
+            "pore_pressure_Pa": pore,
+            "suction_Pa": result["suction"],
+            "degree_of_saturation": result["saturation"],
+            "void_ratio": v - 1.0,
+            "specific_volume": v,
+            "plastic_volumetric_strain": -plastic[:, :3].sum(axis=1),
+        }
+        if law.reports("preconsolidation_pressure"):  # Cam-Clay: its own shear strain measure
+            cols["plastic_shear_strain"] = law.report(state, "plastic_shear_strain")
+            cols["preconsolidation_pressure_Pa"] = law.report(state, "preconsolidation_pressure")
+            cols["apparent_preconsolidation_pressure_Pa"] = law.report(state, "effective_preconsolidation_pressure")
+        else:
+            cols["plastic_shear_strain"] = np.sqrt(2.0 / 3.0) * np.linalg.norm(plastic_dev, axis=1)
+        if law.reports("cohesion"):
+            cols["accumulated_plastic_strain"] = law.report(state, "accumulated_plastic_strain")
+            cols["cohesion_Pa"] = law.report(state, "cohesion")
+        return cols
 
 
 class MaterialPointDriver:

@@ -269,3 +269,16 @@ def time_factor_for_degree(degree: float, tol: float = 1e-12) -> float:
     if not 0.0 < degree < 1.0:
         raise ValueError("degree must lie in (0, 1)")
     return float(brentq(lambda tv: degree_of_consolidation(tv, tol)[0] - degree, 1e-14, 50.0, xtol=1e-15))
+
+
+_GAUSS = np.polynomial.legendre.leggauss(16)
+
+
+def ramp_average(fn, time: float, ramp: float):
+    """Response at ``time`` to a load ramped linearly over ``ramp`` [s]: Duhamel's integral of the
+    step response ``fn(t)``, i.e. its average over the ramp (16-point Gauss-Legendre)."""
+    if ramp <= 0.0:
+        return fn(time)
+    x, w = _GAUSS
+    shifts = 0.5 * ramp * (x + 1.0)
+    return sum(0.5 * wi * fn(time - si) for wi, si in zip(w, shifts) if time - si > 0.0)

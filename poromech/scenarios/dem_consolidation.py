@@ -57,8 +57,25 @@ class DEMConsolidationScenario(StrictModel):
     load: ConsolidationLoadSpec
 
 
-def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Progress) -> dict:
+def fitted_consolidation(scenario: DEMConsolidationScenario, writer: ResultWriter, data, height: float):
+    """Terzaghi's c_v and E fitted to the bottom pore pressure and the settlement of the run
+    (seed 002 Fig. 4B-C), with the data-against-fit figures."""
     from ..plots import consolidation as cplots
+
+    later = data["time_s"] > 0
+    fit = fit_consolidation(height, scenario.load.stress, data["time_s"][later], pore_pressure=data["pore_pressure_bottom_Pa"][later],
+                            sensor_height=height, settlement=data["settlement_m"][later])
+    t_curve = np.linspace(0.0, data["time_s"][-1], 300)
+    sol = fit.solution
+    writer.figure("figures/fit_pore_pressure.png", cplots.data_against_fit(
+        data["time_s"], data["pore_pressure_bottom_Pa"], t_curve, np.array([sol.pore_pressure(height, t)[0] for t in t_curve]),
+        "pore pressure at the bottom [kPa]", f"{scenario.title}: pore pressure", scale=1e-3))
+    writer.figure("figures/fit_settlement.png", cplots.data_against_fit(
+        data["time_s"], data["settlement_m"], t_curve, sol.settlement(t_curve), "settlement [mm]", f"{scenario.title}: settlement", scale=1e3))
+    return fit
+
+
+def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Progress) -> dict:
     from ..plots import granular as plots
 
     pk, ct, fl, ld = scenario.packing, scenario.contact, scenario.fluid, scenario.load
@@ -116,16 +133,7 @@ def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Prog
     writer.csv("force_orientation.csv", orientation.table())
 
     height = packing.walls[3] - packing.walls[2]
-    later = data["time_s"] > 0
-    fit = fit_consolidation(height, ld.stress, data["time_s"][later], pore_pressure=data["pore_pressure_bottom_Pa"][later],
-                            sensor_height=height, settlement=data["settlement_m"][later])
-    t_curve = np.linspace(0.0, data["time_s"][-1], 300)
-    sol = fit.solution
-    writer.figure("figures/fit_pore_pressure.png", cplots.data_against_fit(
-        data["time_s"], data["pore_pressure_bottom_Pa"], t_curve, np.array([sol.pore_pressure(height, t)[0] for t in t_curve]),
-        "pore pressure at the bottom [kPa]", f"{scenario.title}: pore pressure", scale=1e-3))
-    writer.figure("figures/fit_settlement.png", cplots.data_against_fit(
-        data["time_s"], data["settlement_m"], t_curve, sol.settlement(t_curve), "settlement [mm]", f"{scenario.title}: settlement", scale=1e3))
+    fit = fitted_consolidation(scenario, writer, data, height)
     writer.figure("figures/stress_partition.png", plots.stress_partition(data, scenario.title))
     writer.figure("figures/force_share.png", plots.force_share_over_time(stats.table(), scenario.title))
 

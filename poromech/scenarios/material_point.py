@@ -47,7 +47,7 @@ from ..drivers.material_point import (
 from ..errors import SolverError
 from ..io.results import ResultWriter
 from ..materials.law import Law
-from ..materials.tensors import IDENTITY, mean_stress_and_q
+from ..materials.tensors import IDENTITY
 from ..progress import Progress
 from .schema import StrictModel, SweepSpec, VanGenuchtenSpec
 from .material_tables import CamClaySpec, MaterialSpec, build_law
@@ -210,60 +210,14 @@ def _setup(scenario: MaterialPointScenario):
     return init.law, init.driver, init.start, init.specific_volume
 
 
-def _columns(scenario: MaterialPointScenario, law, result: dict[str, np.ndarray], v0: float, case: str) -> dict[str, np.ndarray]:
-    strain = result["strain"] - result["strain"][0]
-    eff = result["effective_stress"]
-    net = result["net_stress"]
-    state = result["state"]
-    p_eff, q = mean_stress_and_q(eff)
-    ev = strain[:, :3].sum(axis=1)
-    v = v0 * (1.0 + ev)
-    stage = result["stage"]
-    pore = np.zeros_like(p_eff)
-    for index, spec in enumerate(scenario.path):
-        if isinstance(spec, UndrainedTriaxialStage):
-            rows = stage == index
-            start_row = np.nonzero(rows)[0][0] - 1
-            # excess pore pressure: lateral effective stress minus the constant lateral total stress
-            pore[rows] = eff[rows, 0] - net[start_row, 0]
-    plastic = law.plastic_strain(state)
-    plastic_dev = plastic - plastic[:, :3].mean(axis=1)[:, None] * IDENTITY
-    cols = {
-        "case": np.array([case] * len(p_eff)),
-        "stage": stage + 1,
-        "axial_strain": -strain[:, 2],
-        "volumetric_strain": -ev,
-        "p_eff_Pa": -p_eff,
-        "q_Pa": q,
-        "p_net_Pa": -net[:, :3].mean(axis=1),
-        "axial_stress_Pa": -net[:, 2],
-        "lateral_stress_Pa": -net[:, 0],
-        "pore_pressure_Pa": pore,
-        "suction_Pa": result["suction"],
-        "degree_of_saturation": result["saturation"],
-        "void_ratio": v - 1.0,
-        "specific_volume": v,
-        "plastic_volumetric_strain": -plastic[:, :3].sum(axis=1),
-    }
-    if law.reports("preconsolidation_pressure"):  # Cam-Clay: its own shear strain measure
-        cols["plastic_shear_strain"] = law.report(state, "plastic_shear_strain")
-        cols["preconsolidation_pressure_Pa"] = law.report(state, "preconsolidation_pressure")
-        cols["apparent_preconsolidation_pressure_Pa"] = law.report(state, "effective_preconsolidation_pressure")
-    else:
-        cols["plastic_shear_strain"] = np.sqrt(2.0 / 3.0) * np.linalg.norm(plastic_dev, axis=1)
-    if law.reports("cohesion"):
-        cols["accumulated_plastic_strain"] = law.report(state, "accumulated_plastic_strain")
-        cols["cohesion_Pa"] = law.report(state, "cohesion")
-    return cols
-
-
 def run_case(scenario: MaterialPointScenario, progress: Progress, case: str = ""):
     law, driver, start, v0 = _setup(scenario)
     stages = [_stage_builder(spec, i) for i, spec in enumerate(scenario.path)]
     total = sum(spec.steps for spec in scenario.path)
     with progress.task(f"material point {case}".strip(), total=total) as advance:
         result: PathResult = driver.run(start, stages, progress=advance)
-    return law, _columns(scenario, law, result.arrays(), v0, case)
+    undrained = [i for i, spec in enumerate(scenario.path) if isinstance(spec, UndrainedTriaxialStage)]
+    return law, result.soil_mechanics_table(law, v0, undrained, case)
 
 
 def run(scenario: MaterialPointScenario, writer: ResultWriter, progress: Progress) -> dict:

@@ -35,8 +35,9 @@ from ..materials.elastic import constrained_modulus
 from ..mpm import Grid, MPMModel, block_points
 from ..mpm.output import write_frame
 from ..mpm.solver import explicit_stepping
+from ..porous_media.consolidation import saturated_consolidation
 from ..progress import Progress
-from ..reference.terzaghi import Terzaghi
+from ..reference.terzaghi import Terzaghi, ramp_average
 from ..stepping import RecordCurve, ShowProgress, WholeSteps, WriteFrames, integrate
 from ..verification import relative_l2_error
 from .material_tables import ElasticSpec, build_law
@@ -94,23 +95,33 @@ def build_column(scn: MPMConsolidationScenario) -> MPMModel:
 def reference(scn: MPMConsolidationScenario) -> tuple[Terzaghi, float, float]:
     """(Terzaghi solution for the excess pressure p0, p0 [Pa], c_v [m^2/s])."""
     modulus = constrained_modulus(scn.material.young_modulus, scn.material.poisson_ratio)
-    q = scn.fluid.build().biot_modulus()
-    mobility = scn.fluid.permeability / scn.fluid.fluid_viscosity
-    cv = mobility / (1.0 / modulus + 1.0 / q)
-    p0 = scn.load.stress * q / (q + modulus)
+    fluid = scn.fluid.build()
+    cv, p0 = saturated_consolidation(fluid.permeability / fluid.fluid_viscosity, 1.0 / fluid.biot_modulus(),
+                                     fluid.biot_coefficient, modulus, scn.load.stress)
     return Terzaghi(scn.column.height, cv, modulus, p0), p0, cv
 
 
-_GAUSS = np.polynomial.legendre.leggauss(16)
+def ramped_references(sol: Terzaghi, height: float, load: float, p0: float, ramp: float, y_top: float):
+    """(pore pressure (y, t) [Pa], settlement of the top point t [m]) of the column loaded over
+    ``ramp`` [s], y measured from the fixed, impermeable base (drained at the top)."""
 
+    def pressure(y, t):
+        return ramp_average(lambda s: sol.pore_pressure(height - y, s) if s > 0 else np.zeros_like(y), t, ramp)
 
-def ramp_average(fn, time: float, ramp: float):
-    """Response to a load ramped over ``ramp``: the step response averaged over the ramp."""
-    if ramp <= 0.0:
-        return fn(time)
-    x, w = _GAUSS
-    shifts = 0.5 * ramp * (x + 1.0)
-    return sum(0.5 * wi * fn(time - si) for wi, si in zip(w, shifts) if time - si > 0.0)
+    def settlement(t):
+        """Settlement of the top point (at y_top, a quarter point spacing below the surface):
+        the shortening of [0, y_top], the part of the column below the drained layer above it."""
+        immediate = (load - p0) * y_top / sol.constrained_modulus
+
+        def step(s):
+            if s <= 0:
+                return 0.0
+            u = np.ravel(sol.displacement(np.array([height, height - y_top]), s))
+            return immediate + float(u[0] - u[1])
+
+        return ramp_average(step, t, ramp)
+
+    return pressure, settlement
 
 
 def run(scenario: MPMConsolidationScenario, writer: ResultWriter, progress: Progress) -> dict:
@@ -120,28 +131,12 @@ def run(scenario: MPMConsolidationScenario, writer: ResultWriter, progress: Prog
     dt = scenario.numerics.apply(model)
     sol, p0, cv = reference(scenario)
     height, load, ramp = scenario.column.height, scenario.load.stress, scenario.load.ramp_time
-    modulus = sol.constrained_modulus
     y0 = model.solid.position[:, 1].copy()
     top = int(np.argmax(y0))
     base = int(np.argmin(y0))
 
-    def analytic_pressure(y, t):
-        return ramp_average(lambda s: sol.pore_pressure(height - y, s) if s > 0 else np.zeros_like(y), t, ramp)
-
     y_top = float(y0[top])
-
-    def analytic_settlement(t):
-        """Settlement of the top point (at y_top, a quarter point spacing below the surface):
-        the shortening of [0, y_top], the part of the column below the drained layer above it."""
-        immediate = (load - p0) * y_top / modulus
-
-        def step(s):
-            if s <= 0:
-                return 0.0
-            u = np.ravel(sol.displacement(np.array([height, height - y_top]), s))
-            return immediate + float(u[0] - u[1])
-
-        return ramp_average(step, t, ramp)
+    analytic_pressure, analytic_settlement = ramped_references(sol, height, load, p0, ramp, y_top)
 
     t_end = max(scenario.output.time_factors) * height**2 / cv
     record_times = np.linspace(0.0, t_end, scenario.output.records)

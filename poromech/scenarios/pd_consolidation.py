@@ -65,7 +65,7 @@ from ..progress import Progress
 from ..reference.terzaghi import Terzaghi
 from ..stepping import Checkpoint, DivergenceGuard, RecordCurve, ShowProgress, TimeStepControl, WriteFrames
 from ..stepping import checkpoint_path, integrate, remove_checkpoints
-from ..verification import relative_l2_error, rms_error
+from ..verification import errors_at_times, reference_at, relative_l2_error, rms_error
 from .material_tables import ElasticSpec, build_law
 from .schema import PoreAirSpec, StrictModel, VanGenuchtenSpec, require_whole_cells
 
@@ -203,23 +203,30 @@ def reference(scn: PDConsolidationScenario, modulus: float) -> tuple[Terzaghi, f
     return Terzaghi(scn.column.height, cv, modulus, p0, drainage=drainage), p0, cv
 
 
-def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progress, resume: bool = False) -> dict:
-    from ..plots.mpm import consolidation_figure  # shared with the MPM column
+def coupled_solver(scn: PDConsolidationScenario, column: Column) -> tuple[PoroelasticSolver, np.ndarray]:
+    """The coupled solver of the column by the scenario's strategy, and the initial pressure
+    state (the drained pressure; with active air (p_w, p_a), the air at atmospheric pressure)."""
+    problem, n = column.problem, column.problem.model.size
+    soil = scn.soil()
+    air = scn.unsaturated.pore_air() if soil is not None else None
+    initial = np.full(n, drained_pressure(scn))
+    if air is not None:
+        initial = np.column_stack([initial, np.zeros(n)])
+    solver = PoroelasticSolver(problem, column.flow, np.zeros((n, 0)), biot=scn.fluid.biot_coefficient, strategy=scn.strategy,
+                               drained_bulk_modulus=column.modulus, tolerance=scn.numerics.tolerance, soil=soil,
+                               initial_pressure=initial if soil is not None else None, air=air,
+                               air_flow=air_flow(scn, column.flow))
+    return solver, initial
 
+
+def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progress, resume: bool = False) -> dict:
     column = build_column(scenario)
-    problem, flow, inside, top, modulus = column.problem, column.flow, column.inside, column.top, column.modulus
+    problem, inside, top, modulus = column.problem, column.inside, column.top, column.modulus
     sol, p0, cv = reference(scenario, modulus)
     soil = scenario.soil()
     air = scenario.unsaturated.pore_air() if soil is not None else None
     p_drained = drained_pressure(scenario)
-    height, load, alpha = scenario.column.height, scenario.load.stress, scenario.fluid.biot_coefficient
-    initial = np.full(problem.model.size, p_drained)
-    if air is not None:  # (p_w, p_a): the air starts at atmospheric pressure
-        initial = np.column_stack([initial, np.zeros(problem.model.size)])
-    solver = PoroelasticSolver(problem, flow, np.zeros((problem.model.size, 0)), biot=alpha, strategy=scenario.strategy,
-                               drained_bulk_modulus=modulus, tolerance=scenario.numerics.tolerance, soil=soil,
-                               initial_pressure=initial if soil is not None else None, air=air,
-                               air_flow=air_flow(scenario, flow))
+    solver, initial = coupled_solver(scenario, column)
     water = solver.split.water if solver.split is not None else (lambda p: p)
     suction = solver.split.suction if solver.split is not None else None
     y = column.y
@@ -276,11 +283,38 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
     callbacks += [checkpoint, ShowProgress(progress, "PD consolidation", lambda run: f"T_v = {targets[run.stop - 1]:g}  {run.steps} steps")]
     run = integrate(stepping, control, callbacks, resume_from=checkpoint if resume else None)
 
-    iso_data, curve_data = iso.table(), curve.table()
+    figures = against_reference(scenario, writer, iso.table(), curve.table(), sol, p0, t_c, y_top, modulus)
+    remove_checkpoints(writer)
+    undrained = {k: figures.pop(k) for k in ("initial_pore_pressure_Pa", "initial_pore_air_pressure_Pa") if k in figures}
+    return {
+        **figures,
+        "consolidation_coefficient_m2_per_s": cv,
+        **undrained,
+        "steps": run.steps,
+        "rejected_steps": control.rejected,
+        "fixed_stress_iterations": stepping.iterations if scenario.strategy == "fixed-stress" else None,
+        "points": int(problem.model.size),
+        "column_points": int(inside.sum()),
+        "bonds": int(problem.model.families.size),
+        "solve_wall_time_s": checkpoint.wall_time(),
+    }
+
+
+def against_reference(scenario: PDConsolidationScenario, writer: ResultWriter, iso_data, curve_data, sol: Terzaghi,
+                      p0: float, t_c: float, y_top: float, modulus: float) -> dict:
+    """The isochrones and the settlement beside their reference (Terzaghi saturated, the 1-D
+    finite-volume column unsaturated) written as CSV and figures; returns the error norms and
+    the undrained excesses (of the nonlinear reference when unsaturated)."""
+    from ..plots.mpm import consolidation_figure  # shared with the MPM column
+
+    targets = sorted(scenario.time_factors)
+    height, load, alpha = scenario.column.height, scenario.load.stress, scenario.fluid.biot_coefficient
+    p_drained = drained_pressure(scenario)
+    air = scenario.unsaturated.pore_air() if scenario.unsaturated is not None else None
     fine = np.linspace(0.0, height, 201)
-    if soil is None:
+    if scenario.unsaturated is None:
         label = "Terzaghi"
-        iso_data["pore_pressure_reference_Pa"] = _reference_at(iso_data, lambda yy, tv: sol.pore_pressure(yy, tv * t_c))
+        iso_data["pore_pressure_reference_Pa"] = reference_at(iso_data, lambda yy, tv: sol.pore_pressure(yy, tv * t_c))
         lines = {tv: (sol.pore_pressure(fine, tv * t_c), fine) for tv in targets}
 
         def settlement_reference(time_s: np.ndarray) -> np.ndarray:
@@ -294,22 +328,18 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
         profiles, air_profiles, settle = unsaturated_reference(scenario, modulus, curve_data["time_s"], y_top)
         centres = (np.arange(cells) + 0.5) * height / cells
         row_of = {tv: int(np.argmin(np.abs(curve_data["time_factor"] - tv))) + 1 for tv in targets}
-        iso_data["pore_pressure_reference_Pa"] = _reference_at(iso_data, lambda yy, tv: np.interp(yy, centres, profiles[row_of[tv]]))
+        iso_data["pore_pressure_reference_Pa"] = reference_at(iso_data, lambda yy, tv: np.interp(yy, centres, profiles[row_of[tv]]))
         lines = {tv: (profiles[row_of[tv]] - p_drained, centres) for tv in targets}
         curve_data["settlement_reference_m"] = settle[1:]
         p0 = float(np.mean(profiles[0]) - p_drained)  # the undrained excess of the nonlinear reference
     errors = {}
-    if air is not None:
-        iso_data["pore_air_pressure_reference_Pa"] = _reference_at(iso_data, lambda yy, tv: np.interp(yy, centres, air_profiles[row_of[tv]]))
+    if air is not None:  # the air pressure dies out early: measured against its undrained value
+        iso_data["pore_air_pressure_reference_Pa"] = reference_at(iso_data, lambda yy, tv: np.interp(yy, centres, air_profiles[row_of[tv]]))
         air_undrained = float(np.mean(air_profiles[0]))
-        for tv in targets:  # the air pressure dies out early: measured against its undrained value
-            rows = np.isclose(iso_data["time_factor"], tv)
-            errors[f"air_error_over_undrained_Tv={tv:g}"] = rms_error(iso_data["pore_air_pressure_Pa"][rows],
-                                                                      iso_data["pore_air_pressure_reference_Pa"][rows], air_undrained)
-    for tv in targets:
-        rows = np.isclose(iso_data["time_factor"], tv)
-        errors[f"relative_l2_error_Tv={tv:g}"] = relative_l2_error(iso_data["pore_pressure_Pa"][rows],
-                                                                   iso_data["pore_pressure_reference_Pa"][rows], p_drained)
+        errors.update({f"air_error_over_undrained_Tv={tv:g}": e for tv, e in errors_at_times(
+            iso_data, targets, "pore_air_pressure_Pa", "pore_air_pressure_reference_Pa", rms_error, air_undrained).items()})
+    errors.update({f"relative_l2_error_Tv={tv:g}": e for tv, e in errors_at_times(
+        iso_data, targets, "pore_pressure_Pa", "pore_pressure_reference_Pa", relative_l2_error, p_drained).items()})
     errors["settlement_relative_error_end"] = float(abs(curve_data["settlement_m"][-1] / curve_data["settlement_reference_m"][-1] - 1.0))
     writer.csv("isochrones.csv", iso_data)
     writer.csv("settlement.csv", curve_data)
@@ -323,20 +353,10 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
 
         air_lines = {tv: (air_profiles[row_of[tv]], centres) for tv in targets}
         writer.figure("figures/pore_air_pressure.png", air_isochrones_figure(iso_data, air_lines, air_undrained, scenario.title))
-    remove_checkpoints(writer)
-    return {
-        **errors,
-        "consolidation_coefficient_m2_per_s": cv,
-        "initial_pore_pressure_Pa": p0,
-        **({"initial_pore_air_pressure_Pa": air_undrained} if air is not None else {}),
-        "steps": run.steps,
-        "rejected_steps": control.rejected,
-        "fixed_stress_iterations": stepping.iterations if scenario.strategy == "fixed-stress" else None,
-        "points": int(problem.model.size),
-        "column_points": int(inside.sum()),
-        "bonds": int(problem.model.families.size),
-        "solve_wall_time_s": checkpoint.wall_time(),
-    }
+    figures = {**errors, "initial_pore_pressure_Pa": p0}
+    if air is not None:
+        figures["initial_pore_air_pressure_Pa"] = air_undrained
+    return figures
 
 
 def unsaturated_reference(scn: PDConsolidationScenario, modulus: float, step_times, measured_at: float):
@@ -351,12 +371,3 @@ def unsaturated_reference(scn: PDConsolidationScenario, modulus: float, step_tim
         return two_phase_consolidation_column(soil, un.pore_air(), *args, measured_at=measured_at)
     profiles, settlement = unsaturated_consolidation_column(soil, *args, measured_at=measured_at)
     return profiles, None, settlement
-
-
-def _reference_at(iso: dict[str, np.ndarray], reference) -> np.ndarray:
-    """The reference pressure at every isochrone row: ``reference(y, T_v)`` per output time."""
-    out = np.empty_like(iso["y_m"])
-    for tv in np.unique(iso["time_factor"]):
-        rows = np.isclose(iso["time_factor"], tv)
-        out[rows] = reference(iso["y_m"][rows], tv)
-    return out

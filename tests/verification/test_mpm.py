@@ -13,9 +13,9 @@ from poromech.io.results import read_csv
 from poromech.mpm import Grid, MPMModel, PoreFluid, block_points
 from poromech.mpm.grid import SHAPE_KINDS, shape_functions
 from poromech.scenarios import loader
-from poromech.scenarios.material_tables import ElasticSpec, build_law
+from poromech.materials import elastic_law
 
-ELASTIC = build_law(ElasticSpec(model="elastic", young_modulus=1e6, poisson_ratio=0.0))
+ELASTIC = elastic_law(young_modulus=1e6, poisson_ratio=0.0)
 
 
 @pytest.mark.parametrize("shape", ["linear", "gimp"])
@@ -143,7 +143,7 @@ def test_smooth_plate_reaction_balances_the_stress_and_the_plane_strain_stiffnes
     """Quarter panel between smooth plates, slowly compressed: the plate force equals the
     stress resultant of the points, and E / (1 - nu^2) eps W up to the plate's rigid band."""
     young, nu = 1e6, 0.3
-    law = build_law(ElasticSpec(model="elastic", young_modulus=young, poisson_ratio=nu))
+    law = elastic_law(young_modulus=young, poisson_ratio=nu)
     w, h, dx = 0.5, 1.0, 0.05
     pos, vol = block_points([0.0, 0.0], [w, h], dx, 2)
     model = MPMModel(Grid.covering([0.0, 0.0], [w, h], dx, padding=3), law, pos, vol, density=1000.0, damping=0.5)
@@ -167,7 +167,7 @@ def test_coulomb_plate_slides_at_mu_times_the_normal_reaction():
     """A block pressed on a moving frictional base by gravity: the base drags it with mu m g."""
     mu, density, g = 0.3, 1000.0, 9.81
     pos, vol = block_points([0.0, 0.0], [0.4, 0.2], 0.05, 2)
-    law = build_law(ElasticSpec(model="elastic", young_modulus=1e7, poisson_ratio=0.2))
+    law = elastic_law(young_modulus=1e7, poisson_ratio=0.2)
     model = MPMModel(Grid.covering([-1.0, 0.0], [1.4, 0.2], 0.05, padding=3), law, pos, vol, density=density,
                      gravity=(0.0, -g, 0.0), damping=0.7)
     model.add_plate(1, 0.0, 0.0, side=+1, friction=mu)
@@ -185,7 +185,7 @@ def test_coulomb_plate_slides_at_mu_times_the_normal_reaction():
 
 def test_column_under_gravity_reaches_the_geostatic_stress():
     density, g, height = 2000.0, 9.81, 1.0
-    law = build_law(ElasticSpec(model="elastic", young_modulus=5e6, poisson_ratio=0.0))
+    law = elastic_law(young_modulus=5e6, poisson_ratio=0.0)
     pos, vol = block_points([0.0, 0.0], [0.1, height], 0.05, 2)
     model = MPMModel(Grid.covering([0.0, 0.0], [0.1, height], 0.05, padding=3), law, pos, vol, density=density,
                      gravity=(0.0, -g, 0.0), damping=0.7)
@@ -201,7 +201,7 @@ def test_column_under_gravity_reaches_the_geostatic_stress():
 
 
 def test_three_dimensional_free_block_conserves_momentum(rng):
-    law = build_law(ElasticSpec(model="elastic", young_modulus=1e6, poisson_ratio=0.25))
+    law = elastic_law(young_modulus=1e6, poisson_ratio=0.25)
     pos, vol = block_points([0.0, 0.0, 0.0], [0.2, 0.2, 0.2], 0.05, 2)
     model = MPMModel(Grid.covering([0.0] * 3, [0.2] * 3, 0.05, padding=3), law, pos, vol, density=1500.0)
     model.solid.velocity[:] = rng.normal(scale=0.02, size=(model.solid.size, 3))

@@ -9,10 +9,10 @@ from poromech.geometry.families import build_families
 from poromech.materials.elastic import moduli_from_young
 from poromech.peridynamics.flow import FlowSolver, divergence_operator, gradient_operator, mirror_ghosts
 from poromech.peridynamics.model import CorrespondenceModel
-from poromech.scenarios.material_tables import ElasticSpec, build_law
+from poromech.materials import elastic_law
 
 K, G = moduli_from_young(50e6, 0.3)
-LAW = build_law(ElasticSpec(model="elastic", young_modulus=50e6, poisson_ratio=0.3))
+LAW = elastic_law(young_modulus=50e6, poisson_ratio=0.3)
 
 
 def model_for(cloud, factor=3.0):

@@ -9,12 +9,12 @@ from poromech.geometry.families import build_families
 from poromech.materials.elastic import moduli_from_young
 from poromech.peridynamics.model import CorrespondenceModel
 from poromech.peridynamics.solvers import Problem, QuasiStaticSolver
-from poromech.scenarios.material_tables import ElasticSpec, build_law
+from poromech.materials import elastic_law
 
 E, NU = 50e6, 0.3
 K, G = moduli_from_young(E, NU)
 P_WAVE = K + 4 * G / 3
-LAW = build_law(ElasticSpec(model="elastic", young_modulus=E, poisson_ratio=NU))
+LAW = elastic_law(young_modulus=E, poisson_ratio=NU)
 
 
 def model_for(cloud, horizon_factor=3.0, stabilization=0.005, influence="constant"):
