@@ -9,12 +9,13 @@ from .coupling import FixedStressFlow, FixedStressSplit, FlowSplit, TwoPhaseFixe
 from .flow import FlowSolver, FlowStepping, UnsaturatedFlowSolver, mirror_ghosts
 from .loading import LoadingState, QuasiStaticLoading
 from .model import CorrespondenceModel, pore_shift
+from .observers import ColumnRecord, CompressionRecord
 from .poroelastic import CoupledState, CoupledTimeStepping, PoroelasticSolver
 from .solvers import ExplicitSolver, Problem, QuasiStaticSolver
 from .specimen import Specimen, compression_specimen
 
 __all__ = [
-    "Column", "CorrespondenceModel", "CoupledState", "CoupledTimeStepping", "ExplicitSolver", "FixedStressFlow",
+    "Column", "ColumnRecord", "CompressionRecord", "CorrespondenceModel", "CoupledState", "CoupledTimeStepping", "ExplicitSolver", "FixedStressFlow",
     "FixedStressSplit", "FlowSolver", "FlowSplit", "FlowStepping", "LoadingState", "PoroelasticSolver", "Problem",
     "QuasiStaticLoading", "QuasiStaticSolver", "Specimen", "TwoPhaseFixedStressFlow", "UnsaturatedFlowSolver",
     "air_flow_like", "compression_specimen", "consolidation_column", "mirror_ghosts", "pore_shift",

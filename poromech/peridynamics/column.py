@@ -57,6 +57,11 @@ class Column:
         """Settlement of the top row [m], positive downward."""
         return -float(np.mean(u[self.top, 1]))
 
+    def settlement_change(self, old, new) -> np.ndarray:
+        """The change of the top row's mean vertical displacement from state ``old`` to ``new``
+        (states with ``u``): the smooth, global quantity that adaptive time steps monitor."""
+        return np.atleast_1d(np.mean(new.u[self.top, 1] - old.u[self.top, 1]))
+
 
 def consolidation_column(*, height: float, width: float, spacing: float, law: Law, load_stress: float,
                          conductivity: float, storage: float, horizon_factor: float = 3.0, thickness: float = 0.01,

@@ -23,7 +23,8 @@ class FlowSplit(Protocol):
     """The flow half of a fixed-stress split: what the mechanics and the split loop ask of it.
     ``p`` is the pressure state: (N,) water pressures, or (N, 2) (p_w, p_a) with active air."""
 
-    soil: object | None
+    soil: object | None  # the unsaturated soil, or None when saturated
+    air: object | None  # the active pore air, or None when passive
 
     def volumetric_strain(self, u: np.ndarray) -> np.ndarray: ...
     def complete(self, p: np.ndarray) -> np.ndarray: ...
@@ -61,6 +62,8 @@ class FixedStressFlow:
     ``C_k = n dS_r/dp`` and ``c_k = k k_r / mu`` at p^k. At convergence (p^{k+1} = p^k) either
     form is the backward-Euler water balance of the coupled step. The mechanics sees the pore
     shift :meth:`pore_shift` (``alpha S_r p_w``, passive air; ``alpha p`` when saturated)."""
+
+    air = None  # the pore air is passive
 
     def __init__(self, flow: FlowSolver, biot: float, drained_bulk_modulus: float, soil=None,
                  volumetric: sp.csr_matrix | None = None) -> None:

@@ -13,8 +13,6 @@ displacements ``base + load * rate``, e.g. a platen displacement [m]); it grows 
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import Callable
-
 import numpy as np
 
 from ..stepping.loop import Trial
@@ -50,18 +48,19 @@ _TRANSIENT = ("stress", "force", "deformation_gradient")  # recomputed by the ne
 class QuasiStaticLoading:
     """``steps`` load steps to ``final_load`` of ``problem`` from ``initial_state`` (material
     state per point); ``split`` (with ``initial_pressure`` and ``load_rate`` [load units per
-    s]) couples the flow. ``describe(step, load)`` names a step in messages."""
+    s]) couples the flow. With the specimen's ``length`` [m] messages name a step by its axial
+    strain (load / length)."""
 
     def __init__(self, problem: Problem, solver: QuasiStaticSolver, initial_state: np.ndarray, final_load: float,
                  steps: int, split: FixedStressSplit | None = None, initial_pressure: np.ndarray | None = None,
-                 load_rate: float | None = None, describe: Callable[[int, float], str] | None = None) -> None:
+                 load_rate: float | None = None, length: float | None = None) -> None:
         if split is not None and (initial_pressure is None or not load_rate):
             raise ValueError("a coupled loading needs the initial pressure and a positive load rate")
         self.problem, self.solver, self.split = problem, solver, split
         self.initial_state, self.initial_pressure = initial_state, initial_pressure
         self.final_load, self.stops, self.load_rate = final_load, steps, load_rate
         self.increment = final_load / steps
-        self.describe = describe or (lambda step, load: f"load step {step} of {steps} (load {load:.6g})")
+        self.length = length
 
     def init(self) -> LoadingState:
         prob = self.problem
@@ -82,7 +81,8 @@ class QuasiStaticLoading:
     def attempt(self, state: LoadingState, size: float) -> Trial[LoadingState]:
         trial = state.load + size
         guess = state.u + (state.u - state.u_prev) * (size / self.increment if state.stop > 0 else 0.0)
-        where = self.describe(state.stop + 1, trial)
+        where = f"load step {state.stop + 1} of {self.stops} " + (
+            f"(axial strain {trial / self.length:.4%})" if self.length else f"(load {trial:.6g})")
         flow_step = None
         if self.split is not None:
             res, flow_step = self.split.solve(self.solver, self.problem, guess, state.material, trial, where,

@@ -55,12 +55,13 @@ from pydantic import Field, model_validator
 from ..io.results import ResultWriter, merge_case_curves
 from ..peridynamics.coupling import FixedStressFlow, FixedStressSplit, TwoPhaseFixedStressFlow, air_flow_like
 from ..peridynamics.loading import QuasiStaticLoading
+from ..peridynamics.observers import CompressionRecord
 from ..peridynamics.solvers import QuasiStaticSolver
 from ..peridynamics.specimen import Specimen, compression_specimen
 from ..porous_media import biot_storage
 from ..progress import Progress
-from ..stepping import Checkpoint, CutOnFailure, RecordCurve, ShowProgress, Snapshots, WriteFrames, integrate
-from ..stepping import checkpoint_path, remove_checkpoints
+from ..stepping import Checkpoint, CutOnFailure, RecordCurve, ShowProgress, Snapshots, WriteFrames, at_stops
+from ..stepping import checkpoint_path, every_stop, integrate, remove_checkpoints
 from .material_point import InitialSpec, RetentionSpec, initial_material
 from .material_tables import CamClaySpec, MaterialSpec
 from .schema import PoreAirSpec, StrictModel, SweepSpec
@@ -223,57 +224,17 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
         spec.problem, QuasiStaticSolver(spec.problem, scn.numerics.tolerance, scn.numerics.max_iterations), spec.state0,
         ld.final_axial_strain * spec.height, ld.steps, split=split,
         initial_pressure=split.flow.at_suction(scn.initial.suction) if split else None, load_rate=ld.platen_velocity,
-        describe=lambda k, load: f"load step {k} of {ld.steps} (axial strain {load / spec.height:.4%})")
-    series = label or "single"
-    mid_inside = spec.midplane() & spec.inside
+        length=spec.height)
+    record = CompressionRecord(spec, split, ld.platen_velocity)
     snapshot_steps = {min(max(int(round(e / ld.final_axial_strain * ld.steps)), 1), ld.steps) for e in out.snapshot_strains}
-    active_air = split is not None and scn.coupling.air == "active"
-
-    def row(run, first=False):
-        st = run.state
-        force = spec.platen_force(st.force)
-        values = {"step": st.stop, "time_s": 0.0 if first else st.load / ld.platen_velocity,
-                  "axial_strain": 0.0 if first else st.load / spec.height, "axial_stress_Pa": force / spec.area,
-                  "platen_force_N": force, "iterations": 0 if first else st.iterations}
-        if split is not None:
-            values["mean_pore_pressure_Pa"] = 0.0 if first else float(np.mean(split.flow.water(st.pressure)[spec.inside]))
-            if active_air:
-                values["mean_pore_air_pressure_Pa"] = 0.0 if first else float(np.mean(st.pressure[spec.inside, 1]))
-            values["split_iterations"] = 0 if first else st.split_iterations
-        return values
-
-    def fields(run):
-        st = run.state
-        f = spec.fields(st.u, st.stress, st.material, st.deformation_gradient)
-        if split is not None and run.steps > 0:
-            f["pore_pressure_Pa"] = split.flow.water(st.pressure).copy()
-            if split.flow.soil is not None:
-                f["suction_Pa"] = split.flow.suction(st.pressure)
-                f["degree_of_saturation"] = split.flow.saturation(st.pressure)
-            if st.pressure.ndim == 2:
-                f["pore_air_pressure_Pa"] = st.pressure[:, 1].copy()
-        return f
-
-    def frame(run):
-        f = run.memo("fields", lambda: fields(run))
-        time_s = run.state.load / ld.platen_velocity
-        writer.field_frame(time_s, spec.points3(), [("vertex", np.arange(spec.model.size)[:, None])], f, series=series)
-
-    def snapshot(run):
-        f = run.memo("fields", lambda: fields(run))
-        xy = (spec.model.cloud.positions[:, :2] + run.state.u[:, :2])[mid_inside]
-        return run.state.load / spec.height, xy, {k: v[mid_inside] for k, v in f.items() if v.ndim == 1}
-
     control = CutOnFailure(scn.numerics.max_cuts)
-    curve = RecordCurve("curve", row, initial=lambda run: row(run, first=True))
-    snapshots = Snapshots(snapshot, lambda run, taken: run.at_stop and run.stop in snapshot_steps, at="strain")
-    frames = WriteFrames(writer, frame, lambda run: run.at_stop and (run.stop % out.frame_every == 0 or run.stop == ld.steps
-                                                                     or run.stop in snapshot_steps), series=[series])
+    curve = RecordCurve("curve", record.row, initial=record.first_row)
+    snapshots = Snapshots(record.snapshot, at_stops(snapshot_steps), at="strain")
+    frames = WriteFrames(writer, record.frame_writer(writer, label or "single"),
+                         every_stop(out.frame_every, also=snapshot_steps, last=ld.steps), series=[label or "single"])
     callbacks = [curve, frames, snapshots]
     checkpoint = Checkpoint(checkpoint_path(writer, label), out.checkpoint_every, control, callbacks, keep_final=True)
-    info = lambda run: (f"eps {run.state.load / spec.height:.2%}  {spec.platen_stress(run.state.force) / 1e3:.1f} kPa  "  # noqa: E731
-                        f"{run.state.iterations} it")
-    callbacks += [checkpoint, ShowProgress(progress, f"PD compression {label}".strip(), info, every_step=True)]
+    callbacks += [checkpoint, ShowProgress(progress, f"PD compression {label}".strip(), record.progress_info, every_step=True)]
     run = integrate(loading, control, callbacks, resume_from=checkpoint if resume else None)
     return CaseResult(label, curve.table(), snapshots.taken, run.state.total_iterations, spec.model.size,
                       spec.model.families.size, checkpoint.wall_time())

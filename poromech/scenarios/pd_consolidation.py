@@ -58,13 +58,14 @@ from ..io.results import ResultWriter
 from ..peridynamics.column import Column, consolidation_column
 from ..peridynamics.coupling import air_flow_like
 from ..peridynamics.flow import FlowSolver
+from ..peridynamics.observers import ColumnRecord
 from ..peridynamics.poroelastic import CoupledTimeStepping, PoroelasticSolver
 from ..porous_media import biot_storage
 from ..porous_media.consolidation import saturated_consolidation, unsaturated_consolidation
 from ..progress import Progress
 from ..reference.terzaghi import Terzaghi
 from ..stepping import Checkpoint, DivergenceGuard, RecordCurve, ShowProgress, TimeStepControl, WriteFrames
-from ..stepping import checkpoint_path, integrate, remove_checkpoints
+from ..stepping import checkpoint_path, every_stop, integrate, remove_checkpoints
 from ..verification import errors_at_times, reference_at, relative_l2_error, rms_error
 from .material_tables import ElasticSpec, build_law
 from .schema import PoreAirSpec, StrictModel, VanGenuchtenSpec, require_whole_cells
@@ -227,10 +228,7 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
     air = scenario.unsaturated.pore_air() if soil is not None else None
     p_drained = drained_pressure(scenario)
     solver, initial = coupled_solver(scenario, column)
-    water = solver.split.water if solver.split is not None else (lambda p: p)
-    suction = solver.split.suction if solver.split is not None else None
-    y = column.y
-    y_top = float(np.mean(y[top]))
+    y_top = float(np.mean(column.y[top]))
     if soil is not None:  # the divergence guard's scale: the nonlinear undrained excess (trapped air raises it)
         p0 = max(abs(p0), float(np.max(np.abs(unsaturated_reference(scenario, modulus, [], y_top)[0][0] - p_drained))))
 
@@ -243,44 +241,14 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
     stepping = CoupledTimeStepping(solver, [tv * t_c for tv in targets], start)
     num = scenario.numerics
     control = TimeStepControl(num.time_stepping, num.time_step_start * t_c, num.time_step_max * t_c, num.growth,
-                              num.error_tolerance,
-                              monitor=lambda old, new: np.atleast_1d(np.mean(new.u[top, 1] - old.u[top, 1])))  # settlement
-    order = np.argsort(y[inside], kind="stable")
-
-    def isochrone(run):
-        st, tv = run.state, targets[run.stop - 1]
-        rows = {"time_factor": np.full(order.size, tv), "y_m": y[inside][order], "pore_pressure_Pa": water(st.p)[inside][order]}
-        if air is not None:
-            rows["pore_air_pressure_Pa"] = st.p[:, 1][inside][order]
-        return rows
-
-    def frame(run):
-        st = run.state
-        fields = {"displacement_m": st.u, "pore_pressure_Pa": water(st.p), "volumetric_strain": solver.volumetric_strain(st.u),
-                  "column": inside.astype(float)}
-        if soil is not None:
-            fields.update(suction_Pa=suction(st.p), degree_of_saturation=soil.saturation(suction(st.p)))
-        if air is not None:
-            fields["pore_air_pressure_Pa"] = st.p[:, 1]
-        pts = problem.model.cloud.positions
-        writer.field_frame(st.t, pts, [("vertex", np.arange(len(pts))[:, None])], fields)
-
-    def diverged(run, trial):
-        st = trial.state
-        excess = water(st.p) - p_drained
-        if np.all(np.isfinite(st.p)) and np.max(np.abs(excess)) <= 10.0 * abs(p0) + 1.0:
-            return None
-        worst = int(np.argmax(np.abs(np.nan_to_num(excess, nan=np.inf))))
-        return (f"the pore pressure diverged at step {run.steps + 1} (t = {st.t:.4g} s, T_v = {st.t / t_c:.4g}): "
-                f"{water(st.p)[worst]:.4g} Pa at x = {np.round(problem.model.cloud.positions[worst], 5)} m, "
-                f"more than 10 times the undrained excess {p0:.4g} Pa")
-
-    curve = RecordCurve("curve", lambda run: {"time_s": run.state.t, "time_factor": run.state.t / t_c,
-                                              "settlement_m": column.settlement(run.state.u)})
-    iso = RecordCurve("iso", isochrone, at_stops_only=True)
-    callbacks = [DivergenceGuard(diverged), curve, iso, WriteFrames(writer, frame, lambda run: run.at_stop, initial=False)]
+                              num.error_tolerance, monitor=column.settlement_change)
+    record = ColumnRecord(column, solver, targets, t_c, p_drained, p0, soil, air)
+    curve = RecordCurve("curve", record.settlement_row)
+    iso = RecordCurve("iso", record.isochrone, at_stops_only=True)
+    callbacks = [DivergenceGuard(record.diverged), curve, iso, WriteFrames(writer, record.frame_writer(writer), every_stop(1),
+                                                                            initial=False)]
     checkpoint = Checkpoint(checkpoint_path(writer, "column"), scenario.checkpoint_every, control, callbacks)
-    callbacks += [checkpoint, ShowProgress(progress, "PD consolidation", lambda run: f"T_v = {targets[run.stop - 1]:g}  {run.steps} steps")]
+    callbacks += [checkpoint, ShowProgress(progress, "PD consolidation", record.progress_info)]
     run = integrate(stepping, control, callbacks, resume_from=checkpoint if resume else None)
 
     figures = against_reference(scenario, writer, iso.table(), curve.table(), sol, p0, t_c, y_top, modulus)

@@ -9,7 +9,9 @@ from .callbacks import (
     ShowProgress,
     Snapshots,
     WriteFrames,
+    at_stops,
     checkpoint_path,
+    every_stop,
     remove_checkpoints,
 )
 from .chunks import ChunkState, ExplicitChunks
@@ -18,6 +20,6 @@ from .loop import Callback, Integrator, Run, Trial, integrate
 
 __all__ = [
     "Callback", "Checkpoint", "ChunkState", "ExplicitChunks", "CutOnFailure", "DivergenceGuard", "Integrator", "RecordCurve", "Run", "ShowProgress",
-    "Snapshots", "TimeStepControl", "Trial", "WholeSteps", "WriteFrames", "checkpoint_path", "integrate",
+    "Snapshots", "TimeStepControl", "Trial", "WholeSteps", "WriteFrames", "at_stops", "checkpoint_path", "every_stop", "integrate",
     "remove_checkpoints",
 ]

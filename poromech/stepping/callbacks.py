@@ -192,6 +192,19 @@ class DivergenceGuard(Callback):
             raise SolverError(message)
 
 
+# -- when to act -------------------------------------------------------------------------------
+def at_stops(stops) -> Callable[..., bool]:
+    """A predicate for ``WriteFrames``/``Snapshots``: true after a step that reached one of ``stops``."""
+    stops = set(stops)
+    return lambda run, *_: run.at_stop and run.stop in stops
+
+
+def every_stop(every: int, also=(), last: int | None = None) -> Callable[..., bool]:
+    """True after a step that reached every ``every``-th stop, one of ``also``, or ``last``."""
+    also = set(also)
+    return lambda run, *_: run.at_stop and (run.stop % every == 0 or run.stop in also or run.stop == last)
+
+
 # -- checkpoint files -----------------------------------------------------------------------------
 def checkpoint_path(writer: ResultWriter, label: str) -> Path:
     """``checkpoints/CASE.npz`` of a result directory."""

@@ -95,12 +95,11 @@ class Callback:
 
 @dataclass
 class Run(Generic[S]):
-    """What callbacks see: the integrator, the current and the previous accepted state, the
-    count of accepted steps, and a per-step memo so that callbacks share derived fields."""
+    """What callbacks see: the integrator, the current accepted state, the count of accepted
+    steps, and a per-step memo so that callbacks share derived fields."""
 
     integrator: Integrator[S]
     state: S
-    previous: S | None = None
     steps: int = 0
     resumed: bool = False
     at_stop: bool = False
@@ -128,6 +127,9 @@ def integrate(integrator: Integrator[S], control, callbacks: Sequence[Callback] 
     ``load()`` that returns its arrays or None): when it holds arrays, the integrator, the
     control, the step count and every callback are restored from them and the run goes on
     from there. Returns the final :class:`Run`."""
+    names = [cb.name for cb in callbacks if cb.name]
+    if len(names) != len(set(names)):
+        raise ValueError(f"callbacks need distinct names for their checkpoint arrays, got {names}")
     data = resume_from.load() if resume_from is not None else None
     if data is not None:
         run = Run(integrator, integrator.restore(_section(data, "state")), steps=int(data["loop.steps"]), resumed=True)
@@ -151,7 +153,7 @@ def integrate(integrator: Integrator[S], control, callbacks: Sequence[Callback] 
                     cb.check(run, trial)
                 if control.judge(state, trial, size):
                     break
-            run.previous, run.state = state, trial.state
+            run.state = trial.state
             run.steps += 0 if trial.empty else 1
             run.at_stop = trial.state.stop > state.stop
             run._memo = {}
