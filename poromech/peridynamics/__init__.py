@@ -5,7 +5,10 @@ hydro-mechanical solvers, and the seed's specimen and consolidation column as bu
 Stress positive in tension; pore pressures positive in compression; suction s = p_a - p_w."""
 
 from .column import Column, consolidation_column
-from .coupling import FixedStressFlow, FixedStressSplit, FlowSplit, TwoPhaseFixedStressFlow, air_flow_like
+from .coupling import (
+    AitkenFixedStress, FixedStressFlow, FixedStressIteration, FixedStressSplit, FlowSplit, PlainFixedStress,
+    TwoPhaseFixedStressFlow, air_flow_like,
+)
 from .flow import FlowSolver, FlowStepping, UnsaturatedFlowSolver, mirror_ghosts
 from .loading import LoadingState, QuasiStaticLoading
 from .model import CorrespondenceModel, pore_shift
@@ -15,7 +18,7 @@ from .solvers import ExplicitSolver, Problem, QuasiStaticSolver
 from .specimen import Specimen, compression_specimen
 
 __all__ = [
-    "Column", "ColumnRecord", "CompressionRecord", "CorrespondenceModel", "CoupledState", "CoupledTimeStepping", "ExplicitSolver", "FixedStressFlow",
+    "AitkenFixedStress", "FixedStressIteration", "PlainFixedStress", "Column", "ColumnRecord", "CompressionRecord", "CorrespondenceModel", "CoupledState", "CoupledTimeStepping", "ExplicitSolver", "FixedStressFlow",
     "FixedStressSplit", "FlowSolver", "FlowSplit", "FlowStepping", "LoadingState", "PoroelasticSolver", "Problem",
     "QuasiStaticLoading", "QuasiStaticSolver", "Specimen", "TwoPhaseFixedStressFlow", "UnsaturatedFlowSolver",
     "air_flow_like", "compression_specimen", "consolidation_column", "mirror_ghosts", "pore_shift",

@@ -308,46 +308,64 @@ class TwoPhaseFixedStressFlow:
         return self.complete(np.column_stack([x[:n], x[n:]]))
 
 
-class FixedStressSplit:
-    """A coupled load step of a nonlinear peridynamic body: the ADR mechanics
-    (:class:`poromech.peridynamics.solvers.QuasiStaticSolver`) with the current pore pressure in
-    the force state (and, for a law that reads the suction, the current suction and degree of
-    saturation in each point's state), then the flow half ``flow`` (:class:`FlowSplit`), until
-    the pressure changes by less than ``tolerance`` relative to its excess over the drained
-    pressure, at most ``max_iterations`` times. Aitken's dynamic relaxation of the split (Irons &
-    Tuck 1969; Kuettler & Wall 2008) keeps it fast where plastic states soften the skeleton and
-    the plain fixed-stress iteration crawls."""
+class FixedStressIteration(Protocol):
+    """The fixed-stress family: one coupled step iterated between a mechanics solve and a flow
+    solve of a :class:`FlowSplit`. ``mechanics(p)`` solves the skeleton with the pressure state
+    ``p`` in its force state and returns ``(result, eps_v)`` (``result`` None when it did not
+    converge); ``flow(p_k, eps_k)`` is the flow half's next pressure from the iterate. Returns
+    ``(result, p, eps_v, iterations)``, ``p`` None when the mechanics failed."""
 
-    floor = 1.0  # [Pa]: pressure excesses this small count as settled
+    tolerance: float
+    max_iterations: int
 
-    def __init__(self, flow: FlowSplit, law, tolerance: float, max_iterations: int) -> None:
-        self.flow, self.tolerance, self.max_iterations = flow, tolerance, max_iterations
-        self.law = law
-        self.hydraulic_state = law.reads_suction and flow.soil is not None
+    def iterate(self, mechanics, flow, p_old: np.ndarray, eps_old: np.ndarray, drained_pressure): ...
 
-    def solve(self, solver, problem, guess, state, load, where, p_old, eps_old, dt):
-        """One coupled step to ``load`` over ``dt`` [s] from the committed pressure ``p_old`` and
-        volumetric strain ``eps_old``: (mechanics result, (p, eps_v, split iterations)), the
-        second None when the mechanics did not converge. Leaves ``problem.pore_shift`` at the
-        final pressure."""
-        split, law = self.flow, self.law
+
+class PlainFixedStress:
+    """Flow first, then mechanics, until the pressure changes by less than ``tolerance``
+    relative to itself (at least two passes: the first flow solve has not seen the step's
+    mechanics). Converges at the fixed-stress rate on an elastic skeleton (Mikelic & Wheeler
+    2013); the linear column's strategy."""
+
+    def __init__(self, tolerance: float, max_iterations: int) -> None:
+        self.tolerance, self.max_iterations = tolerance, max_iterations
+
+    def iterate(self, mechanics, flow, p_old, eps_old, drained_pressure=None):
+        p_k, eps_k, result = p_old.copy(), eps_old, None
+        for iteration in range(1, self.max_iterations + 1):
+            p_next = flow(p_k, eps_k)
+            result, eps_k = mechanics(p_next)
+            if result is None:
+                return None, None, eps_k, iteration
+            change = np.linalg.norm(p_next - p_k) / max(np.linalg.norm(p_next), 1e-300)
+            p_k = p_next
+            if change < self.tolerance and iteration > 1:
+                break
+        return result, p_k, eps_k, iteration
+
+
+class AitkenFixedStress:
+    """Mechanics first, then flow, with Aitken's dynamic relaxation of the pressure update
+    (Irons & Tuck 1969; Kuettler & Wall 2008), until the update is below ``tolerance``
+    relative to the excess over the drained pressure (pressures under ``floor`` [Pa] count as
+    settled). Plastic states soften the skeleton and the plain iteration then crawls; the
+    nonlinear specimen's strategy."""
+
+    floor = 1.0  # [Pa]
+
+    def __init__(self, tolerance: float, max_iterations: int) -> None:
+        self.tolerance, self.max_iterations = tolerance, max_iterations
+
+    def iterate(self, mechanics, flow, p_old, eps_old, drained_pressure):
         p_k = p_old.copy()
-        res = None
         omega, r_prev = 1.0, None
         for iteration in range(1, self.max_iterations + 1):
-            problem.pore_shift = split.pore_shift(p_k)
-            state_k = state
-            if self.hydraulic_state:
-                state_k = state.copy()
-                state_k[:, law.suction_index] = np.maximum(split.suction(p_k), 0.0)
-                state_k[:, law.saturation_index] = split.saturation(p_k)
-            res = solver.solve(guess if res is None else res.u, state_k, load, where)
-            if not res.converged:
-                return res, None
-            eps_k = split.volumetric_strain(res.u)
-            r = split.solve(p_old, p_k, eps_old, eps_k, dt) - p_k
+            result, eps_k = mechanics(p_k)
+            if result is None:
+                return None, None, eps_k, iteration
+            r = flow(p_k, eps_k) - p_k
             # relative to the excess over the drained pressure (the suction itself can be far larger)
-            change = np.linalg.norm(r) / max(np.linalg.norm(p_k + r - split.drained_pressure), self.floor * np.sqrt(r.size))
+            change = np.linalg.norm(r) / max(np.linalg.norm(p_k + r - drained_pressure), self.floor * np.sqrt(r.size))
             if change < self.tolerance:
                 p_k = p_k + r
                 break
@@ -356,5 +374,48 @@ class FixedStressSplit:
                 omega = float(np.clip(-omega * np.vdot(r_prev, dr) / max(np.vdot(dr, dr), 1e-300), 0.05, 2.0))
             p_k = p_k + omega * r
             r_prev = r
-        problem.pore_shift = split.pore_shift(p_k)
-        return res, (p_k, eps_k, iteration)
+        return result, p_k, eps_k, iteration
+
+
+class FixedStressSplit:
+    """A coupled load step of a nonlinear peridynamic body: the ADR mechanics
+    (:class:`poromech.peridynamics.solvers.QuasiStaticSolver`) with the current pore pressure in
+    the force state (and, for a law that reads the suction, the current suction and degree of
+    saturation in each point's state), and the flow half ``flow`` (:class:`FlowSplit`),
+    iterated by a member of the fixed-stress family (default :class:`AitkenFixedStress` with
+    ``tolerance`` and ``max_iterations``)."""
+
+    def __init__(self, flow: FlowSplit, law, tolerance: float, max_iterations: int,
+                 iteration: FixedStressIteration | None = None) -> None:
+        self.flow, self.law = flow, law
+        self.iteration = iteration or AitkenFixedStress(tolerance, max_iterations)
+        self.hydraulic_state = law.reads_suction and flow.soil is not None
+
+    def solve(self, solver, problem, guess, state, load, where, p_old, eps_old, dt):
+        """One coupled step to ``load`` over ``dt`` [s] from the committed pressure ``p_old`` and
+        volumetric strain ``eps_old``: (mechanics result, (p, eps_v, split iterations)), the
+        second None when the mechanics did not converge. Leaves ``problem.pore_shift`` at the
+        final pressure."""
+        split, law = self.flow, self.law
+        last = {"result": None}
+
+        def mechanics(p):
+            problem.pore_shift = split.pore_shift(p)
+            state_k = state
+            if self.hydraulic_state:
+                state_k = state.copy()
+                state_k[:, law.suction_index] = np.maximum(split.suction(p), 0.0)
+                state_k[:, law.saturation_index] = split.saturation(p)
+            previous = last["result"]
+            result = solver.solve(guess if previous is None else previous.u, state_k, load, where)
+            last["result"] = result
+            if not result.converged:
+                return None, None
+            return result, split.volumetric_strain(result.u)
+
+        result, p, eps, iterations = self.iteration.iterate(
+            mechanics, lambda p_k, eps_k: split.solve(p_old, p_k, eps_old, eps_k, dt), p_old, eps_old, split.drained_pressure)
+        if p is None:
+            return last["result"], None
+        problem.pore_shift = split.pore_shift(p)
+        return result, (p, eps, iterations)

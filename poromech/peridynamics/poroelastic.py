@@ -52,7 +52,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
 
-from .coupling import FixedStressFlow, TwoPhaseFixedStressFlow
+from .coupling import FixedStressFlow, PlainFixedStress, TwoPhaseFixedStressFlow
 from .flow import FlowSolver, volumetric_operator
 from ..stepping.loop import Trial
 from .solvers import Problem
@@ -137,7 +137,8 @@ class PoroelasticSolver:
     def __init__(self, problem: Problem, flow: FlowSolver, state: np.ndarray | None = None, biot: float = 1.0,
                  strategy: str = "monolithic", drained_bulk_modulus: float | None = None,
                  tolerance: float = 1e-10, max_iterations: int = 200, soil=None,
-                 initial_pressure: np.ndarray | None = None, air=None, air_flow: FlowSolver | None = None) -> None:
+                 initial_pressure: np.ndarray | None = None, air=None, air_flow: FlowSolver | None = None,
+                 iteration=None) -> None:
         if strategy not in ("monolithic", "fixed-stress"):
             raise ValueError(f"strategy must be 'monolithic' or 'fixed-stress', got {strategy!r}")
         if (air is None) != (air_flow is None) or (air is not None and soil is None):
@@ -154,6 +155,8 @@ class PoroelasticSolver:
         if state is None:  # the law's initial state at every point
             state = np.tile(problem.model.law.initial_state, (problem.model.size, 1))
         self.tolerance, self.max_iterations = tolerance, max_iterations
+        # a member of the fixed-stress family (poromech.peridynamics.coupling); plain by default
+        self.iteration = iteration or PlainFixedStress(tolerance, max_iterations)
         model = problem.model
         n, d = model.size, model.dim
         self.n, self.d = n, d
@@ -294,16 +297,14 @@ class PoroelasticSolver:
         split = self.split
         p_old = split.complete(p)
         eps_old = split.volumetric_strain(u)
-        u_k, p_k, eps_k = u.ravel(), p_old.copy(), eps_old
-        for iteration in range(1, self.max_iterations + 1):
-            p_next = split.solve(p_old, p_k, eps_old, eps_k, dt)
-            u_k = self._u_full(self._lu_mech.solve(self._mechanics_rhs(load, p_next)), load)
-            eps_k = split.volumetric_strain(u_k)
-            change = np.linalg.norm(p_next - p_k) / max(np.linalg.norm(p_next), 1e-300)
-            p_k = p_next
-            if change < self.tolerance and iteration > 1:  # the first flow solve has not seen this step's mechanics
-                break
-        return CoupledStep(u_k.reshape(self.n, self.d), p_k, iteration)
+
+        def mechanics(p_k):
+            u_k = self._u_full(self._lu_mech.solve(self._mechanics_rhs(load, p_k)), load)
+            return u_k, split.volumetric_strain(u_k)
+
+        u_k, p_k, _, iterations = self.iteration.iterate(
+            mechanics, lambda p_k, eps_k: split.solve(p_old, p_k, eps_old, eps_k, dt), p_old, eps_old, split.drained_pressure)
+        return CoupledStep(u_k.reshape(self.n, self.d), p_k, iterations)
 
     # -- diagnostics ----------------------------------------------------------------------------
     def volumetric_strain(self, u: np.ndarray) -> np.ndarray:

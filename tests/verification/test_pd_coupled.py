@@ -54,6 +54,26 @@ def test_fixed_stress_iteration_converges_to_the_monolithic_step():
     assert np.max(np.abs(u_s - u_m)) < 1e-8 * np.max(np.abs(u_m))
 
 
+def test_the_specimens_aitken_fixed_stress_serves_the_column_too():
+    """Both members of the fixed-stress family converge to the monolithic step on the column."""
+    from poromech.peridynamics.coupling import AitkenFixedStress
+
+    scn, problem, flow, inside, top, modulus = column()
+    sol, p0, cv = reference(scn, modulus)
+    mono = PoroelasticSolver(problem, flow)
+    aitken = PoroelasticSolver(problem, flow, strategy="fixed-stress", drained_bulk_modulus=modulus,
+                               iteration=AitkenFixedStress(1e-11, 200))
+    start = mono.equilibrium(np.where(inside, p0, 0.0), 1.0)
+    u_m, p_m, u_a, p_a = start.u, start.p, start.u, start.p
+    dt = 0.01 * scn.column.height**2 / cv
+    for _ in range(5):
+        m, a = mono.step(u_m, p_m, dt, 1.0), aitken.step(u_a, p_a, dt, 1.0)
+        u_m, p_m, u_a, p_a = m.u, m.p, a.u, a.p
+        assert 1 < a.iterations < 200
+    assert np.max(np.abs(p_a - p_m)) < 1e-8 * p0
+    assert np.max(np.abs(u_a - u_m)) < 1e-8 * np.max(np.abs(u_m))
+
+
 def test_water_stored_plus_expelled_balances_every_step():
     scn, problem, flow, inside, top, modulus = column()
     sol, p0, cv = reference(scn, modulus)
