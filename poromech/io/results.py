@@ -70,6 +70,7 @@ class ResultWriter:
     """Writes the files of one run into ``root`` (created by :func:`prepare_directory`)."""
 
     root: Path
+    scenario_sha256: str | None = None  # of the run's scenario.toml: fingerprints its checkpoints
     _frames: dict[str, list[tuple[float, str]]] = field(default_factory=dict)
 
     def path(self, relative: str) -> Path:

@@ -38,7 +38,7 @@ from ..mpm import Grid, MPMModel, block_points
 from ..mpm.output import write_frame
 from ..mpm.solver import explicit_stepping
 from ..progress import Progress
-from ..stepping import Checkpoint, RecordCurve, ShowProgress, Snapshots, WholeSteps, WriteFrames, checkpoint_path
+from ..stepping import Checkpoint, RecordCurve, ShowProgress, Snapshots, WholeSteps, WriteFrames
 from ..stepping import integrate, remove_checkpoints
 from .material_tables import DruckerPragerSpec, MaterialSpec, build_law
 from .mpm_tables import GridSpec, MPMNumericsSpec, PoreFluidSpec
@@ -193,7 +193,7 @@ def run_case(scn: MPMCompressionScenario, writer: ResultWriter, progress: Progre
     frames = WriteFrames(writer, lambda run: write_frame(writer, model, series),
                          lambda run: run.stop % frame_every == 0 or run.stop == records, series=[series, f"{series}_fluid"])
     callbacks = [curve, snapshots, frames]
-    checkpoint = Checkpoint(checkpoint_path(writer, label), scn.output.checkpoint_every, control, callbacks)
+    checkpoint = Checkpoint.for_case(writer, label, scn.output.checkpoint_every, control, callbacks)
     info = lambda run: f"{travel() * 1e3:.2f} mm, {-factor * run.state.report.reaction[0, 1] / 1e3:.1f} kN"  # noqa: E731
     callbacks += [checkpoint, ShowProgress(progress, f"MPM compression {label}".strip(), info)]
     run = integrate(stepping, control, callbacks, resume_from=checkpoint if resume else None)

@@ -61,7 +61,7 @@ from ..peridynamics.specimen import Specimen, compression_specimen
 from ..porous_media import biot_storage
 from ..progress import Progress
 from ..stepping import Checkpoint, CutOnFailure, RecordCurve, ShowProgress, Snapshots, WriteFrames, at_stops
-from ..stepping import checkpoint_path, every_stop, integrate, remove_checkpoints
+from ..stepping import every_stop, integrate, remove_checkpoints
 from .material_point import InitialSpec, RetentionSpec, initial_material
 from .material_tables import CamClaySpec, MaterialSpec
 from .schema import PoreAirSpec, StrictModel, SweepSpec
@@ -233,7 +233,7 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
     frames = WriteFrames(writer, record.frame_writer(writer, label or "single"),
                          every_stop(out.frame_every, also=snapshot_steps, last=ld.steps), series=[label or "single"])
     callbacks = [curve, frames, snapshots]
-    checkpoint = Checkpoint(checkpoint_path(writer, label), out.checkpoint_every, control, callbacks, keep_final=True)
+    checkpoint = Checkpoint.for_case(writer, label, out.checkpoint_every, control, callbacks, keep_final=True)
     callbacks += [checkpoint, ShowProgress(progress, f"PD compression {label}".strip(), record.progress_info, every_step=True)]
     run = integrate(loading, control, callbacks, resume_from=checkpoint if resume else None)
     return CaseResult(label, curve.table(), snapshots.taken, run.state.total_iterations, spec.model.size,

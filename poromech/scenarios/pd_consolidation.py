@@ -65,7 +65,7 @@ from ..porous_media.consolidation import saturated_consolidation, unsaturated_co
 from ..progress import Progress
 from ..reference.terzaghi import Terzaghi
 from ..stepping import Checkpoint, DivergenceGuard, RecordCurve, ShowProgress, TimeStepControl, WriteFrames
-from ..stepping import checkpoint_path, every_stop, integrate, remove_checkpoints
+from ..stepping import every_stop, integrate, remove_checkpoints
 from ..verification import errors_at_times, reference_at, relative_l2_error, rms_error
 from .material_tables import ElasticSpec, build_law
 from .schema import PoreAirSpec, StrictModel, VanGenuchtenSpec, require_whole_cells
@@ -247,7 +247,7 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
     iso = RecordCurve("iso", record.isochrone, at_stops_only=True)
     callbacks = [DivergenceGuard(record.diverged), curve, iso, WriteFrames(writer, record.frame_writer(writer), every_stop(1),
                                                                             initial=False)]
-    checkpoint = Checkpoint(checkpoint_path(writer, "column"), scenario.checkpoint_every, control, callbacks)
+    checkpoint = Checkpoint.for_case(writer, "column", scenario.checkpoint_every, control, callbacks)
     callbacks += [checkpoint, ShowProgress(progress, "PD consolidation", record.progress_info)]
     run = integrate(stepping, control, callbacks, resume_from=checkpoint if resume else None)
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import inspect
 import platform
+import sys
 import time
 from datetime import datetime, timezone
 from pathlib import Path
@@ -32,6 +33,9 @@ def run_scenario(scenario: Scenario, out: str | Path, overwrite: bool = False, q
         root = prepare_directory(out, overwrite)
     writer = ResultWriter(root)
     scenario_file = writer.path("scenario.toml") if resume else writer.text("scenario.toml", dump_toml(scenario.model))
+    writer.scenario_sha256 = sha256_of_file(scenario_file)
+    if resume and not any(writer.path("checkpoints").glob("*.npz")):
+        print(f"poromech: {root} has no checkpoint yet; the run starts from the beginning", file=sys.stderr)
     progress = Progress(quiet=quiet)
     started = datetime.now(timezone.utc)
     tic = time.perf_counter()
@@ -46,7 +50,7 @@ def run_scenario(scenario: Scenario, out: str | Path, overwrite: bool = False, q
         "started_utc": started.isoformat(timespec="seconds"),
         "wall_time_s": wall,
         "python": platform.python_version(),
-        "scenario_sha256": sha256_of_file(scenario_file),
+        "scenario_sha256": writer.scenario_sha256,
         **figures,
     }
     writer.json("summary.json", summary)

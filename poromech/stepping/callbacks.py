@@ -5,6 +5,7 @@ composed by the run; those with state hand it to the checkpoint (``arrays``/``re
 from __future__ import annotations
 
 import time
+import zipfile
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
@@ -12,7 +13,7 @@ import numpy as np
 
 from ..errors import SolverError
 from ..io.atomic import write_with
-from ..io.results import ResultWriter
+from ..io.results import ResultDirectoryError, ResultWriter
 from .loop import Callback, Run, Trial, checkpoint_arrays
 
 Snapshot = tuple[float, np.ndarray, dict[str, np.ndarray]]  # (where on the load path, deformed xy, fields)
@@ -113,29 +114,55 @@ class Snapshots(Callback):
         self.taken = snapshots_from(arrays, self.at)
 
 
+class CheckpointError(ResultDirectoryError):
+    """A checkpoint cannot be resumed from (damaged, or written for another scenario)."""
+
+
 class Checkpoint(Callback):
     """Checkpoints at every ``every``-th stop (not the last), written atomically into ``path``;
     with ``keep_final`` also at the end, marked finished (a resumed sweep then skips the case).
     It saves the integrator's state, the control and every named callback, and is what
-    :func:`poromech.stepping.loop.integrate` resumes from (``load``)."""
+    :func:`poromech.stepping.loop.integrate` resumes from (``load``). ``fingerprint`` (the
+    SHA-256 of the run's scenario.toml) is stored with it, and a checkpoint with another one is
+    refused, so an edited scenario cannot continue a run begun with the old one."""
 
     name = "checkpoint"
 
-    def __init__(self, path: Path, every: int, control, callbacks: Sequence[Callback], keep_final: bool = False) -> None:
+    def __init__(self, path: Path, every: int, control, callbacks: Sequence[Callback], keep_final: bool = False,
+                 fingerprint: str | None = None) -> None:
         self.path, self.every, self.control, self.callbacks, self.keep_final = Path(path), every, control, callbacks, keep_final
+        self.fingerprint = fingerprint
         self.tic = time.perf_counter()
         self.wall_before = 0.0  # wall time of the run before it was resumed [s]
         self.finished = False
+
+    @classmethod
+    def for_case(cls, writer: ResultWriter, label: str, every: int, control, callbacks: Sequence[Callback],
+                 keep_final: bool = False) -> "Checkpoint":
+        """The checkpoint ``checkpoints/CASE.npz`` of a result directory, fingerprinted with the
+        directory's scenario.toml."""
+        return cls(checkpoint_path(writer, label), every, control, callbacks, keep_final, writer.scenario_sha256)
 
     def wall_time(self) -> float:
         """Wall time of the run [s], including the time before a resume."""
         return self.wall_before + time.perf_counter() - self.tic
 
     def load(self) -> dict | None:
+        """The arrays of the checkpoint, or None when there is none. Raises
+        :class:`CheckpointError` for a file that is not a checkpoint of this scenario."""
         if not self.path.exists():
             return None
-        with np.load(self.path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
+        try:
+            with np.load(self.path, allow_pickle=False) as data:
+                arrays = {k: data[k] for k in data.files}
+            arrays["loop.steps"]
+        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+            raise CheckpointError(f"{self.path}: not a readable checkpoint ({type(exc).__name__}); "
+                                  "delete it to restart that case from the beginning") from None
+        stored = str(arrays.get("checkpoint.scenario_sha256", ""))
+        if self.fingerprint is not None and stored != self.fingerprint:
+            raise CheckpointError(f"{self.path} was written for another scenario.toml (the file changed after the run "
+                                  "started); restore it, or start a new run into another directory")
         self.wall_before = float(arrays.get("checkpoint.wall_s", 0.0))
         self.finished = bool(arrays.get("checkpoint.finished", False))
         return arrays
@@ -144,6 +171,8 @@ class Checkpoint(Callback):
         arrays = checkpoint_arrays(run, self.control, [cb for cb in self.callbacks if cb is not self])
         arrays["checkpoint.finished"] = finished
         arrays["checkpoint.wall_s"] = self.wall_time()
+        if self.fingerprint is not None:
+            arrays["checkpoint.scenario_sha256"] = self.fingerprint
         save_arrays(self.path, arrays)
 
     def step(self, run: Run) -> None:

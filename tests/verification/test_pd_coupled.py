@@ -141,6 +141,53 @@ def test_resume_after_a_crash_gives_the_same_isochrones(tmp_path, monkeypatch):
     assert sorted(p.name for p in (out / "fields").glob("*.vtu")) == sorted(p.name for p in (reference_dir / "fields").glob("*.vtu"))
 
 
+def interrupted_column(tmp_path, monkeypatch, name):
+    """A column run killed (a SolverError) after its first checkpoint."""
+    original = PoroelasticSolver.step
+    calls = {"n": 0}
+
+    def dying_step(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 120:
+            from poromech.errors import SolverError
+
+            raise SolverError("simulated crash")
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(PoroelasticSolver, "step", dying_step)
+    out = run(tmp_path, name, "column.spacing=0.01", "column.width=0.04", "time_factors=[0.05, 0.1, 0.2]", status=3)
+    monkeypatch.setattr(PoroelasticSolver, "step", original)
+    assert (out / "checkpoints" / "column.npz").exists()
+    return out
+
+
+def test_resume_refuses_an_edited_scenario_and_a_damaged_checkpoint(tmp_path, monkeypatch, capsys):
+    out = interrupted_column(tmp_path, monkeypatch, "edited")
+    toml = out / "scenario.toml"
+    toml.write_text(toml.read_text().replace("stress = 10000.0", "stress = 20000.0"))
+    capsys.readouterr()
+    assert main(["run", "--resume", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "column.npz was written for another scenario.toml" in err and "Traceback" not in err
+    assert (out / "checkpoints" / "column.npz").exists()  # nothing lost
+
+    out = interrupted_column(tmp_path, monkeypatch, "damaged")
+    (out / "checkpoints" / "column.npz").write_bytes(np.random.default_rng(0).bytes(2000))
+    capsys.readouterr()
+    assert main(["run", "--resume", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "column.npz: not a readable checkpoint" in err and "pickle" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_resume_without_a_checkpoint_says_so_and_runs_from_the_start(tmp_path, monkeypatch, capsys):
+    out = interrupted_column(tmp_path, monkeypatch, "lost")
+    (out / "checkpoints" / "column.npz").unlink()
+    capsys.readouterr()
+    assert main(["run", "--resume", str(out), "--quiet"]) == 0
+    assert "has no checkpoint yet; the run starts from the beginning" in capsys.readouterr().err
+    assert (out / "summary.json").exists()
+
+
 @pytest.mark.slow
 def test_active_air_run_resumes_to_the_same_isochrones(tmp_path, monkeypatch):
     """The (N, 2) pressures of active air go through the checkpoint and back."""
