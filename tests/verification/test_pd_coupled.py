@@ -115,50 +115,45 @@ def test_terzaghi_within_two_percent_and_converging_under_refinement(tmp_path):
     assert (tmp_path / "fine" / "figures" / "consolidation.png").exists()
 
 
-def test_resume_after_a_crash_gives_the_same_isochrones(tmp_path, monkeypatch):
-    fast = ["column.spacing=0.01", "column.width=0.04", "time_factors=[0.05, 0.1, 0.2]"]
-    reference_dir = run(tmp_path, "reference", *fast)
+def crash_at_step(monkeypatch, step: int):
+    """Make the coupled solver die (a SolverError, as a diverged run) at its ``step``-th call;
+    returns the function that restores it."""
+    from poromech.errors import SolverError
+
     original = PoroelasticSolver.step
     calls = {"n": 0}
 
     def dying_step(self, *args, **kwargs):
         calls["n"] += 1
-        if calls["n"] == 120:  # between the checkpoint of T_v = 0.1 and T_v = 0.2 (about 140 steps)
-            from poromech.errors import SolverError
-
+        if calls["n"] == step:
             raise SolverError("simulated crash")
         return original(self, *args, **kwargs)
 
     monkeypatch.setattr(PoroelasticSolver, "step", dying_step)
-    out = run(tmp_path, "interrupted", *fast, status=3)
+    return lambda: monkeypatch.setattr(PoroelasticSolver, "step", original)
+
+
+FAST_COLUMN = ["column.spacing=0.01", "column.width=0.04", "time_factors=[0.05, 0.1, 0.2]"]
+
+
+def interrupted_column(tmp_path, monkeypatch, name):
+    """A column run killed between the checkpoint of T_v = 0.1 and T_v = 0.2 (about 140 steps)."""
+    restore = crash_at_step(monkeypatch, 120)
+    out = run(tmp_path, name, *FAST_COLUMN, status=3)
+    restore()
     assert (out / "checkpoints" / "column.npz").exists()
-    monkeypatch.setattr(PoroelasticSolver, "step", original)
+    return out
+
+
+def test_resume_after_a_crash_gives_the_same_isochrones(tmp_path, monkeypatch):
+    reference_dir = run(tmp_path, "reference", *FAST_COLUMN)
+    out = interrupted_column(tmp_path, monkeypatch, "interrupted")
     assert main(["run", "--resume", str(out), "--quiet"]) == 0
     assert (out / "isochrones.csv").read_text() == (reference_dir / "isochrones.csv").read_text()
     assert (out / "settlement.csv").read_text() == (reference_dir / "settlement.csv").read_text()
     # the frame series of the resumed run lists every output time, as the uninterrupted one
     assert (out / "fields" / "series.pvd").read_text() == (reference_dir / "fields" / "series.pvd").read_text()
     assert sorted(p.name for p in (out / "fields").glob("*.vtu")) == sorted(p.name for p in (reference_dir / "fields").glob("*.vtu"))
-
-
-def interrupted_column(tmp_path, monkeypatch, name):
-    """A column run killed (a SolverError) after its first checkpoint."""
-    original = PoroelasticSolver.step
-    calls = {"n": 0}
-
-    def dying_step(self, *args, **kwargs):
-        calls["n"] += 1
-        if calls["n"] == 120:
-            from poromech.errors import SolverError
-
-            raise SolverError("simulated crash")
-        return original(self, *args, **kwargs)
-
-    monkeypatch.setattr(PoroelasticSolver, "step", dying_step)
-    out = run(tmp_path, name, "column.spacing=0.01", "column.width=0.04", "time_factors=[0.05, 0.1, 0.2]", status=3)
-    monkeypatch.setattr(PoroelasticSolver, "step", original)
-    assert (out / "checkpoints" / "column.npz").exists()
-    return out
 
 
 def test_resume_refuses_an_edited_scenario_and_a_damaged_checkpoint(tmp_path, monkeypatch, capsys):
@@ -194,22 +189,11 @@ def test_active_air_run_resumes_to_the_same_isochrones(tmp_path, monkeypatch):
     args = ["--quiet", "--set", "column.spacing=0.01", "--set", "column.width=0.04", "--set", "time_factors=[0.0002, 0.001, 0.002]",
             "--set", "unsaturated.reference_cells=50"]
     assert main(["run", "pd-active-air-consolidation", "--out", str(tmp_path / "reference"), *args]) == 0
-    original = PoroelasticSolver.step
-    calls = {"n": 0}
-
-    def dying_step(self, *a, **k):
-        calls["n"] += 1
-        if calls["n"] == 88:  # after the checkpoint at T_v = 0.001 (about 81 steps), before 0.002 (about 95)
-            from poromech.errors import SolverError
-
-            raise SolverError("simulated crash")
-        return original(self, *a, **k)
-
-    monkeypatch.setattr(PoroelasticSolver, "step", dying_step)
+    restore = crash_at_step(monkeypatch, 88)  # after the checkpoint at T_v = 0.001 (about 81 steps), before 0.002 (about 95)
     out = tmp_path / "interrupted"
     assert main(["run", "pd-active-air-consolidation", "--out", str(out), *args]) == 3
     assert (out / "checkpoints" / "column.npz").exists()
-    monkeypatch.setattr(PoroelasticSolver, "step", original)
+    restore()
     assert main(["run", "--resume", str(out), "--quiet"]) == 0
     assert (out / "isochrones.csv").read_text() == (tmp_path / "reference" / "isochrones.csv").read_text()
 
