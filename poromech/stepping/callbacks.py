@@ -49,7 +49,7 @@ class RecordCurve(Callback):
         return {k: np.asarray(v) for k, v in self.columns.items()}
 
     def arrays(self) -> dict:
-        return {k: np.asarray(v) for k, v in self.columns.items()}
+        return self.table()
 
     def restore(self, arrays: Mapping[str, Any]) -> None:
         self.columns = {k: list(v) for k, v in arrays.items()}
