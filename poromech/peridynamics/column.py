@@ -70,6 +70,8 @@ def consolidation_column(*, height: float, width: float, spacing: float, law: La
     """The column (sizes [m]) of ``law`` (constant elasticity) under ``load_stress`` [Pa] with
     the flow's ``conductivity`` k / mu [m^2/(Pa s)] and ``storage`` [1/Pa]; the drained faces
     hold ``drained_pressure`` [Pa] (0 saturated, -s_0 unsaturated)."""
+    if not (spacing > 0 and horizon_factor > 1 and height > 0 and width > 0 and conductivity > 0 and storage >= 0):
+        raise ValueError("need positive sizes, a horizon factor above 1, a positive conductivity and a non-negative storage")
     dx = spacing
     horizon = horizon_factor * dx
     layers = int(math.ceil(2.0 * horizon / dx - 1e-9))

@@ -127,6 +127,10 @@ def compression_specimen(*, width: float, height: float, thickness: float, spaci
     law's constant elasticity), ``initial_state`` the law's state there (default
     ``law.initial_state``); ``weak_disc``
     ``((x, y), radius, factor)`` scales the preconsolidation pressure inside a disc."""
+    if not 0 < spacing < horizon <= 0.5 * min(width, height):
+        raise ValueError(f"need 0 < spacing ({spacing:g} m) < horizon ({horizon:g} m) <= half the specimen's smaller side")
+    if confining_pressure < 0 or not law.has_constant_elasticity:
+        raise ValueError("need a non-negative confining pressure and a law with constant elasticity")
     d = dimension
     nx = max(int(round(width / spacing)), 1)
     ny = max(int(round(height / spacing)), 1)
@@ -155,7 +159,7 @@ def compression_specimen(*, width: float, height: float, thickness: float, spaci
             rows = state0[weak]
             law.rederive(law.params, rows)
             state0[weak] = rows
-    if initial_strain is None:  # elastic, isotropic: p' = -(confining + B S_r s) = 3 K eps_v / 3 per component
+    if initial_strain is None:  # isotropic, elastic: each normal strain p'/(3K), p' = -(confining + B S_r s)
         initial_strain = -(confining_pressure + biot * saturation * suction) / (3.0 * law.bulk_modulus) * IDENTITY
     strain0 = np.tile(initial_strain, (cloud.size, 1))
 
