@@ -214,41 +214,98 @@ class MaterialPointDriver:
         point: PointState,
         stages: list[Stage | Callable[[PointState], Stage]],
         progress: Callable[[int], None] | None = None,
+        steps: int | None = None,
     ) -> PathResult:
         """Run the stages in turn; a stage may be given as a function of the point where it
-        starts (targets relative to that point)."""
+        starts (targets relative to that point), and then ``steps``, the total of the stages'
+        steps, is needed. A step whose Newton iteration fails is cut in halves (the cut kept
+        until the step is complete), down to 1/1024 of a step, on the stepping loop."""
+        from ..stepping import Callback, CutOnFailure, integrate
+
+        if steps is None:
+            if any(callable(spec) for spec in stages):
+                raise ValueError("stages given as functions need the total number of steps (steps=...)")
+            steps = sum(spec.steps for spec in stages)
         result = PathResult()
         result.record(point, -1, 0)
-        for index, spec in enumerate(stages):
-            start = point
-            stage = spec(start) if callable(spec) else spec
-            control = np.asarray(stage.stress_controlled, dtype=bool)
-            end_suction = start.suction if stage.suction is None else stage.suction
-            for step in range(1, stage.steps + 1):
-                done = step - 1
-                fraction = 1.0
-                while done < step:
-                    trial = min(done + fraction, step)
-                    t = trial / stage.steps
-                    tgt_strain = start.strain + t * (stage.target - start.strain)
-                    tgt_net = start.net_stress + t * (stage.target - start.net_stress)
-                    suction = start.suction + t * (end_suction - start.suction)
-                    outcome = self._step(point, tgt_strain, tgt_net, control, suction)
-                    if outcome is None:
-                        fraction *= 0.5
-                        if fraction < 1.0 / 1024.0:
-                            raise SolverError(
-                                f"material point did not converge in stage {index + 1} ({stage.label or 'table'}), "
-                                f"step {step} of {stage.steps}: the path may ask for a stress beyond the "
-                                "material's strength (use strain control there)"
-                            )
-                        continue
-                    point, status = outcome
-                    done = trial
-                result.record(point, index, status)
+
+        class Record(Callback):
+            def step(self, run) -> None:
+                result.record(run.state.point, run.state.stage, run.state.status)
                 if progress is not None:
                     progress(1)
+
+        integrate(MaterialPath(self, point, stages, steps), CutOnFailure(max_cuts=10, sticky=True), [Record()])
         return result
+
+
+@dataclass
+class PathState:
+    """Where a material point is on its path: ``stop`` whole steps recorded, in stage ``stage``
+    (begun at ``start``) ``step`` whole steps done and ``done`` steps of progress (fractional
+    while a step is cut), at ``point`` with the law's last ``status``."""
+
+    stop: int
+    stage: int
+    step: int
+    done: float
+    point: PointState
+    start: PointState
+    current: Stage
+    status: int = 0
+
+
+class MaterialPath:
+    """The driver's stages as an integrator of the stepping loop: a stop per whole step (it
+    records a row), a trial per (possibly cut) sub-step; the size is measured in steps."""
+
+    def __init__(self, driver: "MaterialPointDriver", point: PointState, stages, steps: int) -> None:
+        self.driver, self.point, self.stages, self.stops = driver, point, list(stages), steps
+
+    def _begin(self, index: int, point: PointState, stop: int, status: int) -> PathState:
+        """The state at the start of stage ``index`` (later stages if it has no steps)."""
+        while True:
+            spec = self.stages[index]
+            stage = spec(point) if callable(spec) else spec
+            if stage.steps > 0 or index + 1 == len(self.stages):
+                return PathState(stop, index, 0, 0.0, point, point, stage, status)
+            index += 1
+
+    def init(self) -> PathState:
+        return self._begin(0, self.point, 0, 0)
+
+    def remaining(self, state: PathState) -> float:
+        return 1.0 if state.step == state.current.steps else (state.step + 1) - state.done
+
+    def attempt(self, state: PathState, size: float):
+        from ..stepping import Trial
+
+        if state.step == state.current.steps:  # the stage is complete: the next one begins where it ended
+            state = self._begin(state.stage + 1, state.point, state.stop, state.status)
+        stage, start = state.current, state.start
+        step = state.step + 1
+        trial = min(state.done + size, step)
+        t = trial / stage.steps
+        end_suction = start.suction if stage.suction is None else stage.suction
+        target_strain = start.strain + t * (stage.target - start.strain)
+        target_net = start.net_stress + t * (stage.target - start.net_stress)
+        suction = start.suction + t * (end_suction - start.suction)
+        outcome = self.driver._step(state.point, target_strain, target_net, np.asarray(stage.stress_controlled, dtype=bool),
+                                    suction)
+        if outcome is None:
+            return Trial(state, False, f"material point did not converge in stage {state.stage + 1} ({stage.label or 'table'}), "
+                                       f"step {step} of {stage.steps}: the path may ask for a stress beyond the "
+                                       "material's strength (use strain control there)")
+        point, status = outcome
+        if trial < step:
+            return Trial(PathState(state.stop, state.stage, state.step, trial, point, start, stage, status))
+        return Trial(PathState(state.stop + 1, state.stage, step, trial, point, start, stage, status))
+
+    def arrays(self, state: PathState) -> dict:
+        raise NotImplementedError("a material-point path is not checkpointed (it runs in seconds)")
+
+    def restore(self, arrays):
+        raise NotImplementedError("a material-point path is not checkpointed (it runs in seconds)")
 
 
 # -- standard paths --------------------------------------------------------------------------

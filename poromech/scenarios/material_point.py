@@ -215,7 +215,7 @@ def run_case(scenario: MaterialPointScenario, progress: Progress, case: str = ""
     stages = [_stage_builder(spec, i) for i, spec in enumerate(scenario.path)]
     total = sum(spec.steps for spec in scenario.path)
     with progress.task(f"material point {case}".strip(), total=total) as advance:
-        result: PathResult = driver.run(start, stages, progress=advance)
+        result: PathResult = driver.run(start, stages, progress=advance, steps=total)
     undrained = [i for i, spec in enumerate(scenario.path) if isinstance(spec, UndrainedTriaxialStage)]
     return law, result.soil_mechanics_table(law, v0, undrained, case)
 

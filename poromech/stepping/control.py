@@ -38,26 +38,28 @@ class WholeSteps:
 
 class CutOnFailure:
     """Try the whole step to the next stop; halve a step that does not converge, at most
-    ``max_cuts`` times in a row, then raise :class:`SolverError` with the trial's ``failure``
-    (where it says ``{cuts}``, the number of cuts is put in)."""
+    ``max_cuts`` times, then raise :class:`SolverError` with the trial's ``failure`` (where it
+    says ``{cuts}``, the number of cuts is put in). After a cut step converges the next one
+    tries the rest of the way to the stop again; with ``sticky`` it keeps the cut size (and
+    its count) until the stop is reached (the material-point driver's sub-stepping)."""
 
-    def __init__(self, max_cuts: int) -> None:
-        self.max_cuts = max_cuts
+    def __init__(self, max_cuts: int, sticky: bool = False) -> None:
+        self.max_cuts, self.sticky = max_cuts, sticky
         self._cuts = 0
         self._next: float | None = None
 
     def size(self, remaining: float) -> float:
-        return remaining if self._next is None else self._next
+        return remaining if self._next is None else min(self._next, remaining)
 
     def judge(self, state, trial, size: float) -> bool:
         if trial.converged:
-            self._cuts, self._next = 0, None
+            if not (self.sticky and trial.state.stop == state.stop):
+                self._cuts, self._next = 0, None
             return True
         self._cuts += 1
         if self._cuts > self.max_cuts:
-            cuts = str(self._cuts - 1)
-            raise SolverError(trial.failure.replace("{cuts}", cuts) if "{cuts}" in trial.failure else f"{trial.failure} after {cuts} cuts")
-        self._next = 0.5 * size
+            raise SolverError(trial.failure.replace("{cuts}", str(self._cuts - 1)))
+        self._next = 0.5 * (size if self._next is None else self._next)
         return False
 
     def arrays(self) -> dict:

@@ -63,6 +63,14 @@ def test_cut_on_failure_halves_until_it_converges_then_takes_the_rest():
     assert run.state.t == pytest.approx(1.0) and run.stop == 1
 
 
+def test_sticky_cuts_keep_their_size_until_the_stop():
+    """The material-point driver's sub-stepping: a cut size holds until the stop is reached."""
+    run = integrate(Decay([1.0, 2.0], fails_above=0.3), CutOnFailure(max_cuts=3, sticky=True),
+                    [curve := RecordCurve("c", lambda r: {"t": r.state.t})])
+    assert np.allclose(curve.table()["t"], [0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0])
+    assert run.steps == 8
+
+
 def test_cut_on_failure_stops_with_the_solvers_message_after_the_last_cut():
     with pytest.raises(SolverError, match="did not converge after 2 cuts"):
         integrate(Decay([1.0], fails_above=0.1), CutOnFailure(max_cuts=2))
