@@ -24,7 +24,7 @@ relative permeability). The reference, :func:`poromech.reference.finite_volume.u
 takes the same step times on ``unsaturated.reference_cells`` cells, so the comparison measures
 the peridynamic discretisation; T_v uses c_v of the equations linearised about s_0.
 With ``unsaturated.air = "active"`` the pore air is a second unknown, starting at atmospheric
-pressure and drained at the base with the water (:class:`poromech.peridynamics.poroelastic.TwoPhaseFixedStressFlow`);
+pressure and drained at the base with the water (:class:`poromech.peridynamics.coupling.TwoPhaseFixedStressFlow`);
 the reference is then :func:`poromech.reference.finite_volume.two_phase_consolidation_column`.
 
 Time steps (backward Euler): ``numerics.time_stepping = "geometric"`` grows them from
