@@ -58,6 +58,7 @@ def _error(message: str, status: int) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    from .io.atomic import OutputError
     from .io.results import ResultDirectoryError
     from .scenarios import loader
 
@@ -90,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
         return _error(str(exc), 2)
     if args.command == "check":
         print(loader.dump_toml(scenario.model), end="")
-        print(f"# {scenario.origin}: valid scenario of kind '{scenario.kind}'", file=sys.stderr)
+        print(f"# {scenario.origin}: valid scenario of kind '{scenario.kind}'; "
+              f"its arrays need {scenario.memory.describe()}", file=sys.stderr)
         return 0
 
     from .scenarios.run import run_scenario
@@ -100,32 +102,75 @@ def main(argv: list[str] | None = None) -> int:
         summary = run_scenario(scenario, out, overwrite=args.overwrite, quiet=args.quiet, resume=resume is not None)
     except ResultDirectoryError as exc:
         return _error(str(exc), 2)
+    except OutputError as exc:
+        return _error(f"{exc}\nthe run stopped; files written so far are in {out}{_resume_hint(scenario, out)}", 2)
     except SolverError as exc:
         return _error(f"the run stopped: {exc}\nfiles written so far are in {out}", 3)
-    except (ValueError, FileNotFoundError) as exc:
+    except ValueError as exc:  # a check the scenario's preflight should have made: a bug to report
         return _error(f"{scenario.origin}: {exc}\nfiles written so far are in {out}", 2)
     if not args.quiet:
         print(f"done in {summary['wall_time_s']:.2f} s; results in {out}")
     return 0
 
 
+def _resume_hint(scenario, out: Path) -> str:
+    from .scenarios.run import supports_resume
+
+    return f" (`poromech run --resume {out}` continues it)" if supports_resume(scenario) else ""
+
+
 def _stress(args) -> int:
+    import math
+
+    from .granular import contact_stress as cs
+    from .io.atomic import OutputError
+    from .io.results import ResultDirectoryError, prepare_directory
+    from .scenarios.schema import ADMISSIBLE_MAGNITUDE
+
+    lowest, highest = ADMISSIBLE_MAGNITUDE["m^3"]
+    if not lowest <= args.volume <= highest:
+        return _error(f"--volume = {args.volume!r}: expected a volume from {lowest:g} to {highest:g} [m^3]", 2)
+    lowest, highest = ADMISSIBLE_MAGNITUDE["Pa"]
+    if not (args.pressure == 0 or lowest <= abs(args.pressure) <= highest):
+        return _error(f"--pressure = {args.pressure!r}: expected 0 or a magnitude from {lowest:g} to {highest:g} [Pa]", 2)
+    try:
+        direction = [float(v) for v in args.loading_direction.split(",")]
+    except ValueError:
+        direction = []
+    if not direction or not all(math.isfinite(v) for v in direction) or not any(direction):
+        return _error(f"--loading-direction = {args.loading_direction!r}: expected a non-zero vector, e.g. 0,1 or 0,0,1", 2)
+    if not args.contacts.is_file():
+        return _error(f"{args.contacts}: no such file", 2)
+    try:
+        contacts = cs.read_contacts_csv(args.contacts)
+    except ValueError as exc:
+        return _error(str(exc), 2)
+    if len(direction) != contacts.point.shape[1]:
+        return _error(f"--loading-direction = {args.loading_direction!r} has {len(direction)} components; "
+                      f"the contacts are {contacts.point.shape[1]}-D", 2)
+    sigma = cs.effective_stress(contacts, args.volume)
+    if not all(math.isfinite(v) for v in sigma.ravel()):
+        return _error(f"{args.contacts}: the effective stress is not finite: check the forces and --volume", 2)
+    try:
+        root = prepare_directory(args.out or Path("results") / f"stress-{args.contacts.stem}", args.overwrite)
+    except (ValueError, ResultDirectoryError) as exc:
+        return _error(f"{args.contacts}: {exc}", 2)
+    try:
+        return _write_stress(args, contacts, direction, sigma, root)
+    except OutputError as exc:
+        return _error(str(exc), 2)
+
+
+def _write_stress(args, contacts, direction, sigma, root) -> int:
     import json
 
     import numpy as np
 
     from . import __version__ as version
     from .granular import contact_stress as cs
-    from .io.results import ResultDirectoryError, ResultWriter, prepare_directory
+    from .io.results import ResultWriter
     from .plots import granular as plots
 
-    try:
-        contacts = cs.read_contacts_csv(args.contacts)
-        direction = [float(v) for v in args.loading_direction.split(",")]
-        sigma = cs.effective_stress(contacts, args.volume)
-        root = prepare_directory(args.out or Path("results") / f"stress-{args.contacts.stem}", args.overwrite)
-    except (OSError, ValueError, ResultDirectoryError) as exc:
-        return _error(f"{args.contacts}: {exc}", 2)
     writer = ResultWriter(root)
     particles = np.unique(np.concatenate([contacts.particle_a, contacts.particle_b[contacts.particle_b >= 0]])).size
     pct, share_c, share_f = cs.force_share_above_percentiles(contacts)

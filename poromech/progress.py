@@ -1,37 +1,101 @@
-"""Progress reporting for long runs (rich), silenced with ``--quiet`` or off a terminal's wishes.
+"""Progress reporting for long runs, silenced with ``--quiet``.
 
 Solvers receive a :class:`Progress` and call ``with progress.task(name, total) as advance:``;
-``advance(n=1)`` moves the bar. A quiet instance costs nothing.
+``advance(n=1, info=None)`` moves the task on. On a terminal the task is a rich bar whose columns
+stay legible in 80 columns (long descriptions and infos are cut with an ellipsis); off a terminal
+(a CI log, ``nohup``, a pipe) it is a plain line on stderr at the start, whenever another tenth of
+the task is done (at most one a second) or ``interval_s`` seconds have passed, and at the end, flushed at once so that a
+log file shows the run while it goes on. A quiet instance costs nothing.
 """
 
 from __future__ import annotations
 
 import contextlib
-from typing import Callable, Iterator
+import sys
+import time
+from typing import Callable, Iterator, TextIO
+
+
+def _clock(seconds: float) -> str:
+    minutes, secs = divmod(int(seconds), 60)
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours}:{minutes:02d}:{secs:02d}"
+
+
+class _PlainLines:
+    """One task reported as plain lines (see the module's docstring)."""
+
+    def __init__(self, description: str, total: float | None, stream: TextIO, interval_s: float) -> None:
+        self.description, self.total, self.stream, self.interval_s = description, total, stream, interval_s
+        self.done = 0.0
+        self.info = ""
+        self.started = self.last_line = time.monotonic()
+        self.last_tenth = 0
+        self._line("started")
+
+    def _line(self, state: str = "") -> None:
+        elapsed = time.monotonic() - self.started
+        if state == "started":
+            text = "started" + (f", {self.total:g} to do" if self.total else "")
+        elif self.total:
+            fraction = min(self.done / self.total, 1.0)
+            eta = f", eta {_clock(elapsed * (1 - fraction) / fraction)}" if 0 < fraction < 1 else ""
+            text = f"{self.done:g}/{self.total:g} ({fraction:.0%}), {_clock(elapsed)}{eta}"
+        else:
+            text = f"{self.done:g} done, {_clock(elapsed)}"
+        info = f"; {self.info}" if self.info and state != "started" else ""
+        suffix = " (done)" if state == "done" else ""
+        print(f"poromech: {self.description}: {text}{info}{suffix}", file=self.stream, flush=True)
+        self.last_line = time.monotonic()
+
+    def advance(self, n: float = 1, info: str | None = None) -> None:
+        self.done += n
+        if info is not None:
+            self.info = info
+        tenth = int(10 * self.done / self.total) if self.total else 0
+        since = time.monotonic() - self.last_line
+        if (tenth > self.last_tenth and since >= 1.0) or since >= self.interval_s:
+            self.last_tenth = max(tenth, self.last_tenth)
+            if not (self.total and self.done >= self.total):
+                self._line()
+
+    def finish(self) -> None:
+        self._line("done")
 
 
 class Progress:
-    def __init__(self, quiet: bool = False) -> None:
+    def __init__(self, quiet: bool = False, plain: bool | None = None, interval_s: float = 10.0,
+                 stream: TextIO | None = None) -> None:
         self.quiet = quiet
+        self.stream = stream or sys.stderr
+        self.plain = (not self.stream.isatty()) if plain is None else plain
+        self.interval_s = interval_s
 
     @contextlib.contextmanager
     def task(self, description: str, total: float | None) -> Iterator[Callable[..., None]]:
         if self.quiet:
             yield lambda n=1, **_: None
             return
+        if self.plain:
+            lines = _PlainLines(description, total, self.stream, self.interval_s)
+            yield lines.advance
+            lines.finish()
+            return
+        from rich.console import Console
         from rich.progress import BarColumn, MofNCompleteColumn, Progress as RichProgress
         from rich.progress import TextColumn, TimeElapsedColumn, TimeRemainingColumn
+        from rich.table import Column
 
         columns = (
-            TextColumn("[bold]{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
+            TextColumn("[bold]{task.description}", table_column=Column(no_wrap=True, overflow="ellipsis", max_width=24)),
+            BarColumn(bar_width=16),
+            MofNCompleteColumn(table_column=Column(no_wrap=True)),
             TimeElapsedColumn(),
             TextColumn("eta"),
             TimeRemainingColumn(),
-            TextColumn("{task.fields[info]}"),
+            TextColumn("{task.fields[info]}", table_column=Column(no_wrap=True, overflow="ellipsis", ratio=1, min_width=0)),
         )
-        with RichProgress(*columns, transient=False) as bar:
+        with RichProgress(*columns, transient=False, console=Console(file=self.stream), expand=True) as bar:
             task_id = bar.add_task(description, total=total, info="")
 
             def advance(n: float = 1, info: str | None = None) -> None:
@@ -43,7 +107,11 @@ class Progress:
             yield advance
 
     def message(self, text: str) -> None:
-        if not self.quiet:
-            from rich.console import Console
+        if self.quiet:
+            return
+        if self.plain:
+            print(f"poromech: {text}", file=self.stream, flush=True)
+            return
+        from rich.console import Console
 
-            Console(stderr=True).print(text)
+        Console(file=self.stream).print(text)

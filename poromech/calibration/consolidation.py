@@ -15,11 +15,13 @@ mapped from log space by the delta method (``std(x) = x std(log x)``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import least_squares
 
+from ..errors import SolverError
 from ..reference.terzaghi import Drainage, Terzaghi, drainage_path
 
 
@@ -91,8 +93,12 @@ def fit_consolidation(
     modulus_placeholder = initial_constrained_modulus or 1.0
 
     def model(x: np.ndarray) -> Terzaghi:
-        modulus = np.exp(x[1]) if fit_modulus else modulus_placeholder
-        return Terzaghi(height, float(np.exp(x[0])), float(modulus), stress, drainage, tol=1e-9)
+        with np.errstate(over="ignore"):
+            cv, modulus = float(np.exp(x[0])), float(np.exp(x[1]) if fit_modulus else modulus_placeholder)
+        if not (0 < cv < math.inf and 0 < modulus < math.inf):
+            raise SolverError(f"the consolidation fit diverged (c_v = {cv:.3g} m^2/s, E = {modulus:.3g} Pa): "
+                              "the data do not follow a Terzaghi consolidation closely enough to fit one")
+        return Terzaghi(height, cv, modulus, stress, drainage, tol=1e-9)
 
     def predictions(x: np.ndarray) -> dict[str, np.ndarray]:
         sol = model(x)

@@ -103,6 +103,12 @@ def grid_from_counts(lower, cell_sizes, counts, thickness: float | None = None) 
     return PointCloud(positions, np.full(len(positions), cell), float(np.max(sizes)), thickness)
 
 
+def grid_with_layers_size(extent, spacing: float, layers: tuple[int, int, int, int]) -> int:
+    """Points of :func:`grid_with_layers` with these arguments, counted without building it."""
+    left, right, bottom, top = layers
+    return (max(int(round(extent[0] / spacing)), 1) + left + right) * (max(int(round(extent[1] / spacing)), 1) + bottom + top)
+
+
 def grid_with_layers(extent, spacing: float, layers: tuple[int, int, int, int], thickness: float | None = None) -> PointCloud:
     """A 2-D grid of cells ``spacing`` filling [0, extent[0]] x [0, extent[1]] plus fictitious
     layers of (left, right, bottom, top) cells around it; both extents must be whole numbers

@@ -8,6 +8,7 @@ keeps only ``|xi| <= delta`` with ``beta = 1`` (the convention of LAMMPS' peri s
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +32,16 @@ class Families:
 
     def counts(self) -> np.ndarray:
         return np.diff(self.offsets)
+
+
+def bonds_per_lattice_point(horizon_over_spacing: float, dimension: int, exact_horizon: bool = False) -> int:
+    """Neighbours of an interior point of a regular grid (spacing 1) within the reach that
+    :func:`build_families` uses: an upper bound of the mean bonds per point, for size estimates."""
+    reach = horizon_over_spacing if exact_horizon else horizon_over_spacing + 0.5
+    r = int(math.floor(reach * (1.0 + 1e-12)))
+    axis = np.arange(-r, r + 1, dtype=float)
+    squared = sum(np.meshgrid(*([axis ** 2] * dimension), indexing="ij"))
+    return int(np.count_nonzero(squared <= (reach * (1.0 + 1e-12)) ** 2)) - 1
 
 
 def build_families(cloud: PointCloud, horizon: float, exact_horizon: bool = False) -> Families:

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io.results import integer_column, read_csv
+
 
 @dataclass(frozen=True)
 class Contacts:
@@ -153,21 +155,21 @@ def contact_columns(contacts: Contacts) -> dict[str, np.ndarray]:
 def read_contacts_csv(path: str | Path) -> Contacts:
     """Contacts from a CSV with a header. 2-D columns: particle_a, particle_b, xa_m, ya_m, xb_m,
     yb_m, xc_m, yc_m, fx_N, fy_N (centroids of a and b, contact point, force on a by b); 3-D adds
-    za_m, zb_m, zc_m and fz_N. particle_b = -1 marks a wall."""
+    za_m, zb_m, zc_m and fz_N. particle_b = -1 marks a wall. The file is read as the data it
+    claims to be (``poromech.io.results.read_csv``): whole particle ids, finite numbers, at
+    least one contact."""
     path = Path(path)
-    with path.open(encoding="utf-8") as handle:
-        header = [h.strip() for h in handle.readline().split(",")]
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    col = {name: data[:, i] for i, name in enumerate(header)}
-    three = "fz_N" in col
-    axes = ("x", "y", "z") if three else ("x", "y")
+    header = read_csv(path)
+    axes = ("x", "y", "z") if "fz_N" in header else ("x", "y")
     need = ["particle_a", "particle_b"] + [f"{a}{s}_m" for s in ("a", "b", "c") for a in axes] + [f"f{a}_N" for a in axes]
-    missing = [n for n in need if n not in col]
+    missing = [n for n in need if n not in header]
     if missing:
         raise ValueError(f"{path}: missing columns {', '.join(missing)}; expected {', '.join(need)}")
+    particle_a, particle_b = integer_column(header, "particle_a", path), integer_column(header, "particle_b", path)
+    if np.any(particle_a < 0) or np.any(particle_b < -1):
+        raise ValueError(f"{path}: particle ids must be non-negative (particle_b = -1 marks a wall)")
 
     def vec(suffix):
-        return np.column_stack([col[f"{a}{suffix}"] for a in axes])
+        return np.column_stack([header[f"{a}{suffix}"] for a in axes])
 
-    return Contacts(col["particle_a"].astype(int), col["particle_b"].astype(int), vec("a_m"), vec("b_m"), vec("c_m"),
-                    np.column_stack([col[f"f{a}_N"] for a in axes]))
+    return Contacts(particle_a, particle_b, vec("a_m"), vec("b_m"), vec("c_m"), np.column_stack([header[f"f{a}_N"] for a in axes]))

@@ -14,6 +14,8 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -21,26 +23,46 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from .atomic import write_text, write_with
+from .atomic import TEMPORARY_PREFIX, OutputError, remove_temporaries, write_text, write_with
 
 
-class ResultDirectoryError(RuntimeError):
-    """The result directory cannot be used (exists and is not empty, without overwrite)."""
+class ResultDirectoryError(OutputError):
+    """The result directory cannot be used (holds a complete run, is not a directory, cannot be
+    written); the message names it."""
+
+
+def is_complete(path: str | Path) -> bool:
+    """Whether ``path`` holds a complete run: ``summary.json`` is written last."""
+    return (Path(path) / "summary.json").is_file()
 
 
 def prepare_directory(path: str | Path, overwrite: bool) -> Path:
-    """Create ``path``; refuse an existing non-empty directory unless ``overwrite``.
+    """Create ``path`` (or reuse it) for a new run and check that it can be written.
 
-    With ``overwrite`` the old files stay until each is replaced by its new version, so an
-    interrupted run leaves a readable (partly old) directory rather than an empty one."""
+    The rule: a directory that holds a complete run (``summary.json``) is replaced only with
+    ``overwrite``; one that holds an unfinished poromech run (``scenario.toml``, no summary, e.g.
+    a run that failed or was killed) is reused without it, its checkpoints removed (the new run
+    starts afresh; ``--resume`` continues the old one instead); any other non-empty directory is
+    refused. Old files stay until each is replaced by its new version, so an interrupted run
+    leaves a readable directory rather than an empty one."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise ResultDirectoryError(f"result path {path} exists and is not a directory")
     if path.is_dir() and any(path.iterdir()) and not overwrite:
-        raise ResultDirectoryError(
-            f"result directory {path} exists and is not empty; pass --overwrite to replace its files"
-        )
-    path.mkdir(parents=True, exist_ok=True)
+        if is_complete(path):
+            raise ResultDirectoryError(f"result directory {path} holds a complete run; pass --overwrite to replace its files")
+        if not (path / "scenario.toml").is_file():
+            raise ResultDirectoryError(f"result directory {path} exists, is not empty and is not a poromech result "
+                                       "directory; choose another --out, or pass --overwrite")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.NamedTemporaryFile(dir=path, prefix=TEMPORARY_PREFIX)
+        probe.close()
+    except OSError as exc:
+        raise ResultDirectoryError(f"result directory {path} cannot be written: {exc.strerror or exc}") from None
+    for stale in (path / "checkpoints").glob("*.npz"):
+        stale.unlink()
+    remove_temporaries(path)
     return path
 
 
@@ -54,12 +76,26 @@ def _json_default(value: Any) -> Any:
     raise TypeError(f"cannot serialise {type(value).__name__} to JSON")
 
 
+def _non_finite(value: Any) -> bool:
+    return isinstance(value, (float, np.floating)) and not math.isfinite(value)
+
+
 def _clean_json(value: Any) -> Any:
-    """Replace non-finite floats (invalid JSON) by None."""
-    if isinstance(value, float) and not math.isfinite(value):
+    """Strict JSON: a non-finite float becomes null, and a mapping gains ``KEY_note`` beside
+    each key whose value is (or holds) one, saying what it was."""
+    if _non_finite(value):
         return None
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
     if isinstance(value, Mapping):
-        return {k: _clean_json(v) for k, v in value.items()}
+        cleaned: dict[str, Any] = {}
+        for key, item in value.items():
+            cleaned[key] = _clean_json(item)
+            flat = np.asarray(item, dtype=object).ravel() if isinstance(item, (list, tuple, np.ndarray)) else [item]
+            bad = [v for v in flat if _non_finite(v)]
+            if bad:
+                cleaned[f"{key}_note"] = f"not finite ({', '.join(sorted({str(float(v)) for v in bad}))}): written as null"
+        return cleaned
     if isinstance(value, (list, tuple)):
         return [_clean_json(v) for v in value]
     return value
@@ -80,7 +116,7 @@ class ResultWriter:
         return write_text(self.path(relative), text)
 
     def json(self, relative: str, data: Mapping[str, Any]) -> Path:
-        text = json.dumps(_clean_json(data), indent=2, sort_keys=False, default=_json_default)
+        text = json.dumps(_clean_json(data), indent=2, sort_keys=False, default=_json_default, allow_nan=False)
         return self.text(relative, text + "\n")
 
     def csv(self, relative: str, columns: Mapping[str, Sequence[float] | np.ndarray]) -> Path:
@@ -171,18 +207,58 @@ def sha256_of_file(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def read_csv(path: str | Path) -> dict[str, np.ndarray]:
-    """Read a numeric CSV with a header row into a dict of float arrays."""
+_COLUMN_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.=+\-]*")
+
+
+def read_csv(path: str | Path, required: Sequence[str] = (), min_rows: int = 1) -> dict[str, np.ndarray]:
+    """A numeric CSV with a header row of column names, as a dict of float arrays.
+
+    The file is checked to be what it claims before anything of it is echoed: UTF-8 text, a
+    first line of column names, the ``required`` columns, at least ``min_rows`` rows of finite
+    numbers. Errors name the file, the row and the column, never the file's content (a path to
+    a file that is not data must not leak it into a message)."""
     path = Path(path)
-    with path.open(encoding="utf-8") as handle:
-        header = handle.readline().strip()
-    if not header:
-        raise ValueError(f"{path}: empty file or missing header row")
-    names = [h.strip() for h in header.split(",")]
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    if data.shape[1] != len(names):
-        raise ValueError(f"{path}: header has {len(names)} columns, rows have {data.shape[1]}")
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a CSV file (not UTF-8 text)") from None
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot be read: {exc.strerror}") from None
+    lines = [line for line in text.splitlines() if line.strip()]
+    names = [h.strip() for h in lines[0].split(",")] if lines else []
+    if not names or not all(_COLUMN_NAME.fullmatch(n) for n in names) or len(set(names)) != len(names):
+        raise ValueError(f"{path}: not a CSV file with a header row of distinct column names"
+                         + (f" (expected {', '.join(required)})" if required else ""))
+    missing = [n for n in required if n not in names]
+    if missing:
+        raise ValueError(f"{path}: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}; "
+                         f"the header has {', '.join(names)}")
+    rows = lines[1:]
+    if len(rows) < min_rows:
+        raise ValueError(f"{path}: {len(rows)} data row{'s' if len(rows) != 1 else ''}; at least {min_rows} needed")
+    data = np.empty((len(rows), len(names)))
+    for k, line in enumerate(rows):
+        cells = line.split(",")
+        if len(cells) != len(names):
+            raise ValueError(f"{path}: row {k + 1} has {len(cells)} cells, the header {len(names)}")
+        for c, cell in enumerate(cells):
+            try:
+                data[k, c] = float(cell)
+            except ValueError:
+                raise ValueError(f"{path}: row {k + 1}, column {names[c]}: not a number") from None
+            if not math.isfinite(data[k, c]):
+                raise ValueError(f"{path}: row {k + 1}, column {names[c]}: not a finite number")
     return {name: data[:, i] for i, name in enumerate(names)}
+
+
+def integer_column(table: Mapping[str, np.ndarray], name: str, path: str | Path) -> np.ndarray:
+    """Column ``name`` of a :func:`read_csv` table as integers; refuses fractional values."""
+    values = table[name]
+    whole = np.round(values)
+    bad = np.nonzero(whole != values)[0]
+    if bad.size:
+        raise ValueError(f"{path}: row {bad[0] + 1}, column {name}: not a whole number")
+    return whole.astype(np.int64)
 
 
 def merge_case_curves(curves: list[tuple[str, Mapping[str, np.ndarray]]]) -> dict[str, np.ndarray]:

@@ -107,6 +107,14 @@ class PoreFluid:
         return (1.0 - self.porosity) * self.solid_density + self.porosity * self.fluid_density
 
 
+def block_size(extent, spacing: float, points_per_cell: int, padding: int) -> tuple[int, int]:
+    """(material points, grid nodes) of a block of ``extent`` [m] filled by :func:`block_points`
+    on a grid ``Grid.covering`` it with ``padding``, counted without building anything."""
+    cells = [max(int(math.ceil(e / spacing - 1e-9)), 1) for e in extent]
+    return (math.prod(c * points_per_cell for c in cells),
+            math.prod(c + 2 * padding + 1 for c in cells))
+
+
 def block_points(lower, upper, spacing: float, points_per_cell: int) -> tuple[np.ndarray, np.ndarray]:
     """Points filling the box [lower, upper] regularly, ``points_per_cell`` per axis in each
     grid cell of size ``spacing``; returns positions (N, 3) and volumes (N,) (per metre in 2-D).

@@ -20,8 +20,8 @@ from typing import Literal
 
 import numpy as np
 
-from ..geometry.cloud import grid_with_layers
-from ..geometry.families import build_families
+from ..geometry.cloud import grid_with_layers, grid_with_layers_size
+from ..geometry.families import bonds_per_lattice_point, build_families
 from ..materials.law import Law
 from .flow import FlowSolver, mirror_ghosts
 from .model import CorrespondenceModel
@@ -63,6 +63,19 @@ class Column:
         return np.atleast_1d(np.mean(new.u[self.top, 1] - old.u[self.top, 1]))
 
 
+def _column_layers(horizon_factor: float) -> tuple[int, int, int, int]:
+    """Fictitious layers (left, right, bottom, top) two horizons thick; none above the free top."""
+    layers = int(math.ceil(2.0 * horizon_factor - 1e-9))
+    return layers, layers, layers, 0
+
+
+def consolidation_column_size(*, height: float, width: float, spacing: float, horizon_factor: float = 3.0) -> tuple[int, int]:
+    """(points, an upper bound of the bonds) of :func:`consolidation_column`, counted without
+    building anything (for memory estimates)."""
+    points = grid_with_layers_size([width, height], spacing, _column_layers(horizon_factor))
+    return points, points * bonds_per_lattice_point(horizon_factor, 2)
+
+
 def consolidation_column(*, height: float, width: float, spacing: float, law: Law, load_stress: float,
                          conductivity: float, storage: float, horizon_factor: float = 3.0, thickness: float = 0.01,
                          drainage: Literal["base", "base-and-top"] = "base", drained_pressure: float = 0.0,
@@ -74,8 +87,7 @@ def consolidation_column(*, height: float, width: float, spacing: float, law: La
         raise ValueError("need positive sizes, a horizon factor above 1, a positive conductivity and a non-negative storage")
     dx = spacing
     horizon = horizon_factor * dx
-    layers = int(math.ceil(2.0 * horizon / dx - 1e-9))
-    cloud = grid_with_layers([width, height], dx, (layers, layers, layers, 0), thickness)
+    cloud = grid_with_layers([width, height], dx, _column_layers(horizon_factor), thickness)
     modulus = law.p_wave_modulus
     model = CorrespondenceModel(cloud, build_families(cloud, horizon), law, modulus, stabilization)
     n, d = cloud.size, 2

@@ -23,7 +23,7 @@ from typing import Literal
 import numpy as np
 
 from ..geometry.cloud import grid_from_counts
-from ..geometry.families import build_families
+from ..geometry.families import bonds_per_lattice_point, build_families
 from ..materials.law import Law
 from ..materials.tensors import IDENTITY, mean_stress_and_q
 from .flow import FlowSolver
@@ -113,6 +113,31 @@ class Specimen:
                           bond_fraction=bond_fraction)
 
 
+def _specimen_grid(width: float, height: float, thickness: float, spacing: float, horizon: float, dimension: int):
+    """(lower corner, cell sizes, cell counts, platen layers) of the specimen's grid, the platen
+    layers (two horizons thick) included."""
+    nx = max(int(round(width / spacing)), 1)
+    ny = max(int(round(height / spacing)), 1)
+    hx, hy = width / nx, height / ny
+    layers = int(math.ceil(2.0 * horizon / hy - 1e-9))
+    sizes, counts, lower = [hx, hy], [nx, ny + 2 * layers], [0.0, -layers * hy]
+    if dimension == 3:
+        nz = max(int(round(thickness / spacing)), 1)
+        sizes.append(thickness / nz)
+        counts.append(nz)
+        lower.append(0.0)
+    return lower, sizes, counts, layers
+
+
+def compression_specimen_size(width: float, height: float, thickness: float, spacing: float, horizon: float,
+                              dimension: int = 3) -> tuple[int, int]:
+    """(points, an upper bound of the bonds) of :func:`compression_specimen` with these sizes,
+    counted without building anything (for memory estimates)."""
+    _, sizes, counts, _ = _specimen_grid(width, height, thickness, spacing, horizon, dimension)
+    points = math.prod(counts)
+    return points, points * bonds_per_lattice_point(horizon / min(sizes), dimension)
+
+
 def compression_specimen(*, width: float, height: float, thickness: float, spacing: float, horizon: float,
                          law: Law, confining_pressure: float, specific_volume: float, dimension: Literal[2, 3] = 3,
                          platens: Literal["rough", "smooth"] = "rough", initial_strain: np.ndarray | None = None,
@@ -132,18 +157,8 @@ def compression_specimen(*, width: float, height: float, thickness: float, spaci
     if confining_pressure < 0 or not law.has_constant_elasticity:
         raise ValueError("need a non-negative confining pressure and a law with constant elasticity")
     d = dimension
-    nx = max(int(round(width / spacing)), 1)
-    ny = max(int(round(height / spacing)), 1)
-    hx, hy = width / nx, height / ny
-    layers = int(math.ceil(2.0 * horizon / hy - 1e-9))
-    sizes = [hx, hy]
-    counts = [nx, ny + 2 * layers]
-    lower = [0.0, -layers * hy]
-    if d == 3:
-        nz = max(int(round(thickness / spacing)), 1)
-        sizes.append(thickness / nz)
-        counts.append(nz)
-        lower.append(0.0)
+    lower, sizes, counts, _ = _specimen_grid(width, height, thickness, spacing, horizon, d)
+    hx = sizes[0]
     cloud = grid_from_counts(lower, sizes, counts, thickness=thickness if d == 2 else None)
     y = cloud.positions[:, 1]
     bottom = y < 0.0

@@ -24,12 +24,16 @@ from pydantic import Field, ValidationInfo, field_validator, model_validator
 from ..calibration.consolidation import fit_consolidation
 from ..io.results import ResultWriter, read_csv
 from ..progress import Progress
+from ..resources import MemoryEstimate, sized
 from .schema import StrictModel
 from .terzaghi import ColumnSpec, LoadSpec
 
 
+FITTED_PARAMETERS = 2  # c_v and E (or c_v alone, with pore pressures only)
+
+
 class MeasuredDataSpec(StrictModel):
-    file: Path = Field(description="CSV file with a header row (relative to the scenario file)")
+    file: Path = Field(strict=False, description="CSV file with a header row (relative to the scenario file)")
     time_column: str = Field("time_s", description="column holding time [s]")
     pore_pressure_column: str | None = Field(None, description="column holding pore pressure [Pa]")
     settlement_column: str | None = Field(None, description="column holding settlement, positive downward [m]")
@@ -78,20 +82,30 @@ class ConsolidationFitScenario(StrictModel):
         return self
 
 
-def _column(table: dict[str, np.ndarray], name: str, path: Path) -> np.ndarray:
-    if name not in table:
-        raise ValueError(f"{path}: no column {name!r}; columns are {', '.join(table)}")
-    return table[name]
+def measured(scn: ConsolidationFitScenario) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """(times [s], pore pressures [Pa] or None, settlements [m] or None) of the data file, read
+    as a CSV with the named columns and more rows than the fit has parameters."""
+    data = scn.data
+    columns = [c for c in (data.time_column, data.pore_pressure_column, data.settlement_column) if c]
+    table = read_csv(data.file, required=columns, min_rows=FITTED_PARAMETERS + 1)
+    time = table[data.time_column]
+    if np.any(time < 0):
+        raise ValueError(f"{data.file}: column {data.time_column}: times must not be negative")
+    return (time, table[data.pore_pressure_column] if data.pore_pressure_column else None,
+            table[data.settlement_column] if data.settlement_column else None)
+
+
+def preflight(scn: ConsolidationFitScenario) -> MemoryEstimate:
+    """The data file is what it claims; the data and the fitted curves are small."""
+    time, _, _ = measured(scn)
+    return sized("curve_points", value=6 * (time.size + scn.curve_points))
 
 
 def run(scenario: ConsolidationFitScenario, writer: ResultWriter, progress: Progress) -> dict:
     from ..plots import consolidation as plots
 
     data = scenario.data
-    table = read_csv(data.file)
-    time = _column(table, data.time_column, data.file)
-    pressure = _column(table, data.pore_pressure_column, data.file) if data.pore_pressure_column else None
-    settlement = _column(table, data.settlement_column, data.file) if data.settlement_column else None
+    time, pressure, settlement = measured(scenario)
 
     with progress.task("least-squares fit", total=None):
         fit = fit_consolidation(

@@ -26,11 +26,13 @@ from ..calibration.consolidation import fit_consolidation
 from ..granular import contact_stress as cs
 from ..granular.dem import DEM2D, ContactLaw, polydisperse_packing, expand_radii
 from ..granular.dem_fluid import FluidColumn, ServoConsolidation
+from ..errors import SolverError
 from ..io.results import ResultWriter
 from ..progress import Progress
+from ..resources import MemoryEstimate
 from ..stepping import ExplicitChunks, RecordCurve, ShowProgress, WholeSteps, integrate
 from .schema import StrictModel
-from .dem_oedometer import ContactSpec, PackingSpec
+from .dem_oedometer import ContactSpec, PackingSpec, packing_size
 
 
 class FluidSpec(StrictModel):
@@ -55,6 +57,11 @@ class DEMConsolidationScenario(StrictModel):
     contact: ContactSpec = ContactSpec()
     fluid: FluidSpec = FluidSpec()
     load: ConsolidationLoadSpec
+
+
+def preflight(scn: DEMConsolidationScenario) -> MemoryEstimate:
+    return packing_size(scn.packing, (scn.load.steps // scn.load.record_every + 2) * (scn.fluid.cells + 4),
+                        "packing.small_count")
 
 
 def fitted_consolidation(scenario: DEMConsolidationScenario, writer: ResultWriter, data, height: float):
@@ -133,19 +140,29 @@ def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Prog
     writer.csv("force_orientation.csv", orientation.table())
 
     height = packing.walls[3] - packing.walls[2]
-    fit = fitted_consolidation(scenario, writer, data, height)
+    try:
+        fit, fit_failure = fitted_consolidation(scenario, writer, data, height), None
+    except SolverError as exc:  # the run is complete; only its Terzaghi reading is missing
+        fit, fit_failure = None, str(exc)
     writer.figure("figures/stress_partition.png", plots.stress_partition(data, scenario.title))
     writer.figure("figures/force_share.png", plots.force_share_over_time(stats.table(), scenario.title))
 
     half = data["time_s"] >= 0.5 * data["time_s"][-1]
     partition = np.abs(data["effective_plus_pressure_Pa"][half] - data["applied_stress_Pa"][half]) / ld.stress
-    predicted = fl.permeability * fit.constrained_modulus / fl.viscosity if fl.permeability else None
+    fitted = {}
+    if fit is not None:
+        fitted = {
+            "consolidation_coefficient_m2_per_s": fit.consolidation_coefficient,
+            "consolidation_coefficient_std_m2_per_s": fit.consolidation_coefficient_std,
+            "constrained_modulus_Pa": fit.constrained_modulus,
+            "constrained_modulus_std_Pa": fit.constrained_modulus_std,
+            "predicted_consolidation_coefficient_m2_per_s":
+                fl.permeability * fit.constrained_modulus / fl.viscosity if fl.permeability else None,
+        }
+    else:
+        fitted = {"consolidation_coefficient_m2_per_s": None, "constrained_modulus_Pa": None, "fit_failure": fit_failure}
     return {
-        "consolidation_coefficient_m2_per_s": fit.consolidation_coefficient,
-        "consolidation_coefficient_std_m2_per_s": fit.consolidation_coefficient_std,
-        "constrained_modulus_Pa": fit.constrained_modulus,
-        "constrained_modulus_std_Pa": fit.constrained_modulus_std,
-        "predicted_consolidation_coefficient_m2_per_s": predicted,
+        **fitted,
         "max_partition_error": float(np.max(partition)),
         "particles": int(len(packing.radii)),
         "height_m": float(height),

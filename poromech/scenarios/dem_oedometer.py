@@ -29,6 +29,7 @@ from ..granular import contact_stress as cs
 from ..granular.dem import DEM2D, ContactLaw, polydisperse_packing, expand_radii
 from ..io.results import ResultWriter
 from ..progress import Progress
+from ..resources import MemoryEstimate, sized
 from ..stepping import ExplicitChunks, RecordCurve, ShowProgress, WholeSteps, WriteFrames, integrate
 from .schema import StrictModel
 
@@ -42,7 +43,7 @@ class PackingSpec(StrictModel):
     length: float = Field(0.0254, gt=0, description="length of the rods (out of plane) [m]")
     density: float = Field(1250.0, gt=0, description="particle density [kg/m^3]")
     aspect: float = Field(1.0, gt=0, description="box height over width [-]")
-    seed: int = Field(1, description="random seed of the placement")
+    seed: int = Field(1, ge=0, le=2**32 - 1, description="random seed of the placement")
 
 
 class ContactSpec(StrictModel):
@@ -65,6 +66,19 @@ class DEMOedometerScenario(StrictModel):
     packing: PackingSpec = PackingSpec()
     contact: ContactSpec = ContactSpec()
     loading: OedometerLoadingSpec = OedometerLoadingSpec()
+
+
+def packing_size(pk: PackingSpec, rows: int, size_key: str) -> MemoryEstimate:
+    """The memory of a DEM run on this packing (about three contacts a disc) keeping ``rows``
+    rows of curves; refuses (ValueError) a packing of fewer than two discs."""
+    discs = pk.large_count + pk.small_count
+    if discs < 2:
+        raise ValueError(f"packing: {discs} discs; large_count + small_count must be at least 2")
+    return sized(size_key, dem_particle=discs, dem_contact=3 * discs, value=8 * rows)
+
+
+def preflight(scn: DEMOedometerScenario) -> MemoryEstimate:
+    return packing_size(scn.packing, scn.loading.steps // scn.loading.record_every + 2, "packing.small_count")
 
 
 def run(scenario: DEMOedometerScenario, writer: ResultWriter, progress: Progress) -> dict:

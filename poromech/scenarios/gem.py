@@ -29,16 +29,17 @@ from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from ..granular import contact_stress as cs
 from ..granular import gem
-from ..io.results import ResultWriter, read_csv
+from ..io.results import ResultWriter, integer_column, read_csv
 from ..progress import Progress
+from ..resources import MemoryEstimate, sized
 from .schema import StrictModel
 from .dem_oedometer import ContactSpec, PackingSpec
 
 
 class GEMFilesSpec(StrictModel):
-    particles: Path = Field(description="CSV: id, x_m, y_m, area_m2, young_modulus_Pa, poisson_ratio")
-    contacts: Path = Field(description="CSV of contacts (format of `poromech stress`)")
-    strains: Path = Field(description="CSV: id, exx, eyy, exy (tensor shear strain)")
+    particles: Path = Field(strict=False, description="CSV: id, x_m, y_m, area_m2, young_modulus_Pa, poisson_ratio")
+    contacts: Path = Field(strict=False, description="CSV of contacts (format of `poromech stress`)")
+    strains: Path = Field(strict=False, description="CSV: id, exx, eyy, exy (tensor shear strain)")
     length: float = Field(gt=0, description="particle length out of plane [m]")
     volume: float | None = Field(None, gt=0, description="sample volume for Eq. 16 [m^3]; absent: bounding box of the contacts x length")
 
@@ -72,13 +73,33 @@ class GEMScenario(StrictModel):
     strain_noise: float = Field(0.0, ge=0, description="standard deviation of the strain measurement [-]")
     samples: int = Field(20, ge=0, description="bootstrap re-solutions for the uncertainty (0: none)")
     regularization: float | None = Field(None, gt=0, description="Tikhonov weight; absent: L-curve corner [-]")
-    seed: int = Field(0, description="random seed of the noise")
+    seed: int = Field(0, ge=0, le=2**32 - 1, description="random seed of the noise")
 
     @model_validator(mode="after")
     def _one_source(self) -> "GEMScenario":
         if (self.files is None) == (self.closed_loop is None):
             raise ValueError("give exactly one of [files] or [closed_loop]")
         return self
+
+
+def dense_system_bytes(particles: int, contacts: int) -> float:
+    """GEM's least squares are dense: the weighted system (6N x 2M), its Tikhonov stack
+    (2M x 2M more) and the bounded solver's work arrays, about twice the stack (measured)."""
+    return 8.0 * 2 * contacts * (3 * (6 * particles + 2 * contacts) + 6 * particles)
+
+
+def preflight(scn: GEMScenario) -> MemoryEstimate:
+    """Input files read as the data they claim to be; the memory of the dense least squares
+    (a closed loop has about two contacts per particle)."""
+    if scn.files is not None:
+        problem, *_ = _from_files(scn.files, scn.plane, scn.friction)
+        particles, contacts, key = len(problem.volumes), problem.contacts.size, "files.contacts"
+    else:
+        pk = scn.closed_loop.packing
+        particles = pk.large_count + pk.small_count
+        contacts, key = 2 * particles, "closed_loop.packing.small_count"
+    return MemoryEstimate({"least squares": dense_system_bytes(particles, contacts)}, key) + \
+        sized(key, dem_particle=particles, dem_contact=contacts)
 
 
 def _closed_loop(spec: ClosedLoopSpec, plane: str, friction: float):
@@ -107,18 +128,24 @@ def _closed_loop(spec: ClosedLoopSpec, plane: str, friction: float):
 
 
 def _from_files(spec: GEMFilesSpec, plane: str, friction: float):
-    table = read_csv(spec.particles)
-    for name in ("id", "x_m", "y_m", "area_m2", "young_modulus_Pa", "poisson_ratio"):
-        if name not in table:
-            raise ValueError(f"{spec.particles}: missing column {name!r}")
-    order = np.argsort(table["id"])
-    ids = table["id"][order].astype(int)
+    table = read_csv(spec.particles, required=("id", "x_m", "y_m", "area_m2", "young_modulus_Pa", "poisson_ratio"))
+    ids = integer_column(table, "id", spec.particles)
+    order = np.argsort(ids)
+    ids = ids[order]
     if not np.array_equal(ids, np.arange(len(ids))):
         raise ValueError(f"{spec.particles}: particle ids must be 0 .. N-1")
+    if np.any(table["area_m2"] <= 0) or np.any(table["young_modulus_Pa"] <= 0) or np.any(np.abs(table["poisson_ratio"]) >= 0.5):
+        raise ValueError(f"{spec.particles}: areas and Young's moduli must be positive, |poisson_ratio| below 0.5")
     contacts = cs.read_contacts_csv(spec.contacts)
-    strain_table = read_csv(spec.strains)
-    s_order = np.argsort(strain_table["id"])
-    if not np.array_equal(strain_table["id"][s_order].astype(int), ids):
+    if contacts.point.shape[1] != 2:
+        raise ValueError(f"{spec.contacts}: GEM is plane: the contacts must be 2-D (no z columns)")
+    known = (contacts.particle_a >= 0) & (contacts.particle_a < len(ids)) & (contacts.particle_b < len(ids))
+    if not known.all():
+        raise ValueError(f"{spec.contacts}: row {int(np.argmin(known)) + 1}: a particle id that {spec.particles.name} does not have")
+    strain_table = read_csv(spec.strains, required=("id", "exx", "eyy", "exy"))
+    strain_ids = integer_column(strain_table, "id", spec.strains)
+    s_order = np.argsort(strain_ids)
+    if not np.array_equal(strain_ids[s_order], ids):
         raise ValueError(f"{spec.strains}: one strain row per particle id is needed")
     strains = np.column_stack([strain_table[c][s_order] for c in ("exx", "eyy", "exy")])
     elasticity = np.array([gem.plane_elasticity(e, nu, plane) for e, nu in zip(table["young_modulus_Pa"][order], table["poisson_ratio"][order])])

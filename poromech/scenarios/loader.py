@@ -17,6 +17,8 @@ from typing import Any, Iterable, Literal, get_args, get_origin
 import tomlkit
 from pydantic import BaseModel, ValidationError
 
+from ..resources import MemoryEstimate
+
 EXAMPLES_DIR = Path(__file__).resolve().parent.parent / "examples"
 
 # kind -> (module, model class, function that runs it); modules are imported on demand so that
@@ -46,6 +48,7 @@ class Scenario:
     model: BaseModel
     origin: str  # file path or example name, for messages
     base_dir: Path  # folder that relative paths in the file refer to
+    memory: MemoryEstimate = MemoryEstimate()  # peak bytes of the run's own arrays
 
     @property
     def kind(self) -> str:
@@ -83,14 +86,25 @@ def resolve_source(source: str) -> Path:
     raise ScenarioError(f"{source}: no such file, nor a built-in example (examples: {names})")
 
 
+LARGEST_SCENARIO_BYTES = 1_000_000  # a scenario is a page of text; anything larger is not one
+
+
 def read_toml(path: Path) -> dict[str, Any]:
+    """The TOML table of a scenario file; refuses (without quoting it) a file that is not
+    UTF-8 text, not TOML, or larger than any scenario."""
     try:
         with path.open("rb") as handle:
-            return tomllib.load(handle)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+            raw = handle.read(LARGEST_SCENARIO_BYTES + 1)
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot be read: {exc.strerror}") from None
+    if len(raw) > LARGEST_SCENARIO_BYTES:
+        raise ScenarioError(f"{path}: larger than {LARGEST_SCENARIO_BYTES // 1000} kB: not a scenario file")
+    try:
+        return tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{path}: not a scenario file (not UTF-8 text)") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
 
 
 def _parse_value(text: str) -> Any:
@@ -194,12 +208,23 @@ def format_validation_error(exc: ValidationError, model: type[BaseModel], origin
 
 
 def validate(data: dict[str, Any], origin: str, base_dir: Path) -> Scenario:
+    """The validated scenario, or ScenarioError: the schema, then the kind's ``preflight``
+    (the checks that need more than one table: input files read as the data they claim to be,
+    a sweep's cases) and its memory estimate against the memory available. ``check`` and ``run``
+    both come here, so they give the same verdict."""
     model_cls = _model_class(data.get("kind"), origin)
     try:
         model = model_cls.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as exc:
         raise ScenarioError(format_validation_error(exc, model_cls, origin)) from None
-    return Scenario(model=model, origin=origin, base_dir=base_dir)
+    try:
+        memory = importlib.import_module(KINDS[model.kind][0]).preflight(model)  # type: ignore[attr-defined]
+    except ValueError as exc:
+        raise ScenarioError(f"{origin}: {exc}") from None
+    refusal = memory.refusal()
+    if refusal is not None:
+        raise ScenarioError(f"{origin}: {memory.size_key}: {refusal}")
+    return Scenario(model=model, origin=origin, base_dir=base_dir, memory=memory)
 
 
 def load(source: str, overrides: Iterable[str] = ()) -> Scenario:

@@ -49,7 +49,8 @@ from ..io.results import ResultWriter
 from ..materials.law import Law
 from ..materials.tensors import IDENTITY
 from ..progress import Progress
-from .schema import StrictModel, SweepSpec, VanGenuchtenSpec
+from ..resources import MemoryEstimate, sized
+from .schema import NanAllowed, StrictModel, SweepSpec, VanGenuchtenSpec
 from .material_tables import CamClaySpec, MaterialSpec, build_law
 from .sweep import expand_sweep, pretty_label
 
@@ -90,8 +91,8 @@ class TableStage(StrictModel):
     nan."""
 
     type: Literal["table"]
-    strain: list[float] = Field(min_length=6, max_length=6, description="target strains, nan where stress-controlled [-]")
-    stress: list[float] = Field(min_length=6, max_length=6, description="target net stresses, nan where strain-controlled, tension positive [Pa]")
+    strain: list[NanAllowed] = Field(min_length=6, max_length=6, description="target strains, nan where stress-controlled [-]")
+    stress: list[NanAllowed] = Field(min_length=6, max_length=6, description="target net stresses, nan where strain-controlled, tension positive [Pa]")
     suction: float | None = Field(None, ge=0, description="suction at the end of the stage [Pa]")
     steps: int = Field(100, ge=1, description="steps")
 
@@ -218,6 +219,18 @@ def run_case(scenario: MaterialPointScenario, progress: Progress, case: str = ""
         result: PathResult = driver.run(start, stages, progress=advance, steps=total)
     undrained = [i for i, spec in enumerate(scenario.path) if isinstance(spec, UndrainedTriaxialStage)]
     return law, result.soil_mechanics_table(law, v0, undrained, case)
+
+
+def preflight(scn: MaterialPointScenario) -> MemoryEstimate:
+    """Every case's initial state can be built; the tables of all cases (about 40 columns a step)."""
+    rows = 0
+    for label, case in expand_sweep(scn):
+        try:
+            _setup(case)
+        except ValueError as exc:
+            raise ValueError(f"{label + ': ' if label else ''}{exc}") from None
+        rows += sum(stage.steps for stage in case.path) + 1
+    return sized("path[].steps", value=40 * rows)
 
 
 def run(scenario: MaterialPointScenario, writer: ResultWriter, progress: Progress) -> dict:

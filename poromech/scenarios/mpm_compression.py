@@ -36,13 +36,14 @@ from pydantic import Field, model_validator
 from ..io.results import ResultWriter, merge_case_curves
 from ..mpm import Grid, MPMModel, block_points
 from ..mpm.output import write_frame
-from ..mpm.solver import explicit_stepping
+from ..mpm.solver import block_size, explicit_stepping
 from ..progress import Progress
+from ..resources import MemoryEstimate, sized
 from ..stepping import Checkpoint, RecordCurve, ShowProgress, Snapshots, WholeSteps, WriteFrames
 from ..stepping import integrate, remove_checkpoints
 from .material_tables import DruckerPragerSpec, MaterialSpec, build_law
-from .mpm_tables import GridSpec, MPMNumericsSpec, PoreFluidSpec
-from .schema import StrictModel, SweepSpec, require_whole_cells
+from .mpm_tables import GridSpec, MPMNumericsSpec, PoreFluidSpec, explicit_run_size, stable_step_of
+from .schema import IncreasingTimes, StrictModel, SweepSpec, require_whole_cells
 from .sweep import expand_sweep, pretty_label
 
 
@@ -77,7 +78,7 @@ class PlateSpec(StrictModel):
 class ImperfectionSpec(StrictModel):
     """A square zone whose Drucker-Prager cohesion starts softened (pre-existing plastic strain)."""
 
-    center: tuple[float, float] = Field(description="zone centre (x, y) [m], in the model's coordinates")
+    center: list[float] = Field(min_length=2, max_length=2, description="zone centre (x, y) [m], in the model's coordinates")
     size: float = Field(gt=0, description="side of the square zone [m]")
     plastic_strain: float = Field(gt=0, description="initial accumulated plastic strain in the zone [-]")
 
@@ -85,7 +86,7 @@ class ImperfectionSpec(StrictModel):
 class CompressionOutputSpec(StrictModel):
     records: int = Field(200, ge=2, description="rows of the load curve per case [-]")
     frames: int = Field(10, ge=1, description="VTU frames per case [-]")
-    snapshot_displacements: list[float] = Field([], description="plate travels of the contour figures [m]; default the end")
+    snapshot_displacements: IncreasingTimes = Field([], description="plate travels of the contour figures [m]; default the end")
     checkpoint_every: int = Field(20, ge=1, description="records between checkpoints [-]")
 
 
@@ -112,10 +113,39 @@ class MPMCompressionScenario(StrictModel):
             raise ValueError("imperfection needs a Drucker-Prager material (it pre-softens its cohesion)")
         return self
 
+    def end_time(self) -> float:
+        """The time [s] at which the plate has travelled ``final_displacement``: x(t) = v (t - ramp/2)
+        after the ramp."""
+        return self.plates.final_displacement / self.plates.plate_velocity + 0.5 * self.plates.ramp_time
+
     def model_extent(self) -> tuple[float, float]:
         if self.panel.model == "quarter":
             return 0.5 * self.panel.width, 0.5 * self.panel.height
         return self.panel.width, self.panel.height
+
+
+def preflight(scn: MPMCompressionScenario) -> MemoryEstimate:
+    """Each case's imperfection lies on material points and its time step is stable; the
+    memory of the largest case and the curves and snapshots every case keeps."""
+    solvers, kept = [], 0.0
+    for label, case in expand_sweep(scn):
+        w, h = case.model_extent()
+        grid = case.grid
+        imp = case.imperfection
+        if imp is not None:
+            d = grid.spacing / grid.points_per_cell
+            for axis, extent in enumerate((w, h)):
+                nearest = min(max(round(imp.center[axis] / d - 0.5), 0), round(extent / d) - 1)
+                if abs((nearest + 0.5) * d - imp.center[axis]) > 0.5 * imp.size:
+                    raise ValueError(f"imperfection: no material point within {imp.size} m around {imp.center} {label}".strip())
+        points, nodes = block_size((w, h), grid.spacing, grid.points_per_cell, grid.padding)
+        stable = stable_step_of(grid, build_law(case.material), case.panel.density,
+                                case.fluid.build() if case.fluid else None, case.numerics)
+        steps = case.end_time() / case.numerics.chosen_step(stable)
+        snapshots = len(case.output.snapshot_displacements) or 1
+        solvers.append(explicit_run_size("grid.spacing", steps, points, nodes, 0.0))
+        kept += 8 * (10 * case.output.records + 12 * points * snapshots)
+    return max(solvers, key=lambda e: e.total) + sized("grid.spacing", value=kept)
 
 
 def build_panel(scn: MPMCompressionScenario) -> tuple[MPMModel, float]:
@@ -163,8 +193,8 @@ def run_case(scn: MPMCompressionScenario, writer: ResultWriter, progress: Progre
     model, factor = build_panel(scn)
     dt = scn.numerics.apply(model)
     _, h = scn.model_extent()
-    v, ramp = scn.plates.plate_velocity, scn.plates.ramp_time
-    t_end = scn.plates.final_displacement / v + 0.5 * ramp  # plate travel x(t) = v (t - ramp/2) after the ramp
+    v = scn.plates.plate_velocity
+    t_end = scn.end_time()
     total = int(math.ceil(t_end / dt))
     records = scn.output.records
     per_record = max(total // records, 1)

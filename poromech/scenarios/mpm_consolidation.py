@@ -34,15 +34,16 @@ from ..io.results import ResultWriter
 from ..materials.elastic import constrained_modulus
 from ..mpm import Grid, MPMModel, block_points
 from ..mpm.output import write_frame
-from ..mpm.solver import explicit_stepping
+from ..mpm.solver import block_size, explicit_stepping
 from ..porous_media.consolidation import saturated_consolidation
 from ..progress import Progress
 from ..reference.terzaghi import Terzaghi, ramp_average
+from ..resources import MemoryEstimate
 from ..stepping import RecordCurve, ShowProgress, WholeSteps, WriteFrames, integrate
 from ..verification import relative_l2_error
 from .material_tables import ElasticSpec, build_law
-from .mpm_tables import GridSpec, MPMNumericsSpec, PoreFluidSpec
-from .schema import StrictModel, require_whole_cells
+from .mpm_tables import GridSpec, MPMNumericsSpec, PoreFluidSpec, explicit_run_size, stable_step_of
+from .schema import IncreasingTimes, StrictModel, require_whole_cells
 
 
 class ColumnSpec(StrictModel):
@@ -55,7 +56,7 @@ class ConsolidationLoadSpec(StrictModel):
 
 
 class ConsolidationOutputSpec(StrictModel):
-    time_factors: list[float] = Field([0.05, 0.1, 0.2, 0.5, 1.0], min_length=1, description="T_v of the isochrones and error norms [-]")
+    time_factors: IncreasingTimes = Field([0.05, 0.1, 0.2, 0.5, 1.0], min_length=1, description="T_v of the isochrones and error norms [-]")
     records: int = Field(100, ge=2, description="rows of consolidation.csv [-]")
 
 
@@ -74,6 +75,17 @@ class MPMConsolidationScenario(StrictModel):
     def _whole_cells(self) -> "MPMConsolidationScenario":
         require_whole_cells({"column.height": self.column.height}, self.grid.spacing, "grid.spacing")
         return self
+
+
+def preflight(scn: MPMConsolidationScenario) -> MemoryEstimate:
+    """The time step is stable and the steps countable; the column, its grid and the records."""
+    grid = scn.grid
+    points, nodes = block_size((grid.spacing, scn.column.height), grid.spacing, grid.points_per_cell, grid.padding)
+    _, _, cv = reference(scn)
+    stable = stable_step_of(grid, build_law(scn.material), None, scn.fluid.build(), scn.numerics)
+    steps = max(scn.output.time_factors) * scn.column.height ** 2 / cv / scn.numerics.chosen_step(stable)
+    kept = 8 * (8 * scn.output.records + points * (len(scn.output.time_factors) + 2))
+    return explicit_run_size("grid.spacing", steps, points, nodes, kept)
 
 
 def build_column(scn: MPMConsolidationScenario) -> MPMModel:

@@ -8,8 +8,9 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from ..mpm import PoreFluid
+from ..mpm import Grid, PoreFluid, block_points
 from ..mpm.solver import MPMModel
+from ..resources import LARGEST_POINT_STEPS, LARGEST_STEP_COUNT, MemoryEstimate, sized
 from .schema import StrictModel
 
 
@@ -68,9 +69,34 @@ class MPMNumericsSpec(StrictModel):
         model.damping_end = math.inf if self.damping_end is None else self.damping_end
         model.threads = self.threads
         model.localization_interval = self.localization_interval
-        stable = model.critical_time_step()
+        return self.chosen_step(model.critical_time_step())
+
+    def chosen_step(self, stable: float) -> float:
+        """The time step [s] given the stable step [s]: ``time_step`` (refused above the stable
+        step) or ``courant`` times the stable step."""
         if self.time_step is not None:
             if self.time_step > stable:
                 raise ValueError(f"numerics.time_step = {self.time_step:.4g} s exceeds the stable step {stable:.4g} s")
             return self.time_step
         return self.courant * stable
+
+
+def stable_step_of(grid: GridSpec, law, density: float | None, fluid: PoreFluid | None, numerics: MPMNumericsSpec) -> float:
+    """The stable step [s] of a body of this material on this grid at rest, from a block of 4 x 4
+    cells (its interior nodes are those of any larger body at the start): the time step a
+    preflight checks and counts the steps with, before the real body is built."""
+    h = grid.spacing
+    pos, vol = block_points([0.0, 0.0], [4 * h, 4 * h], h, grid.points_per_cell)
+    probe = MPMModel(Grid.covering([0.0, 0.0], [4 * h, 4 * h], h, padding=grid.padding), law, pos, vol, density=density,
+                     fluid=fluid, shape=grid.shape_functions, points_per_cell=grid.points_per_cell)
+    probe.explicit_drag = numerics.drag == "explicit"
+    return probe.critical_time_step()
+
+
+def explicit_run_size(size_key: str, steps: float, points: int, nodes: int, kept_values: float) -> MemoryEstimate:
+    """The memory of an explicit MPM run; refuses (ValueError) more than LARGEST_STEP_COUNT steps
+    or LARGEST_POINT_STEPS point updates."""
+    if steps > LARGEST_STEP_COUNT or steps * points > LARGEST_POINT_STEPS:
+        raise ValueError(f"the run would take {steps:.3g} time steps of {points} points, more than "
+                         f"{LARGEST_STEP_COUNT:.0e} steps or {LARGEST_POINT_STEPS:.0e} point updates; shorten it or coarsen {size_key}")
+    return sized(size_key, mpm_point=points, mpm_node=nodes, value=kept_values)

@@ -37,18 +37,19 @@ from pydantic import Field, model_validator
 
 from ..io.results import ResultWriter
 from ..mpm import Grid, MPMModel, block_points
-from ..mpm.solver import explicit_stepping
+from ..mpm.solver import block_size, explicit_stepping
 from ..materials.elastic import constrained_modulus
 from ..progress import Progress
+from ..resources import MemoryEstimate
 from ..stepping import RecordCurve, ShowProgress, WholeSteps, integrate
-from .schema import StrictModel, require_whole_cells
+from .schema import IncreasingTimes, StrictModel, require_whole_cells
 from .material_tables import ElasticSpec, build_law
-from .mpm_tables import GridSpec, MPMNumericsSpec, PoreFluidSpec
+from .mpm_tables import GridSpec, MPMNumericsSpec, PoreFluidSpec, explicit_run_size, stable_step_of
 
 
 class WaveColumnSpec(StrictModel):
     height: float = Field(gt=0, description="column height L [m]")
-    probe_depths: list[float] = Field([1.0, 3.0], min_length=2, description="depths below the top of the velocity probes [m]")
+    probe_depths: IncreasingTimes = Field([1.0, 3.0], min_length=2, description="depths below the top of the velocity probes [m]")
 
 
 class WaveLoadSpec(StrictModel):
@@ -107,6 +108,23 @@ def _crossing(time: np.ndarray, values: np.ndarray, level: float) -> float:
     return float(t0 + (level - v0) * (t1 - t0) / (v1 - v0))
 
 
+def end_time(scn: MPMWaveScenario) -> float:
+    """The time [s] just before the first wave, reflected at the base, returns to the deepest probe."""
+    modulus = constrained_modulus(scn.material.young_modulus, scn.material.poisson_ratio)
+    speeds = wave_speeds(modulus, scn.fluid.build())
+    c_first = max(speeds["fast"], speeds["undrained"])
+    return (2.0 * scn.column.height - scn.column.probe_depths[-1]) / c_first * 0.95
+
+
+def preflight(scn: MPMWaveScenario) -> MemoryEstimate:
+    """The time step is stable and the steps countable; the column, its grid and the histories."""
+    grid = scn.grid
+    points, nodes = block_size((grid.spacing, scn.column.height), grid.spacing, grid.points_per_cell, grid.padding)
+    stable = stable_step_of(grid, build_law(scn.material), None, scn.fluid.build(), scn.numerics)
+    steps = end_time(scn) / scn.numerics.chosen_step(stable)
+    return explicit_run_size("grid.spacing", steps, points, nodes, 8 * 8 * scn.records)
+
+
 def run(scenario: MPMWaveScenario, writer: ResultWriter, progress: Progress) -> dict:
     from ..plots.mpm import wave_histories
 
@@ -124,9 +142,8 @@ def run(scenario: MPMWaveScenario, writer: ResultWriter, progress: Progress) -> 
     dt = scenario.numerics.apply(model)
     modulus = constrained_modulus(scenario.material.young_modulus, scenario.material.poisson_ratio)
     speeds = wave_speeds(modulus, fluid)
-    c_first = max(speeds["fast"], speeds["undrained"])
     depths = scenario.column.probe_depths
-    t_end = (2.0 * height - depths[-1]) / c_first * 0.95  # before the base reflection returns
+    t_end = end_time(scenario)
     probes = [int(np.argmin(np.abs(model.solid.position[:, 1] - (height - z)) + 10 * np.abs(model.solid.position[:, 0] - 0.25 * h)))
               for z in depths]
     n_steps = int(np.ceil(t_end / dt))

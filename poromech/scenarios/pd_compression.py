@@ -57,15 +57,16 @@ from ..peridynamics.coupling import FixedStressFlow, FixedStressSplit, TwoPhaseF
 from ..peridynamics.loading import QuasiStaticLoading
 from ..peridynamics.observers import CompressionRecord
 from ..peridynamics.solvers import QuasiStaticSolver
-from ..peridynamics.specimen import Specimen, compression_specimen
+from ..peridynamics.specimen import Specimen, compression_specimen, compression_specimen_size
 from ..porous_media import biot_storage
 from ..progress import Progress
 from ..stepping import Checkpoint, CutOnFailure, RecordCurve, ShowProgress, Snapshots, WriteFrames, at_stops
 from ..stepping import every_stop, integrate, remove_checkpoints
 from .material_point import InitialSpec, RetentionSpec, initial_material
 from .material_tables import CamClaySpec, MaterialSpec
-from .schema import PoreAirSpec, StrictModel, SweepSpec
+from .schema import IncreasingTimes, PoreAirSpec, StrictModel, SweepSpec
 from .sweep import expand_sweep, pretty_label
+from ..resources import MemoryEstimate, sized
 
 
 class SpecimenSpec(StrictModel):
@@ -131,7 +132,7 @@ class CouplingSpec(PoreAirSpec):
 
 
 class PDOutputSpec(StrictModel):
-    snapshot_strains: list[float] = Field([0.03, 0.0525, 0.075], description="axial strains of the contour figures [-]")
+    snapshot_strains: IncreasingTimes = Field([0.03, 0.0525, 0.075], description="axial strains of the contour figures [-]")
     frame_every: int = Field(10, ge=1, description="write a VTU frame every N load steps")
     checkpoint_every: int = Field(10, ge=1, description="write a checkpoint every N load steps")
 
@@ -167,6 +168,19 @@ class PDCompressionScenario(StrictModel):
         if self.sweep is not None:
             expand_sweep(self)
         return self
+
+
+def preflight(scn: PDCompressionScenario) -> MemoryEstimate:
+    """The memory of the largest case (the cases of a sweep run one after the other) and of the
+    curves and contour snapshots that every case keeps until the figures are drawn."""
+    solvers, kept = [], 0.0
+    for _, case in expand_sweep(scn):
+        sp = case.specimen
+        points, bonds = compression_specimen_size(sp.width, sp.height, sp.thickness, sp.spacing, sp.horizon, sp.dimension)
+        solvers.append(sized("specimen.spacing", pd_point=points, pd_bond=bonds,
+                             pd_flow_bond=bonds if case.coupling is not None else 0))
+        kept += 12 * (case.loading.steps + 1) + 12 * points * len(case.output.snapshot_strains)
+    return max(solvers, key=lambda e: e.total) + sized("specimen.spacing", value=kept)
 
 
 # -- wiring ------------------------------------------------------------------------------------

@@ -55,7 +55,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from ..io.results import ResultWriter
-from ..peridynamics.column import Column, consolidation_column
+from ..peridynamics.column import Column, consolidation_column, consolidation_column_size
 from ..peridynamics.coupling import air_flow_like
 from ..peridynamics.flow import FlowSolver
 from ..peridynamics.observers import ColumnRecord
@@ -64,11 +64,12 @@ from ..porous_media import biot_storage
 from ..porous_media.consolidation import saturated_consolidation, unsaturated_consolidation
 from ..progress import Progress
 from ..reference.terzaghi import Terzaghi
+from ..resources import MemoryEstimate, sized
 from ..stepping import Checkpoint, DivergenceGuard, RecordCurve, ShowProgress, TimeStepControl, WriteFrames
 from ..stepping import every_stop, integrate, remove_checkpoints
 from ..verification import errors_at_times, reference_at, relative_l2_error, rms_error
 from .material_tables import ElasticSpec, build_law
-from .schema import PoreAirSpec, StrictModel, VanGenuchtenSpec, require_whole_cells
+from .schema import IncreasingTimes, PoreAirSpec, StrictModel, VanGenuchtenSpec, require_whole_cells
 
 
 class PDColumnSpec(StrictModel):
@@ -140,7 +141,7 @@ class PDConsolidationScenario(StrictModel):
     unsaturated: UnsaturatedColumnSpec | None = Field(None, description="unsaturated column (passive or active air); absent = saturated")
     load: PDConsolidationLoadSpec
     numerics: PDConsolidationNumericsSpec = PDConsolidationNumericsSpec()
-    time_factors: list[float] = Field([0.05, 0.1, 0.2, 0.5, 1.0], min_length=1, description="T_v of the outputs [-]")
+    time_factors: IncreasingTimes = Field([0.05, 0.1, 0.2, 0.5, 1.0], min_length=1, description="T_v of the outputs [-]")
     checkpoint_every: int = Field(1, ge=1, description="output times between checkpoints [-]")
 
     @model_validator(mode="after")
@@ -162,6 +163,17 @@ class PDConsolidationScenario(StrictModel):
         """The unsaturated soil (``poromech.porous_media.retention.VanGenuchtenSoil``), or None."""
         un, fl = self.unsaturated, self.fluid
         return None if un is None else un.soil(fl.porosity, fl.permeability, fl.fluid_viscosity, fl.storage())
+
+
+def preflight(scn: PDConsolidationScenario) -> MemoryEstimate:
+    """The column, its flow operator, the implicit system of the monolithic strategy (matrix
+    and sparse LU factors), and the frames' fields kept for the figures."""
+    col = scn.column
+    points, bonds = consolidation_column_size(height=col.height, width=col.width, spacing=col.spacing,
+                                              horizon_factor=col.horizon_factor)
+    return sized("column.spacing", pd_point=points, pd_bond=bonds, pd_flow_bond=bonds,
+                 pd_implicit_bond=bonds if scn.strategy == "monolithic" else 0,
+                 value=8 * points * (len(scn.time_factors) + 1))
 
 
 def build_column(scn: PDConsolidationScenario) -> Column:

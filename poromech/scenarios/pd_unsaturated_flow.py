@@ -27,8 +27,8 @@ import numpy as np
 from pydantic import Field, model_validator
 
 
-from ..geometry.cloud import grid_with_layers
-from ..geometry.families import build_families
+from ..geometry.cloud import grid_with_layers, grid_with_layers_size
+from ..geometry.families import bonds_per_lattice_point, build_families
 from ..io.results import ResultWriter
 from ..materials import elastic_law
 from ..peridynamics.flow import FlowSolver, FlowStepping, UnsaturatedFlowSolver, mirror_ghosts
@@ -36,9 +36,10 @@ from ..peridynamics.model import CorrespondenceModel
 from ..porous_media.retention import VanGenuchtenSoil
 from ..progress import Progress
 from ..reference.finite_volume import richards_column
+from ..resources import MemoryEstimate, sized
 from ..stepping import RecordCurve, ShowProgress, TimeStepControl, WriteFrames, integrate
 from ..verification import relative_l2_error
-from .schema import StrictModel, VanGenuchtenSpec, require_whole_cells
+from .schema import IncreasingTimes, StrictModel, VanGenuchtenSpec, require_whole_cells
 
 
 class FlowColumnSpec(StrictModel):
@@ -84,16 +85,30 @@ class PDUnsaturatedFlowScenario(StrictModel):
     column: FlowColumnSpec
     soil: UnsaturatedSoilSpec
     suction: SuctionSpec
-    times: list[float] = Field([50.0, 200.0, 1000.0], min_length=1, description="output times [s]")
+    times: IncreasingTimes = Field([50.0, 200.0, 1000.0], min_length=1, description="output times [s]")
     numerics: UnsaturatedNumericsSpec = UnsaturatedNumericsSpec()
+
+
+def _layers(horizon_factor: float) -> tuple[int, int, int, int]:
+    """Mirror-ghost layers two horizons thick on every side."""
+    return (int(math.ceil(2.0 * horizon_factor - 1e-9)),) * 4
+
+
+def preflight(scn: PDUnsaturatedFlowScenario) -> MemoryEstimate:
+    """The cloud with its ghost layers, the flow operator and its sparse solves (as the implicit
+    system, one unknown a point), and the profiles kept for the figures."""
+    col = scn.column
+    points = grid_with_layers_size([col.length, col.width], col.spacing, _layers(col.horizon_factor))
+    bonds = points * bonds_per_lattice_point(col.horizon_factor, 2)
+    return sized("column.spacing", pd_point=points, pd_bond=bonds, pd_flow_bond=bonds, pd_implicit_bond=bonds / 10,
+                 value=8 * points * (len(scn.times) + 1))
 
 
 def build(scn: PDUnsaturatedFlowScenario):
     col = scn.column
     dx = col.spacing
     horizon = col.horizon_factor * dx
-    layers = int(math.ceil(2.0 * horizon / dx - 1e-9))
-    cloud = grid_with_layers([col.length, col.width], dx, (layers,) * 4, dx)
+    cloud = grid_with_layers([col.length, col.width], dx, _layers(col.horizon_factor), dx)
     law = elastic_law(young_modulus=1.0, poisson_ratio=0.0)  # rigid skeleton: unused
     model = CorrespondenceModel(cloud, build_families(cloud, horizon), law, 1.0, 0.0)
     x, y = cloud.positions.T

@@ -10,7 +10,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from .. import __version__
-from ..io.results import ResultWriter, prepare_directory, sha256_of_file
+from ..io.atomic import remove_temporaries
+from ..io.results import ResultDirectoryError, ResultWriter, is_complete, prepare_directory, sha256_of_file
 from ..progress import Progress
 from .loader import Scenario, dump_toml
 
@@ -28,9 +29,15 @@ def run_scenario(scenario: Scenario, out: str | Path, overwrite: bool = False, q
     if resume:
         root = Path(out)
         if not supports_resume(scenario):
-            raise ValueError(f"scenarios of kind '{scenario.kind}' have no checkpoints to resume from")
+            raise ResultDirectoryError(f"{root}: scenarios of kind '{scenario.kind}' have no checkpoints to resume from; "
+                                       "run it again instead")
+        remove_temporaries(root)
     else:
+        unfinished = not overwrite and (Path(out) / "scenario.toml").is_file() and not is_complete(out)
         root = prepare_directory(out, overwrite)
+        if unfinished:
+            print(f"poromech: {root} held an unfinished run; this run starts afresh there "
+                  f"(`poromech run --resume {root}` continues an unfinished run instead)", file=sys.stderr)
     writer = ResultWriter(root)
     scenario_file = writer.path("scenario.toml") if resume else writer.text("scenario.toml", dump_toml(scenario.model))
     writer.scenario_sha256 = sha256_of_file(scenario_file)

@@ -3,19 +3,115 @@
 Every scenario model forbids unknown keys, so a typo is an error rather than a silently ignored
 setting, and every physical field states its SI unit in its description (shown by
 ``poromech check`` and written as a comment into the resolved ``scenario.toml``).
+
+The tables are strict, so ``poromech check`` and ``poromech run`` give the same verdict before any
+work is done:
+
+* types are not coerced: ``true`` is not a number, ``"5"`` is not a number, ``2.5`` is not a count;
+* numbers are finite (a key that documents NaN, such as a mixed-control target, says so with
+  :data:`NanAllowed`);
+* a non-zero number lies inside the admissible magnitude of its unit (:data:`ADMISSIBLE_MAGNITUDE`,
+  read from the ``[unit]`` of its description), a range wide enough for any soil, rock or packing
+  but narrow enough that no product of such numbers overflows; counts are at most
+  :data:`LARGEST_COUNT`;
+* lists of times are finite, positive and increasing (:data:`IncreasingTimes`).
 """
 
 from __future__ import annotations
 
-from typing import Literal
+import re
+from typing import Annotated, Any, Literal, get_args
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, AllowInfNan, BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+
+# unit written in a description -> (smallest, largest) magnitude of a non-zero value in that unit
+ADMISSIBLE_MAGNITUDE: dict[str, tuple[float, float]] = {
+    "-": (1e-15, 1e9),
+    "Pa": (1e-6, 1e21),  # 1e20 Pa stands for an incompressible constituent
+    "1/Pa": (1e-25, 1e3),
+    "Pa s": (1e-8, 1e8),
+    "m": (1e-9, 1e5),
+    "m^2": (1e-30, 1e6),
+    "m^3": (1e-27, 1e15),
+    "m/s": (1e-15, 1e6),
+    "m^2/s": (1e-20, 1e6),
+    "s": (1e-12, 1e12),
+    "kg/m^3": (1e-3, 1e5),
+    "N/m": (1e-6, 1e15),
+    "N/m^3": (1e-3, 1e8),
+    "deg": (1e-9, 360.0),
+}
+LARGEST_COUNT = 10**9
+_UNIT = re.compile(r"\[([^\]]+)\]")
+
+
+def unit_of(description: str | None) -> str | None:
+    """The first ``[unit]`` of a field description that is a known unit, else None."""
+    for candidate in _UNIT.findall(description or ""):
+        if candidate in ADMISSIBLE_MAGNITUDE:
+            return candidate
+    return None
+
+
+def _leaf_types(annotation: Any) -> set[Any]:
+    args = get_args(annotation)
+    if not args:
+        return {annotation}
+    found: set[Any] = set()
+    for arg in args:
+        found |= _leaf_types(arg)
+    return found
+
+
+def _numbers_in(value: Any) -> list[float | int]:
+    if isinstance(value, bool):
+        return []
+    if isinstance(value, (int, float)):
+        return [value]
+    if isinstance(value, (list, tuple)):
+        return [n for item in value for n in _numbers_in(item)]
+    return []
 
 
 class StrictModel(BaseModel):
-    """Base for scenario tables: unknown keys are errors, assignments are validated."""
+    """Base for scenario tables: unknown keys are errors, types are strict, numbers finite and
+    inside the admissible magnitude of their unit, assignments are validated."""
 
-    model_config = ConfigDict(extra="forbid", validate_assignment=True, validate_default=True)
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, validate_default=True, strict=True,
+                              allow_inf_nan=False)
+
+    @field_validator("*", mode="after")
+    @classmethod
+    def _admissible_magnitude(cls, value: Any, info: ValidationInfo) -> Any:
+        field = cls.model_fields[info.field_name]
+        leaves = _leaf_types(field.annotation)
+        if float in leaves:
+            unit = unit_of(field.description)
+            if unit is None:
+                return value
+            low, high = ADMISSIBLE_MAGNITUDE[unit]
+            for number in _numbers_in(value):
+                if number != 0 and number == number and not low <= abs(number) <= high:
+                    raise ValueError(f"outside the admissible magnitude for [{unit}]: {low:g} to {high:g} (or 0)")
+        elif int in leaves:
+            for number in _numbers_in(value):
+                if abs(number) > LARGEST_COUNT:
+                    raise ValueError(f"more than the largest admissible count, {LARGEST_COUNT:.0e}")
+        return value
+
+
+def _increasing(values: list[float]) -> list[float]:
+    if any(v <= 0 for v in values):
+        raise ValueError("every entry must be positive")
+    if any(b <= a for a, b in zip(values, values[1:])):
+        raise ValueError("entries must increase strictly")
+    return values
+
+
+#: a list of output times, strains or travels: positive and strictly increasing
+IncreasingTimes = Annotated[list[float], AfterValidator(_increasing)]
+#: a float that may be NaN (the key's description says what NaN means)
+NanAllowed = Annotated[float, AllowInfNan(True)]
 
 
 class SweepSpec(StrictModel):

@@ -26,7 +26,8 @@ from pydantic import Field, model_validator
 from ..reference.terzaghi import Terzaghi, time_factor_for_degree
 from ..io.results import ResultWriter
 from ..progress import Progress
-from .schema import StrictModel
+from ..resources import MemoryEstimate, sized
+from .schema import IncreasingTimes, StrictModel
 
 
 class ColumnSpec(StrictModel):
@@ -74,7 +75,7 @@ class TerzaghiOutputSpec(StrictModel):
     time_steps: int = Field(200, ge=2, description="number of output times after t = 0")
     points: int = Field(101, ge=3, description="points along the column for fields and isochrones")
     frames: int = Field(30, ge=1, description="VTU frames in the time series")
-    isochrone_time_factors: list[float] = Field(
+    isochrone_time_factors: IncreasingTimes = Field(
         [0.01, 0.05, 0.1, 0.2, 0.4, 0.8], min_length=1, description="T_v of the plotted isochrones [-]"
     )
     tolerance: float = Field(1e-10, gt=0, lt=1e-2, description="series truncation bound, relative to the load [-]")
@@ -103,6 +104,13 @@ class TerzaghiScenario(StrictModel):
             drainage=self.column.drainage,
             tol=self.output.tolerance,
         )
+
+
+def preflight(scn: TerzaghiScenario) -> MemoryEstimate:
+    """The curves (a few columns a time), the isochrones and the series evaluated on the points
+    (about 50 terms at the earliest times)."""
+    out = scn.output
+    return sized("output.points", value=6 * (out.time_steps + 1) + out.points * (len(out.isochrone_time_factors) + 60))
 
 
 def run(scenario: TerzaghiScenario, writer: ResultWriter, progress: Progress) -> dict:
