@@ -11,12 +11,11 @@ the lesser error). Usage: ``python benchmarks/memory.py [--seconds 40] [--kinds 
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-from poromech.resources import format_bytes
+from poromech.resources import format_bytes, peak_resident_bytes
 from poromech.scenarios import loader
 
 # kind: (example, size key, sizes (the first is the baseline run), overrides that keep runs short)
@@ -27,29 +26,16 @@ CASES = {
     "pd-consolidation": ("pd-consolidation", "column.spacing", [0.01, 0.0025, 0.00125], ["time_factors=[0.01]"]),
     "pd-unsaturated-flow": ("pd-unsaturated-drainage", "column.spacing", [0.02, 0.005, 0.0025], ["times=[100.0]"]),
     "mpm-wave": ("mpm-wave", "grid.spacing", [0.1, 0.0125, 0.00625], []),
-    "dem-oedometer": ("dem-oedometer", "packing.small_count", [35, 2000, 6000], ["loading.steps=10"]),
-    "gem": ("gem-closed-loop", "closed_loop.packing.small_count", [35, 200, 400], ["samples=0"]),
+    "dem-oedometer": ("dem-oedometer", "packing.small_count", [35, 2000, 6000], ["loading.steps=60", "loading.record_every=10"]),
+    "gem": ("gem-closed-loop", "closed_loop.packing.small_count", [35, 150, 250], ["samples=0", "regularization=0.001"]),
 }
-
-_PEAK = """
-import resource, subprocess, sys
-child = subprocess.Popen(sys.argv[2:], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-try:
-    child.wait(float(sys.argv[1]))
-except subprocess.TimeoutExpired:
-    child.kill()
-    child.wait()
-print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024)
-"""
-
 
 def peak_bytes(example: str, overrides: list[str], seconds: float) -> float:
     with tempfile.TemporaryDirectory() as out:
         command = [sys.executable, "-m", "poromech.cli", "run", example, "--quiet", "--out", str(Path(out) / "run")]
         for item in overrides:
             command += ["--set", item]
-        done = subprocess.run([sys.executable, "-c", _PEAK, str(seconds), *command], capture_output=True, text=True, check=True)
-        return float(done.stdout.strip())
+        return peak_resident_bytes(command, seconds)
 
 
 def main() -> None:

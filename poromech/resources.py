@@ -17,16 +17,17 @@ import os
 import re
 from dataclasses import dataclass, field
 
-__all__ = ["BYTES_PER", "LARGEST_POINT_STEPS", "LARGEST_STEP_COUNT", "MemoryEstimate", "available_memory", "format_bytes", "parse_bytes", "sized"]
+__all__ = ["BYTES_PER", "LARGEST_POINT_STEPS", "LARGEST_STEP_COUNT", "MemoryEstimate", "available_memory", "format_bytes",
+           "parse_bytes", "peak_resident_bytes", "sized"]
 
 _UNITS = {"": 1, "B": 1, "KB": 1e3, "MB": 1e6, "GB": 1e9, "TB": 1e12, "KIB": 2**10, "MIB": 2**20, "GIB": 2**30}
 # the interpreter, NumPy, SciPy, Numba's compiled kernels and matplotlib: what any run holds
 # before its own arrays (measured: 0.25-0.45 GB of resident memory on the examples)
 BASELINE_BYTES = 0.5e9
 # explicit time steps, and point updates (points x steps), beyond which a run is refused as a
-# mistake: weeks of computing at the ~10^7 point updates a second of one core
+# mistake: days of computing (mpm-wave ran 0.8 million point updates a second on this 2-core VM)
 LARGEST_STEP_COUNT = 1e8
-LARGEST_POINT_STEPS = 1e13
+LARGEST_POINT_STEPS = 1e12
 # peak bytes per item of each discretisation, measured with benchmarks/memory.py (peak resident
 # memory of a run less that of the smallest run of its kind, divided by the items)
 BYTES_PER = {
@@ -51,7 +52,7 @@ def parse_bytes(text: str) -> float:
 
 
 def format_bytes(count: float) -> str:
-    for unit, size in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+    for unit, size in (("PB", 1e15), ("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
         if count >= size:
             return f"{count / size:.3g} {unit}"
     return f"{count:.0f} B"
@@ -116,3 +117,27 @@ def sized(size_key: str, **counts: float) -> MemoryEstimate:
     e.g. ``sized("grid.spacing", mpm_point=1e5, mpm_node=2e4, value=1e4)``."""
     return MemoryEstimate({name.replace("_", " "): BYTES_PER[name.replace("_", " ")] * float(count)
                            for name, count in counts.items()}, size_key)
+
+
+_PEAK_OF_CHILD = """
+import resource, subprocess, sys
+child = subprocess.Popen(sys.argv[2:], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+try:
+    child.wait(float(sys.argv[1]))
+except subprocess.TimeoutExpired:
+    child.kill()
+    child.wait()
+print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024)
+"""
+
+
+def peak_resident_bytes(command: list[str], seconds: float) -> float:
+    """The peak resident memory [bytes] of ``command`` run in a fresh process (Linux), stopped
+    after ``seconds`` if still running: how ``benchmarks/memory.py`` and the tests check the
+    estimates."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", _PEAK_OF_CHILD, str(seconds), *command], capture_output=True, text=True,
+                          check=True)
+    return float(done.stdout.strip())

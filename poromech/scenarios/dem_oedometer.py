@@ -25,6 +25,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
+from ..errors import SolverError
 from ..granular import contact_stress as cs
 from ..granular.dem import DEM2D, ContactLaw, polydisperse_packing, expand_radii
 from ..io.results import ResultWriter
@@ -77,8 +78,24 @@ def packing_size(pk: PackingSpec, rows: int, size_key: str) -> MemoryEstimate:
     return sized(size_key, dem_particle=discs, dem_contact=3 * discs, value=8 * rows)
 
 
+def require_contacts(contacts, pk: PackingSpec, axial_strain: float) -> None:
+    """Stop (SolverError) when no two discs touch after the compression: a loose packing carries
+    its load on nothing, and its stiffness, force chains and statistics do not exist."""
+    if contacts.between_particles().size == 0:
+        raise SolverError(f"no contacts between the discs after {axial_strain:.0%} axial strain: the packing "
+                          f"(packing.solid_fraction = {pk.solid_fraction:g}) is too loose to carry load")
+
+
+RECORDS_FOR_THE_MODULUS = 6  # rows over the loading: the modulus is fitted to the second half's
+
+
 def preflight(scn: DEMOedometerScenario) -> MemoryEstimate:
-    return packing_size(scn.packing, scn.loading.steps // scn.loading.record_every + 2, "packing.small_count")
+    ld = scn.loading
+    if ld.steps // ld.record_every < RECORDS_FOR_THE_MODULUS:
+        raise ValueError(f"loading.record_every = {ld.record_every} leaves {ld.steps // ld.record_every} rows over "
+                         f"loading.steps = {ld.steps}; at least {RECORDS_FOR_THE_MODULUS} are needed to fit the constrained "
+                         "modulus over the second half of the loading")
+    return packing_size(scn.packing, ld.steps // ld.record_every + 2, "packing.small_count")
 
 
 def run(scenario: DEMOedometerScenario, writer: ResultWriter, progress: Progress) -> dict:
@@ -132,6 +149,7 @@ def run(scenario: DEMOedometerScenario, writer: ResultWriter, progress: Progress
     rows = {k: np.append(v, final[k]) for k, v in rows.items()}
     frame(ld.steps * sim.dt)
     contacts = sim.contacts()
+    require_contacts(contacts, pk, ld.axial_strain)
     wall_yy = -sim.wall_stress()[1]
     contact_yy = -cs.effective_stress(contacts, sim.volume, include_walls=True)[1, 1]
 

@@ -33,7 +33,7 @@ from ..io.results import ResultWriter, integer_column, read_csv
 from ..progress import Progress
 from ..resources import MemoryEstimate, sized
 from .schema import StrictModel
-from .dem_oedometer import ContactSpec, PackingSpec
+from .dem_oedometer import ContactSpec, PackingSpec, require_contacts
 
 
 class GEMFilesSpec(StrictModel):
@@ -117,6 +117,7 @@ def _closed_loop(spec: ClosedLoopSpec, plane: str, friction: float):
         sim.step(np.array([0.0, 0.0, 0.0, -speed]))
     sim.relax(1e-7, 400_000)
     contacts = sim.contacts()
+    require_contacts(contacts, pk, spec.axial_strain)
     large = packing.radii > 0.5 * (pk.large_diameter + pk.small_diameter) / 2
     young = np.where(large, spec.young_modulus_large, spec.young_modulus_small)
     elasticity = np.array([gem.plane_elasticity(e, spec.poisson_ratio, plane) for e in young])

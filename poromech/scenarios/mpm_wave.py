@@ -165,11 +165,15 @@ def run(scenario: MPMWaveScenario, writer: ResultWriter, progress: Progress) -> 
     writer.csv("histories.csv", data)
     t = data["time_s"]
     first, last = f"solid_velocity_m_per_s_d={depths[0]:g}", f"solid_velocity_m_per_s_d={depths[-1]:g}"
-    measured = {}
+    measured, unmeasured = {}, {}
     for regime in ("undrained", "fast"):
         level = 0.5 * speeds[f"{regime}_plateau"] * scenario.load.stress
         t1, t2 = _crossing(t, data[first], level), _crossing(t, data[last], level)
-        measured[regime] = (depths[-1] - depths[0]) / (t2 - t1) if t2 > t1 else float("nan")
+        measured[regime] = (depths[-1] - depths[0]) / (t2 - t1) if t2 > t1 else None
+        if measured[regime] is None:  # e.g. a probe so deep that the reflection returns first, or a grid too coarse
+            unmeasured[f"measured_speed_{regime}_threshold_m_per_s_note"] = (
+                f"not measured: the solid velocity did not reach half its {regime} plateau at both probes "
+                "before the reflection from the base returned")
     arrivals = {f"undrained, d = {z:g} m": z / speeds["undrained"] for z in depths}
     arrivals.update({f"fast, d = {z:g} m": z / speeds["fast"] for z in depths})
     writer.figure("figures/wave.png", wave_histories(
@@ -181,6 +185,7 @@ def run(scenario: MPMWaveScenario, writer: ResultWriter, progress: Progress) -> 
         "slow_wave_speed_m_per_s": speeds["slow"],
         "measured_speed_undrained_threshold_m_per_s": measured["undrained"],
         "measured_speed_fast_threshold_m_per_s": measured["fast"],
+        **unmeasured,
         "points": int(model.solid.size),
         "steps": steps,
         "time_step_s": dt,

@@ -80,7 +80,7 @@ RUN_CASES = [
     ("van Genuchten n = 1", ["run", "pd-unsaturated-drainage", "--set", "soil.n=1.0"], "soil.n = 1.0"),
     ("flow grid too fine", ["run", "pd-unsaturated-drainage", "--set", "column.spacing=1e-5"], "column.spacing: the run would need"),
     # mpm
-    ("MPM grid too fine", ["run", "mpm-wave", "--set", "grid.spacing=1e-6"], "grid.spacing"),
+    ("MPM grid too fine", ["run", "mpm-wave", "--set", "grid.spacing=1e-5"], "grid.spacing"),
     ("MPM run too long", ["run", "mpm-consolidation", "--set", "fluid.permeability=1e-20"], "point updates"),
     ("unstable time step", ["run", "mpm-wave", "--set", "numerics.time_step=1.0"], "exceeds the stable step"),
     ("Biot below porosity", ["run", "mpm-wave", "--set", "fluid.biot_coefficient=0.1"], "biot_coefficient"),
@@ -96,6 +96,7 @@ RUN_CASES = [
     ("no discs", ["run", "dem-oedometer", "--set", "packing.small_count=0", "--set", "packing.large_count=0"], "at least 2"),
     ("negative seed", ["run", "dem-oedometer", "--set", "packing.seed=-1"], "packing.seed = -1"),
     ("damping 1", ["run", "dem-oedometer", "--set", "contact.damping=1.0"], "contact.damping = 1.0"),
+    ("too few rows to fit", ["run", "dem-oedometer", "--set", "loading.record_every=2000"], "at least 6 are needed"),
     ("too many discs", ["run", "dem-oedometer", "--set", "packing.small_count=900000000"], "packing.small_count: the run would need"),
     ("one fluid cell", ["run", "dem-consolidation", "--set", "fluid.cells=1"], "fluid.cells = 1"),
     # gem
@@ -143,6 +144,13 @@ CONTACTS_HEADER = "particle_a,particle_b,xa_m,ya_m,xb_m,yb_m,xc_m,yc_m,fx_N,fy_N
 @pytest.fixture
 def workspace(tmp_path, monkeypatch):
     """Input files for the catalogue; the working directory is a fresh folder."""
+    make_workspace(tmp_path)
+    monkeypatch.chdir(tmp_path / "cwd")
+    return tmp_path
+
+
+def make_workspace(tmp_path: Path) -> None:
+    """The catalogue's input files in ``tmp_path`` and an empty working folder ``cwd``."""
     (tmp_path / "not.toml").write_text("kind = terzaghi [\n")
     (tmp_path / "nokind.toml").write_text("[load]\nstress = 1.0\n")
     (tmp_path / "badkind.toml").write_text('kind = "fem"\n')
@@ -174,10 +182,7 @@ def workspace(tmp_path, monkeypatch):
     (unfinished / "scenario.toml").write_text(
         'kind = "terzaghi"\n[column]\nheight = 1.0\n[soil]\nconstrained_modulus = 1e7\n'
         "consolidation_coefficient = 1e-6\n[load]\nstress = 1e5\n")
-    run_dir = tmp_path / "cwd"
-    run_dir.mkdir()
-    monkeypatch.chdir(run_dir)
-    return tmp_path
+    (tmp_path / "cwd").mkdir()
 
 
 def _listing(root: Path) -> set[str]:

@@ -5,7 +5,8 @@ defaults are fuzzed too) to a drawn value: NaN, +-inf, 0, -1, huge, tiny, a bool
 empty list or table, or a value near the original (x 0.5 to 2, +-1 for counts, a list reordered),
 writes the scenario as TOML and runs ``poromech run`` on it in this process. The run must either
 refuse it (exit 2, one message, nothing written), stop with a solver's message (exit 3), or
-complete (exit 0) with a strict-JSON summary and CSV files of finite numbers; never a traceback,
+complete (exit 0) with a strict-JSON summary whose every figure is finite or, where it could not
+be measured, null with a note saying why, and CSV files of finite numbers; never a traceback,
 never past a time limit.
 
 The budget is fixed and small (a derandomised search, ``POROMECH_FUZZ_EXAMPLES`` examples per
@@ -46,7 +47,8 @@ SMALL_CASES = {
                                                  "numerics.max_iterations=2000"], []),
     "pd-consolidation": ("pd-consolidation", ["column.spacing=0.01", "column.height=0.1", "time_factors=[0.05, 0.2]"], []),
     "pd-unsaturated-flow": ("pd-unsaturated-drainage", ["column.spacing=0.02", "column.length=0.2", "times=[100.0]"], []),
-    "dem-oedometer": ("dem-oedometer", ["packing.small_count=8", "packing.large_count=2", "loading.steps=200"], []),
+    "dem-oedometer": ("dem-oedometer", ["packing.small_count=8", "packing.large_count=2", "loading.steps=200",
+                                      "loading.record_every=20"], []),
     "dem-consolidation": ("dem-consolidation", ["packing.small_count=20", "packing.large_count=4", "load.steps=400",
                                                 "load.record_every=100"], []),
     "gem": ("gem-closed-loop", ["closed_loop.packing.small_count=10", "closed_loop.packing.large_count=2", "samples=0"], []),
@@ -136,18 +138,19 @@ def check_outcome(out: Path, status: int, err: str, changes: dict) -> None:
         return
     assert status == 0, where
     summary = json.loads((out / "summary.json").read_text(), parse_constant=lambda c: pytest.fail(f"{c} in summary: {where}"))
-    notes = [k for k in _keys(summary) if k.endswith("_note")]
-    assert not notes, f"non-finite figures {notes}: {where}"
+    unexplained = [k for k, v in _items(summary) if k.endswith("_note") and str(v).startswith("not finite")]
+    assert not unexplained, f"non-finite figures {unexplained}: {where}"
     for csv in out.rglob("*.csv"):
         text = csv.read_text().lower()
         assert "nan" not in text.replace("case", "") and "inf" not in text, f"non-finite values in {csv.name}: {where}"
 
 
-def _keys(value) -> list[str]:
+def _items(value) -> list[tuple[str, object]]:
+    """Every (key, value) pair of nested tables and lists."""
     if isinstance(value, dict):
-        return [k for k in value] + [k for v in value.values() for k in _keys(v)]
+        return list(value.items()) + [kv for v in value.values() for kv in _items(v)]
     if isinstance(value, list):
-        return [k for v in value for k in _keys(v)]
+        return [kv for v in value for kv in _items(v)]
     return []
 
 
@@ -176,9 +179,14 @@ def test_fuzzed_scenarios_are_refused_or_run_cleanly(kind, tmp_path_factory):
             signal.setitimer(signal.ITIMER_REAL, 0)
             signal.signal(signal.SIGALRM, previous)
         event(f"exit {status}")
+        outcomes[status] = outcomes.get(status, 0) + 1
         check_outcome(out, status, err.getvalue(), changes)
 
-    fuzz()
+    outcomes: dict[int, int] = {}
+    try:
+        fuzz()
+    finally:  # shown with `pytest -s`: how the drawn cases ended
+        print(f"\nfuzzed {kind}: {sum(outcomes.values())} runs; " + ", ".join(f"exit {k}: {v}" for k, v in sorted(outcomes.items())))
 
 
 def test_every_kind_has_a_small_case():
