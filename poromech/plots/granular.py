@@ -42,17 +42,19 @@ def oedometer_stress_strain(rows, title: str, modulus: float):
 
 
 def force_chains(positions: np.ndarray, radii: np.ndarray, walls: np.ndarray, contacts, title: str):
-    """The discs and their contact forces as lines of width proportional to the force (2-D)."""
-    from matplotlib.patches import Circle
+    """The discs and their contact forces as lines of width proportional to the force (2-D).
+    Collections, not one artist per disc and contact: a packing of 10^5 discs stays a figure of
+    megabytes."""
+    from matplotlib.collections import EllipseCollection, LineCollection
 
     fig, ax = new_figure(5.0, 5.0)
-    for (x, y), r in zip(positions, radii):
-        ax.add_patch(Circle((x * 100, y * 100), r * 100, fill=False, lw=0.5, color="0.5"))
+    ax.add_collection(EllipseCollection(200 * radii, 200 * radii, np.zeros(len(radii)), units="xy", offsets=100 * positions,
+                                        offset_transform=ax.transData, facecolors="none", edgecolors="0.5", linewidths=0.5))
     inner = contacts.between_particles()
     magnitude = np.linalg.norm(inner.force, axis=1)
-    scale = 4.0 / max(magnitude.max(), 1e-300)
-    for a, b, m in zip(inner.centroid_a, inner.centroid_b, magnitude):
-        ax.plot([a[0] * 100, b[0] * 100], [a[1] * 100, b[1] * 100], color="C3", lw=0.3 + scale * m)
+    scale = 4.0 / max(magnitude.max(initial=0.0), 1e-300)
+    segments = 100 * np.stack([inner.centroid_a, inner.centroid_b], axis=1)
+    ax.add_collection(LineCollection(segments, colors="C3", linewidths=0.3 + scale * magnitude))
     w = walls * 100
     ax.plot([w[0], w[1], w[1], w[0], w[0]], [w[2], w[2], w[3], w[3], w[2]], "k-", lw=1)
     ax.set_aspect("equal")
