@@ -26,7 +26,7 @@ CASES = {
     "pd-consolidation": ("pd-consolidation", "column.spacing", [0.01, 0.0025, 0.00125], ["time_factors=[0.01]"]),
     "pd-unsaturated-flow": ("pd-unsaturated-drainage", "column.spacing", [0.02, 0.005, 0.0025], ["times=[100.0]"]),
     "mpm-wave": ("mpm-wave", "grid.spacing", [0.1, 0.0125, 0.00625], []),
-    "dem-oedometer": ("dem-oedometer", "packing.small_count", [35, 2000, 6000], ["loading.steps=60", "loading.record_every=10"]),
+    "dem-oedometer": ("dem-oedometer", "packing.small_count", [35, 1000, 2000], ["loading.steps=60", "loading.record_every=10"]),
     "gem": ("gem-closed-loop", "closed_loop.packing.small_count", [35, 150, 250], ["samples=0", "regularization=0.001"]),
 }
 

@@ -37,7 +37,7 @@ BYTES_PER = {
     "pd implicit bond": 1500.0,  # the monolithic poroelastic matrix and its sparse LU factors
     "mpm point": 1500.0,  # point fields, law states, shape-function weights
     "mpm node": 400.0,  # grid momenta, masses, forces of both phases
-    "dem particle": 500.0,
+    "dem particle": 4000.0,  # positions, velocities, forces, histories, and its frames and figure
     "dem contact": 200.0,
     "value": 8.0,  # one float kept for output (a curve's cell, a snapshot's field value)
 }
