@@ -145,6 +145,8 @@ def _stress(args) -> int:
         contacts = cs.read_contacts_csv(args.contacts)
     except ValueError as exc:
         return _error(str(exc), 2)
+    if contacts.between_particles().size == 0:
+        return _error(f"{args.contacts}: no contacts between particles (particle_b = -1 marks walls only)", 2)
     if len(direction) != contacts.point.shape[1]:
         return _error(f"--loading-direction = {args.loading_direction!r} has {len(direction)} components; "
                       f"the contacts are {contacts.point.shape[1]}-D", 2)

@@ -125,6 +125,7 @@ STRESS_CASES = [
     ("contacts not data", ["stress", "/etc/passwd", "--volume", "1"], "not a CSV file"),
     ("contacts binary", ["stress", "/bin/ls", "--volume", "1"], "not UTF-8 text"),
     ("no contacts", ["stress", "{tmp}/empty.csv", "--volume", "1"], "0 data rows"),
+    ("wall contacts only", ["stress", "{tmp}/walls.csv", "--volume", "1"], "no contacts between particles"),
     ("fractional ids", ["stress", "{tmp}/fractional.csv", "--volume", "1"], "not a whole number"),
     ("missing force column", ["stress", "{tmp}/noforce.csv", "--volume", "1"], "missing column"),
     ("NaN force", ["stress", "{tmp}/nanforce.csv", "--volume", "1"], "not a finite number"),
@@ -164,6 +165,7 @@ def make_workspace(tmp_path: Path) -> None:
         "[column]\nheight = 0.06\n[load]\nstress = 2.0e4\n")
     (tmp_path / "empty.csv").write_text(CONTACTS_HEADER)
     (tmp_path / "contacts.csv").write_text(CONTACTS_HEADER + "0,1,0,0,1,0,0.5,0,1,0\n")
+    (tmp_path / "walls.csv").write_text(CONTACTS_HEADER + "0,-1,0,0,0,-1,0,-1,0,1\n")
     (tmp_path / "fractional.csv").write_text(CONTACTS_HEADER + "0.5,1,0,0,1,0,0.5,0,1,0\n")
     (tmp_path / "nanforce.csv").write_text(CONTACTS_HEADER + "0,1,0,0,1,0,0.5,0,nan,0\n")
     (tmp_path / "noforce.csv").write_text("particle_a,particle_b,xa_m,ya_m,xb_m,yb_m,xc_m,yc_m,fx_N\n0,1,0,0,1,0,0.5,0,1\n")
