@@ -125,14 +125,14 @@ def _stress(args) -> int:
     from .granular import contact_stress as cs
     from .io.atomic import OutputError
     from .io.results import ResultDirectoryError, prepare_directory
-    from .scenarios.schema import ADMISSIBLE_MAGNITUDE
+    from .scenarios.schema import magnitude_error
 
-    lowest, highest = ADMISSIBLE_MAGNITUDE["m^3"]
-    if not lowest <= args.volume <= highest:
-        return _error(f"--volume = {args.volume!r}: expected a volume from {lowest:g} to {highest:g} [m^3]", 2)
-    lowest, highest = ADMISSIBLE_MAGNITUDE["Pa"]
-    if not (args.pressure == 0 or lowest <= abs(args.pressure) <= highest):
-        return _error(f"--pressure = {args.pressure!r}: expected 0 or a magnitude from {lowest:g} to {highest:g} [Pa]", 2)
+    problem = magnitude_error(args.volume, "m^3") if args.volume > 0 else "expected a positive volume [m^3]"
+    if problem is not None:
+        return _error(f"--volume = {args.volume!r}: {problem}", 2)
+    problem = magnitude_error(args.pressure, "Pa") if math.isfinite(args.pressure) else "expected a finite pore pressure [Pa]"
+    if problem is not None:
+        return _error(f"--pressure = {args.pressure!r}: {problem}", 2)
     try:
         direction = [float(v) for v in args.loading_direction.split(",")]
     except ValueError:

@@ -36,6 +36,11 @@ def is_complete(path: str | Path) -> bool:
     return (Path(path) / "summary.json").is_file()
 
 
+def holds_unfinished_run(path: str | Path) -> bool:
+    """Whether ``path`` holds a run that started (``scenario.toml``) and did not complete."""
+    return (Path(path) / "scenario.toml").is_file() and not is_complete(path)
+
+
 def prepare_directory(path: str | Path, overwrite: bool) -> Path:
     """Create ``path`` (or reuse it) for a new run and check that it can be written.
 
@@ -51,7 +56,7 @@ def prepare_directory(path: str | Path, overwrite: bool) -> Path:
     if path.is_dir() and any(path.iterdir()) and not overwrite:
         if is_complete(path):
             raise ResultDirectoryError(f"result directory {path} holds a complete run; pass --overwrite to replace its files")
-        if not (path / "scenario.toml").is_file():
+        if not holds_unfinished_run(path):
             raise ResultDirectoryError(f"result directory {path} exists, is not empty and is not a poromech result "
                                        "directory; choose another --out, or pass --overwrite")
     try:

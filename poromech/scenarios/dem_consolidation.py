@@ -149,7 +149,6 @@ def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Prog
 
     half = data["time_s"] >= 0.5 * data["time_s"][-1]
     partition = np.abs(data["effective_plus_pressure_Pa"][half] - data["applied_stress_Pa"][half]) / ld.stress
-    fitted = {}
     if fit is not None:
         fitted = {
             "consolidation_coefficient_m2_per_s": fit.consolidation_coefficient,

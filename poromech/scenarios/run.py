@@ -11,7 +11,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..io.atomic import remove_temporaries
-from ..io.results import ResultDirectoryError, ResultWriter, is_complete, prepare_directory, sha256_of_file
+from ..io.results import ResultDirectoryError, ResultWriter, holds_unfinished_run, prepare_directory, sha256_of_file
 from ..progress import Progress
 from .loader import Scenario, dump_toml
 
@@ -33,7 +33,7 @@ def run_scenario(scenario: Scenario, out: str | Path, overwrite: bool = False, q
                                        "run it again instead")
         remove_temporaries(root)
     else:
-        unfinished = not overwrite and (Path(out) / "scenario.toml").is_file() and not is_complete(out)
+        unfinished = not overwrite and holds_unfinished_run(out)
         root = prepare_directory(out, overwrite)
         if unfinished:
             print(f"poromech: {root} held an unfinished run; this run starts afresh there "

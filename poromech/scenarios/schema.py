@@ -73,6 +73,14 @@ def _numbers_in(value: Any) -> list[float | int]:
     return []
 
 
+def magnitude_error(number: float, unit: str) -> str | None:
+    """Why a non-zero ``number`` lies outside the admissible magnitude of ``unit``, or None."""
+    low, high = ADMISSIBLE_MAGNITUDE[unit]
+    if number != 0 and number == number and not low <= abs(number) <= high:
+        return f"outside the admissible magnitude for [{unit}]: {low:g} to {high:g} (or 0)"
+    return None
+
+
 class StrictModel(BaseModel):
     """Base for scenario tables: unknown keys are errors, types are strict, numbers finite and
     inside the admissible magnitude of their unit, assignments are validated."""
@@ -89,10 +97,9 @@ class StrictModel(BaseModel):
             unit = unit_of(field.description)
             if unit is None:
                 return value
-            low, high = ADMISSIBLE_MAGNITUDE[unit]
             for number in _numbers_in(value):
-                if number != 0 and number == number and not low <= abs(number) <= high:
-                    raise ValueError(f"outside the admissible magnitude for [{unit}]: {low:g} to {high:g} (or 0)")
+                if (problem := magnitude_error(number, unit)) is not None:
+                    raise ValueError(problem)
         elif int in leaves:
             for number in _numbers_in(value):
                 if abs(number) > LARGEST_COUNT:
