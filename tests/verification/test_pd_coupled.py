@@ -39,17 +39,23 @@ def test_linearised_force_is_the_kernel_and_the_volumetric_operator_is_exact(rng
 
 def test_fixed_stress_iteration_converges_to_the_monolithic_step():
     scn, problem, flow, inside, top, modulus = column()
-    sol, p0, cv = reference(scn, modulus)
     state = np.zeros((problem.model.size, 0))
-    mono = PoroelasticSolver(problem, flow, state)
     split = PoroelasticSolver(problem, flow, state, strategy="fixed-stress", drained_bulk_modulus=modulus, tolerance=1e-12)
+    _march_beside_monolithic(scn, problem, flow, inside, modulus, split, split.max_iterations, state)
+
+
+def _march_beside_monolithic(scn, problem, flow, inside, modulus, split, max_iterations, state=None):
+    """Five steps of ``split`` beside the monolithic solver from the same undrained start: each
+    needs more than one and fewer than ``max_iterations`` iterations, and the two end equal."""
+    sol, p0, cv = reference(scn, modulus)
+    mono = PoroelasticSolver(problem, flow, state)
     start = mono.equilibrium(np.where(inside, p0, 0.0), 1.0)
     u_m, p_m, u_s, p_s = start.u, start.p, start.u, start.p
     dt = 0.01 * scn.column.height**2 / cv
     for _ in range(5):
         m, s = mono.step(u_m, p_m, dt, 1.0), split.step(u_s, p_s, dt, 1.0)
         u_m, p_m, u_s, p_s = m.u, m.p, s.u, s.p
-        assert 1 < s.iterations < split.max_iterations
+        assert 1 < s.iterations < max_iterations
     assert np.max(np.abs(p_s - p_m)) < 1e-8 * p0
     assert np.max(np.abs(u_s - u_m)) < 1e-8 * np.max(np.abs(u_m))
 
@@ -59,19 +65,9 @@ def test_the_specimens_aitken_fixed_stress_serves_the_column_too():
     from poromech.peridynamics.coupling import AitkenFixedStress
 
     scn, problem, flow, inside, top, modulus = column()
-    sol, p0, cv = reference(scn, modulus)
-    mono = PoroelasticSolver(problem, flow)
     aitken = PoroelasticSolver(problem, flow, strategy="fixed-stress", drained_bulk_modulus=modulus,
                                iteration=AitkenFixedStress(1e-11, 200))
-    start = mono.equilibrium(np.where(inside, p0, 0.0), 1.0)
-    u_m, p_m, u_a, p_a = start.u, start.p, start.u, start.p
-    dt = 0.01 * scn.column.height**2 / cv
-    for _ in range(5):
-        m, a = mono.step(u_m, p_m, dt, 1.0), aitken.step(u_a, p_a, dt, 1.0)
-        u_m, p_m, u_a, p_a = m.u, m.p, a.u, a.p
-        assert 1 < a.iterations < 200
-    assert np.max(np.abs(p_a - p_m)) < 1e-8 * p0
-    assert np.max(np.abs(u_a - u_m)) < 1e-8 * np.max(np.abs(u_m))
+    _march_beside_monolithic(scn, problem, flow, inside, modulus, aitken, 200)
 
 
 def test_water_stored_plus_expelled_balances_every_step():
