@@ -34,6 +34,7 @@ class DiscPacking:
     density: float  # [kg/m^3]
     velocities: np.ndarray = field(default=None)  # type: ignore[assignment]
     spins: np.ndarray = field(default=None)  # type: ignore[assignment]
+    angles: np.ndarray = field(default=None)  # type: ignore[assignment]  # orientation [rad, anticlockwise; 0 for a new packing]
 
     def __post_init__(self) -> None:
         n = len(self.radii)
@@ -45,6 +46,8 @@ class DiscPacking:
             self.velocities = np.zeros((n, 2))
         if self.spins is None:
             self.spins = np.zeros(n)
+        if self.angles is None:
+            self.angles = np.zeros(n)
 
     @property
     def mass(self) -> np.ndarray:
@@ -205,7 +208,7 @@ def locally_damped(force, velocity, alpha):
 
 
 @njit(cache=True)
-def _integrate(x, v, w, force, torque, mass, inertia, alpha, dt):
+def _integrate(x, v, w, angle, force, torque, mass, inertia, alpha, dt):
     for i in range(x.shape[0]):
         for a in range(2):
             f = locally_damped(force[i, a], v[i, a], alpha)
@@ -213,6 +216,7 @@ def _integrate(x, v, w, force, torque, mass, inertia, alpha, dt):
             x[i, a] += v[i, a] * dt
         t = locally_damped(torque[i], w[i], alpha)
         w[i] += t / inertia[i] * dt
+        angle[i] += w[i] * dt
 
 
 def _contact_list(pi, pj, xa, xb, point, force, positions, radii, walls, kw, include_walls) -> Contacts:
@@ -297,7 +301,7 @@ class DEM2D(Relaxing):
 
     def step(self, wall_velocity: np.ndarray | None = None) -> None:
         p = self.p
-        _integrate(p.positions, p.velocities, p.spins, self.force, self.torque, self.mass, self.inertia, self.law.damping, self.dt)
+        _integrate(p.positions, p.velocities, p.spins, p.angles, self.force, self.torque, self.mass, self.inertia, self.law.damping, self.dt)
         if wall_velocity is not None:
             p.walls += np.asarray(wall_velocity, dtype=float) * self.dt
         self._evaluate()

@@ -60,6 +60,7 @@ class GEMResult:
     regularization: float
     residual: float  # relative residual of the scaled equations
     force_std: np.ndarray | None  # (C, 2) spread over the noise re-solutions [N]
+    force_samples: np.ndarray | None = None  # (S, C, 2) the re-solutions themselves [N]
 
 
 def _system(problem: GEMProblem, strains: np.ndarray):
@@ -97,9 +98,9 @@ def _system(problem: GEMProblem, strains: np.ndarray):
     return a_mat, rhs, da, db
 
 
-def _scales(problem: GEMProblem, strains: np.ndarray):
+def _scales(problem: GEMProblem, strains: np.ndarray, unknown: np.ndarray | None = None):
     """Row weights that make every equation dimensionless: forces by F_ref, moments by F_ref R,
-    stresses by F_ref / (V / R)."""
+    stresses by F_ref / (V / R); a particle whose strain is unknown keeps only its balance rows."""
     stress = np.einsum("nij,nj->ni", problem.elasticity, strains)
     radius = np.sqrt(problem.volumes.mean() / np.pi)
     sigma_ref = max(np.abs(stress).max(), 1e-300)
@@ -108,6 +109,9 @@ def _scales(problem: GEMProblem, strains: np.ndarray):
     w[0::6] = w[1::6] = 1.0 / f_ref
     w[2::6] = 1.0 / (f_ref * radius)
     w[3::6] = w[4::6] = w[5::6] = 1.0 / sigma_ref
+    if unknown is not None:
+        for row in (3, 4, 5):
+            w[row::6][unknown] = 0.0
     return w, f_ref
 
 
@@ -128,17 +132,24 @@ def _forces(z, da, db):
 
 
 def solve(problem: GEMProblem, strains: np.ndarray, regularization: float | None = None,
-          strain_noise: float = 0.0, samples: int = 0, seed: int = 0) -> GEMResult:
+          strain_noise: float | np.ndarray = 0.0, samples: int = 0, seed: int = 0) -> GEMResult:
     """Contact forces from particle strains (N, 3: eps_xx, eps_yy, eps_xy, tensor shear).
 
-    ``regularization`` None picks lambda at the L-curve corner. With ``samples`` > 0 the strains
-    are perturbed ``samples`` times by Gaussian noise of ``strain_noise`` (absolute) to estimate
-    the spread of the recovered forces."""
+    A particle whose strain row is NaN (e.g. a grain the image correlation could not follow)
+    keeps its force and moment balance but no stress equation. ``regularization`` None picks
+    lambda at the L-curve corner. With ``samples`` > 0 the strains are perturbed ``samples``
+    times by Gaussian noise of ``strain_noise`` (absolute; a scalar, or per particle and
+    component (N, 3)) to estimate the spread of the recovered forces."""
     strains = np.asarray(strains, dtype=float)
     if strains.shape != (len(problem.volumes), 3):
         raise ValueError("strains must have shape (N, 3)")
+    unknown = ~np.all(np.isfinite(strains), axis=1)
+    if unknown.all():
+        raise ValueError("no particle has a finite strain: GEM has nothing to solve")
+    strains = np.where(unknown[:, None], 0.0, strains)
+    noise = np.where(unknown[:, None], 0.0, np.broadcast_to(np.nan_to_num(np.asarray(strain_noise, dtype=float)), strains.shape))
     a_mat, rhs, da, db = _system(problem, strains)
-    weights, f_ref = _scales(problem, strains)
+    weights, f_ref = _scales(problem, strains, unknown if unknown.any() else None)
     norm_rhs = max(np.linalg.norm(rhs * weights), 1e-300)
     if regularization is None:
         lams = np.geomspace(1e-6, 1e2, 33)
@@ -155,11 +166,11 @@ def solve(problem: GEMProblem, strains: np.ndarray, regularization: float | None
         rng = np.random.default_rng(seed)
         runs = []
         for _ in range(samples):
-            noisy = strains + rng.normal(0.0, strain_noise, strains.shape)
+            noisy = strains + rng.normal(0.0, 1.0, strains.shape) * noise
             a_n, rhs_n, _, _ = _system(problem, noisy)
             runs.append(_forces(_solve(a_n, rhs_n, weights, regularization, f_ref)[0], da, db))
         std = np.std(np.array(runs), axis=0)
-    return GEMResult(forces, regularization, float(res / norm_rhs), std)
+    return GEMResult(forces, regularization, float(res / norm_rhs), std, np.array(runs) if samples > 0 else None)
 
 
 def particle_strains(problem: GEMProblem, forces: np.ndarray) -> np.ndarray:

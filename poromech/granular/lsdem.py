@@ -826,7 +826,8 @@ class LSDEM(Relaxing):
         if self.dim == 2:  # the grains as discs of equal area, sharing this run's arrays
             radii = np.sqrt(g.volumes() / np.pi)
             if getattr(self, "_discs", None) is None:
-                self._discs = DiscPacking(self.x, radii, self.walls, g.length, g.density, velocities=self.v, spins=self.w)
+                self._discs = DiscPacking(self.x, radii, self.walls, g.length, g.density, velocities=self.v, spins=self.w,
+                                          angles=self.theta)
             self._discs.radii[:] = radii
         self.dt = self.fixed_time_step or self.time_step_fraction * self.critical_time_step()
         self.skin = self.skin_fraction * float(self.reach.max())

@@ -28,6 +28,21 @@ def force_orientation(angle_deg: np.ndarray, magnitude: np.ndarray, title: str =
     return fig
 
 
+def force_orientation_over_time(table, title: str):
+    """Force magnitude against the contact's angle to the loading direction, one colour per time
+    (seed 002 Fig. 5B)."""
+    fig, ax = new_figure()
+    for t in np.unique(table["time_s"]):
+        at = table["time_s"] == t
+        ax.plot(table["angle_deg"][at], table["force_N"][at], "o", ms=3, mfc="none", label=f"t = {t:.3g} s")
+    ax.set_xlabel("angle between contact normal and loading direction [deg]")
+    ax.set_ylabel("contact force magnitude [N]")
+    ax.set_xlim(0, 90)
+    ax.legend(fontsize="x-small")
+    ax.set_title(f"{title}: forces against orientation (Fig. 5B)")
+    return fig
+
+
 def oedometer_stress_strain(rows, title: str, modulus: float):
     """Wall and contact-force stress against the axial strain of an oedometric compression."""
     fig, ax = new_figure()
@@ -65,15 +80,18 @@ def force_chains(positions: np.ndarray, radii: np.ndarray, walls: np.ndarray, co
     return fig
 
 
-def stress_partition(data, title: str):
-    """Terzaghi's partition over time: contact-force stress, mean pore pressure, their sum and
-    the applied stress (compression positive)."""
+def stress_partition(data, title: str, abscissa: str = "time_s"):
+    """Terzaghi's partition over time (or against ``abscissa = "consolidation_ratio"``, as seed
+    002 Fig. 4A): contact-force stress, mean pore pressure, their sum and the applied stress
+    (compression positive)."""
     fig, ax = new_figure()
-    ax.plot(data["time_s"], data["contact_stress_yy_Pa"] / 1e3, label="$\\sigma'_{yy}$ from contact forces (Eq. 16)")
-    ax.plot(data["time_s"], data["mean_pore_pressure_Pa"] / 1e3, label="mean pore pressure $p$")
-    ax.plot(data["time_s"], data["effective_plus_pressure_Pa"] / 1e3, "k--", label="$\\sigma'_{yy} + p$")
-    ax.plot(data["time_s"], data["applied_stress_Pa"] / 1e3, ":", color="0.4", label="applied stress")
-    ax.set_xlabel("time [s]")
+    x = data[abscissa] * (100 if abscissa == "consolidation_ratio" else 1)
+    marker = "o-" if len(x) < 30 else "-"
+    ax.plot(x, data["contact_stress_yy_Pa"] / 1e3, marker, label="$\\sigma'_{yy}$ from contact forces (Eq. 16)")
+    ax.plot(x, data["mean_pore_pressure_Pa"] / 1e3, marker, label="mean pore pressure $p$")
+    ax.plot(x, data["effective_plus_pressure_Pa"] / 1e3, "k--", label="$\\sigma'_{yy} + p$")
+    ax.plot(x, data["applied_stress_Pa"] / 1e3, ":", color="0.4", label="applied stress")
+    ax.set_xlabel("consolidation ratio c [%]" if abscissa == "consolidation_ratio" else "time [s]")
     ax.set_ylabel("stress [kPa] (compression +)")
     ax.legend(fontsize="small")
     ax.set_title(f"{title}: Terzaghi's partition")
@@ -155,4 +173,42 @@ def grain_outlines(sim, contacts, title: str):
     ax.set_ylabel("y [cm]")
     ax.set_title(f"{title}: grains and force chains")
     ax.grid(False)
+    return fig
+
+
+def force_chains_on_image(image: np.ndarray, pixel: float, contacts, title: str):
+    """Contact forces drawn over a photograph (seed 002 Figs. 3 and 5): a line from each grain's
+    centroid through the contact point to the other's (or to the wall), width and colour by force."""
+    from matplotlib.collections import LineCollection
+
+    rows, cols = image.shape
+    fig, ax = new_figure(5.0, 5.0 * rows / cols + 0.4)
+    ax.imshow(image, cmap="gray", extent=(-50 * pixel, (cols - 0.5) * pixel * 100, -50 * pixel, (rows - 0.5) * pixel * 100),
+              vmin=0, vmax=1, interpolation="nearest")
+    magnitude = np.linalg.norm(contacts.force, axis=1)
+    scale = 4.0 / max(magnitude.max(initial=0.0), 1e-300)
+    ends = np.where(contacts.particle_b[:, None] >= 0, contacts.centroid_b, contacts.point)
+    segments = 100 * np.stack([contacts.centroid_a, ends], axis=1)
+    lines = LineCollection(segments, cmap="autumn_r", linewidths=0.3 + scale * magnitude)
+    lines.set_array(magnitude)
+    ax.add_collection(lines)
+    fig.colorbar(lines, ax=ax, label="contact force [N]", shrink=0.8)
+    ax.set_xlabel("x [cm]")
+    ax.set_ylabel("y [cm]")
+    ax.set_title(f"{title}: force chains")
+    ax.grid(False)
+    return fig
+
+
+def closed_loop_errors(rows, title: str):
+    """The image pipeline against its truth per image: strain, force and sigma' errors."""
+    fig, ax = new_figure()
+    t = np.asarray(rows["time_s"])
+    ax.plot(t, 100 * np.asarray(rows["strain_relative_error"]), "o-", label="grain strain (rms error / rms strain)")
+    ax.plot(t, 100 * np.asarray(rows["force_relative_error"], dtype=float), "s-", label="contact forces (norm of the error / norm)")
+    ax.plot(t, 100 * np.asarray(rows["effective_stress_error"]), "^-", label="$\\sigma'_{yy}$ (error / applied stress)")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("error [%]")
+    ax.legend(fontsize="small")
+    ax.set_title(f"{title}: closed loop")
     return fig

@@ -34,6 +34,7 @@ KINDS: dict[str, tuple[str, str]] = {
     "dem-consolidation": ("poromech.scenarios.dem_consolidation", "DEMConsolidationScenario"),
     "lsdem-oedometer": ("poromech.scenarios.lsdem_oedometer", "LSDEMOedometerScenario"),
     "gem": ("poromech.scenarios.gem", "GEMScenario"),
+    "image-gem": ("poromech.scenarios.image_gem", "ImageGEMScenario"),
     "mpm-consolidation": ("poromech.scenarios.mpm_consolidation", "MPMConsolidationScenario"),
     "mpm-compression": ("poromech.scenarios.mpm_compression", "MPMCompressionScenario"),
     "mpm-wave": ("poromech.scenarios.mpm_wave", "MPMWaveScenario"),

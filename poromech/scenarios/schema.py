@@ -40,6 +40,7 @@ ADMISSIBLE_MAGNITUDE: dict[str, tuple[float, float]] = {
     "N/m": (1e-6, 1e15),
     "N/m^3": (1e-3, 1e8),
     "deg": (1e-9, 360.0),
+    "px": (1e-3, 1e5),  # image pixels
 }
 LARGEST_COUNT = 10**9
 _UNIT = re.compile(r"\[([^\]]+)\]")

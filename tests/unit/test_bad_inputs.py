@@ -111,6 +111,13 @@ RUN_CASES = [
     ("LS missing mesh", ["run", "lsdem-oedometer", "--set", 'packing.grains=[{shape = "mesh", count = 3, file = "absent.stl"}]'],
      "file not found"),
     ("LS unknown node contacts", ["run", "lsdem-oedometer", "--set", 'level_set.node_contacts="some"'], "level_set.node_contacts"),
+    # image-gem
+    ("negative pixel size", ["run", "image-gem-closed-loop", "--set", "synthetic.pixel_size=-1e-4"], "synthetic.pixel_size = -0.0001"),
+    ("photographs at decreasing steps", ["run", "image-gem-closed-loop", "--set", "synthetic.image_steps=[3000, 1000]"],
+     "positive and increasing step numbers"),
+    ("incompressible rods in plane strain", ["run", "image-gem-closed-loop", "--set", "gem.plane=\"strain\"", "--set",
+                                             'grains.classes=[{name = "rod", young_modulus = 2e7, poisson_ratio = 0.5}]'],
+     "possible only with gem.plane"),
     # gem
     ("GEM particles not data", ["run", "{tmp}/gem.toml"], "not a CSV file"),
     ("GEM two sources", ["run", "{tmp}/gem.toml", "--set", 'files.particles="particles.csv"', "--set",

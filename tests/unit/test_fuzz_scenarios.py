@@ -53,6 +53,8 @@ SMALL_CASES = {
                                                 "load.record_every=100"], []),
     "lsdem-oedometer": ("lsdem-oedometer", ["level_set.node_spacing=0.002", "packing.growth_stages=2", "packing.growth_steps=100",
                                           "loading.steps=120", "loading.record_every=20", "loading.relax_tolerance=1e-3"], ["sweep"]),
+    "image-gem": ("image-gem-closed-loop", ["synthetic.packing.small_count=10", "synthetic.packing.large_count=2",
+                                            "synthetic.image_steps=[1000]", "gem.samples=0"], []),
     "gem": ("gem-closed-loop", ["closed_loop.packing.small_count=10", "closed_loop.packing.large_count=2", "samples=0"], []),
     "mpm-consolidation": ("mpm-consolidation", ["grid.spacing=0.1", "output.time_factors=[0.1]", "output.records=10"], []),
     "mpm-compression": ("mpm-compression", ["grid.spacing=0.1", "plates.final_displacement=0.004", "output.records=5",
