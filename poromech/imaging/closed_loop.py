@@ -18,7 +18,7 @@ from scipy.spatial import cKDTree
 from ..granular import contact_stress as cs
 from ..granular import gem
 from .images import ImageSequence
-from .pipeline import ImageMeasurement
+from .pipeline import ImageMeasurement, forces_and_stress
 from .synthetic import Camera, SpeckledDiscs, deformation_gradients
 
 
@@ -110,29 +110,47 @@ def _keyed(c: cs.Contacts, ids: np.ndarray | None, walls_at: np.ndarray) -> dict
     return out
 
 
+def _force_error(contacts: cs.Contacts, box: np.ndarray, truth: Truth, disc_of_grain: np.ndarray):
+    """(norm of the force error over the norm of the true forces, contacts missed, spurious)."""
+    found = _keyed(contacts, disc_of_grain, box)
+    true = _keyed(truth.contacts, None, truth.walls)
+    zero = np.zeros(2)
+    diff = np.array([found.get(k, zero) - true.get(k, zero) for k in set(found) | set(true)]).reshape(-1, 2)
+    reference_norm = float(np.linalg.norm(np.array(list(true.values())).reshape(-1, 2)))
+    relative = float(np.linalg.norm(diff) / reference_norm) if reference_norm > 0 else None
+    return relative, len(true), len(set(true) - set(found)), len(set(found) - set(true))
+
+
 def errors(measured: ImageMeasurement, truth: Truth, disc_of_grain: np.ndarray, applied_stress: float,
-           sigma_from_true_strains: np.ndarray | None = None) -> dict:
-    """One image's errors: strain (over the grains followed), contacts, forces, sigma'."""
+           from_true_strains: ImageMeasurement | None = None) -> dict:
+    """One image's errors: strain (over the grains followed), contacts, forces, sigma'; with
+    ``from_true_strains`` (GEM re-run on the true strains over the same network) also its force
+    and sigma' errors, GEM's own share."""
     ok = measured.motions.ok
     strain_error = measured.motions.strain[ok] - truth.strains[disc_of_grain[ok]]
-    found = _keyed(measured.contacts, disc_of_grain, measured.box)
-    true = _keyed(truth.contacts, None, truth.walls)
-    keys = set(found) | set(true)
-    zero = np.zeros(2)
-    diff = np.array([found.get(k, zero) - true.get(k, zero) for k in keys]).reshape(-1, 2)
-    reference_norm = float(np.linalg.norm(np.array(list(true.values())).reshape(-1, 2)))
+    force_error, true_count, missed, spurious = _force_error(measured.contacts, measured.box, truth, disc_of_grain)
+    sigma_error = lambda m: float(abs(m.effective_stress[1, 1] - truth.effective_stress[1, 1]) / applied_stress)  # noqa: E731
     row = {
         "strain_rms_error": float(np.sqrt(np.mean(strain_error**2))),
         "strain_rms": float(np.sqrt(np.mean(truth.strains**2))),
         "grains_failed": int(np.sum(~ok)),
-        "contacts_true": len(true),
-        "contacts_missed": len(set(true) - set(found)),
-        "contacts_spurious": len(set(found) - set(true)),
-        "force_relative_error": float(np.linalg.norm(diff) / reference_norm) if reference_norm > 0 else None,
+        "contacts_true": true_count,
+        "contacts_missed": missed,
+        "contacts_spurious": spurious,
+        "force_relative_error": force_error,
         "effective_stress_yy_Pa": float(-measured.effective_stress[1, 1]),
         "true_effective_stress_yy_Pa": float(-truth.effective_stress[1, 1]),
-        "effective_stress_error": float(abs(measured.effective_stress[1, 1] - truth.effective_stress[1, 1]) / applied_stress),
+        "effective_stress_error": sigma_error(measured),
     }
-    if sigma_from_true_strains is not None:
-        row["effective_stress_error_true_strains"] = float(abs(sigma_from_true_strains[1, 1] - truth.effective_stress[1, 1]) / applied_stress)
+    if from_true_strains is not None:
+        row["force_relative_error_true_strains"] = _force_error(from_true_strains.contacts, from_true_strains.box, truth, disc_of_grain)[0]
+        row["effective_stress_error_true_strains"] = sigma_error(from_true_strains)
     return row
+
+
+def with_true_strains(measured: ImageMeasurement, truth: Truth, grains, disc_of_grain: np.ndarray, settings) -> ImageMeasurement:
+    """GEM and Eq. 16 again on the same image's network, with the true strains."""
+    contacts, _, box, sigma, sigma_std, result = forces_and_stress(grains, measured.motions, settings,
+                                                                    strains=truth.strains[disc_of_grain])
+    return ImageMeasurement(measured.time, measured.motions, contacts, None, box, sigma, sigma_std,
+                            result.regularization, result.residual)

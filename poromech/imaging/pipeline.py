@@ -7,7 +7,7 @@ found from the carried outlines (:mod:`poromech.imaging.contacts`), GEM
 (:mod:`poromech.granular.gem`) recovers the contact forces from the strains through each grain's
 elasticity with the Gauss-Newton strain spread as the bootstrap noise, and
 sigma' = (1/V) sum sym(f (x) l) over the grain and wall contacts, V the wall box times the rod
-length. Stress is positive in tension (compression shows as negative sigma'_yy).
+length (or a volume given). Stress is positive in tension (compression shows as negative sigma'_yy).
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ class GEMSettings:
     regularization: float | None = None
     strain_noise: float | None = None  # None: each grain's Gauss-Newton spread
     seed: int = 0
+    volume: float | None = None  # V of Eq. 16 [m^3]; None: the wall box times the length, per image
 
 
 @dataclass(frozen=True)
@@ -87,7 +88,7 @@ def forces_and_stress(grains: Grains, motions: dic.GrainMotions, settings: GEMSe
     result = gem.solve(problem, strains, settings.regularization, noise, settings.samples, settings.seed)
     recovered = cs.Contacts(contacts.particle_a, contacts.particle_b, contacts.centroid_a, contacts.centroid_b,
                             contacts.point, result.forces)
-    volume = (box[1] - box[0]) * (box[3] - box[2]) * settings.length
+    volume = settings.volume or (box[1] - box[0]) * (box[3] - box[2]) * settings.length
     sigma = cs.effective_stress(recovered, volume, include_walls=True)
     sigma_std = np.zeros((2, 2))
     if result.force_samples is not None:

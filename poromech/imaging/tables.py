@@ -28,8 +28,10 @@ def force_columns(results) -> dict[str, np.ndarray]:
     parts = []
     for r in results:
         columns = cs.contact_columns(r.contacts)
-        std = r.force_std if r.force_std is not None else np.full((r.contacts.size, 2), np.nan)
-        parts.append({"time_s": np.full(r.contacts.size, r.time), **columns, "fx_std_N": std[:, 0], "fy_std_N": std[:, 1]})
+        part = {"time_s": np.full(r.contacts.size, r.time), **columns}
+        if r.force_std is not None:  # with the bootstrap
+            part.update({"fx_std_N": r.force_std[:, 0], "fy_std_N": r.force_std[:, 1]})
+        parts.append(part)
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
@@ -51,7 +53,8 @@ def stress_columns(results, pore_pressure=None, applied_stress=None, reference_t
     if reference_top is not None:
         settlement = reference_top - np.array([r.box[3] for r in results])
         table["settlement_m"] = settlement
-        table["consolidation_ratio"] = settlement / settlement[-1] if settlement[-1] > 0 else np.full(len(results), np.nan)
+        if settlement[-1] > 0:  # a consolidation: the top went down
+            table["consolidation_ratio"] = settlement / settlement[-1]
     return table
 
 

@@ -9,7 +9,8 @@ with ``times.csv`` (time, mean pore pressure, applied stress), then read back an
 photographs from a camera would be. ``closed_loop_errors.csv`` compares each image with the
 truth: strain (rms error over the grains, and relative to the rms strain), contacts missed and
 spurious, forces (norm of the error over the norm of the DEM forces), sigma'_yy (error over the
-applied stress), and sigma'_yy from GEM on the true strains (GEM's own share of the error). The
+applied stress), and forces and sigma'_yy from GEM on the true strains over the same contact
+network (GEM's own share of the error). The
 summary's relative errors and Terzaghi's partition |sigma'_yy + p - sigma| (measured, and the
 DEM's own) are the worst over the loaded images, those with at least half the largest rms strain
 (while the servo brings the load on, the column is not in equilibrium).
@@ -119,14 +120,13 @@ def run(scenario, writer: ResultWriter, progress: Progress) -> dict:
     grains = grains_of(photographs.reference, None if spec.segment else labels, spec.pixel_size, scenario.grains)
     results = measure_and_write(scenario, photographs, grains, writer, progress, pressure, applied)
 
-    from ..imaging import pipeline as pl
     from .image_gem import settings
 
     disc_of_grain = cl.grain_to_disc(grains.centroids, discs.centres)
     _, gem_settings = settings(scenario)
     rows = []
     for r, truth in zip(results, truths):
-        exact = pl.forces_and_stress(grains, r.motions, gem_settings, strains=truth.strains[disc_of_grain])[3]
+        exact = cl.with_true_strains(r, truth, grains, disc_of_grain, gem_settings)
         rows.append({"time_s": r.time, **cl.errors(r, truth, disc_of_grain, spec.stress, exact)})
     table = {k: np.array([row[k] if row[k] is not None else np.nan for row in rows], dtype=float) for k in rows[0]}
     table["strain_relative_error"] = table["strain_rms_error"] / np.maximum(table["strain_rms"], 1e-300)
@@ -139,6 +139,7 @@ def run(scenario, writer: ResultWriter, progress: Progress) -> dict:
             "force_relative_error": float(np.nanmax(table["force_relative_error"][later])),
             "effective_stress_error": float(np.max(table["effective_stress_error"])),
             "effective_stress_error_true_strains": float(np.max(table["effective_stress_error_true_strains"])),
+            "force_relative_error_true_strains": float(np.nanmax(table["force_relative_error_true_strains"][later])),
             "partition_error": _partition(table["effective_stress_yy_Pa"], pressure, applied, later) / spec.stress,
             "true_partition_error": _partition(table["true_effective_stress_yy_Pa"], pressure, applied, later) / spec.stress,
             "pixels_per_image": int(sequence.reference.size)}

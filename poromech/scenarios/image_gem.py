@@ -12,7 +12,8 @@ Input, exactly one of:
   the photographs are written as 16-bit PNGs under ``images/`` and read back from there, and every
   stage is compared with the truth.
 
-Files: ``grains.csv`` (id, centroid, area, diameter, class, E, nu), ``strains.csv`` (per image and
+Files: ``grains.csv`` (id, centroid, area, diameter, class, E, nu), ``outlines.csv`` (each grain's
+outline in the reference), ``strains.csv`` (per image and
 grain: displacement, rotation, F, strain and its Gauss-Newton std, ZNCC, status), ``forces.csv``
 (per image and contact: the GEM force and its bootstrap std), ``effective_stress.csv`` (per
 image: sigma' (tension +) with its bootstrap std, ``contact_stress_yy_Pa`` (compression +), and
@@ -103,6 +104,7 @@ class GEMSpec(StrictModel):
     regularization: float | None = Field(None, gt=0, description="Tikhonov weight; absent: L-curve corner [-]")
     strain_noise: float | None = Field(None, gt=0, description="strain noise of the bootstrap; absent: each grain's DIC estimate [-]")
     seed: int = Field(0, ge=0, le=2**32 - 1, description="random seed of the bootstrap")
+    volume: float | None = Field(None, gt=0, description="V of Eq. 16 [m^3]; absent: the wall box times the rod length, per image")
 
 
 class ImageGEMScenario(StrictModel):
@@ -170,7 +172,7 @@ def settings(scn: ImageGEMScenario) -> tuple[pl.DICSettings, pl.GEMSettings]:
     d, g = scn.dic, scn.gem
     return (pl.DICSettings(d.engine, d.margin_px, d.min_correlation, d.max_iterations, d.edge_px),
             pl.GEMSettings(scn.grains.length, g.friction, g.plane, g.contact_tolerance_px, g.wall_tolerance_px, tuple(g.walls), g.samples,
-                           g.regularization, g.strain_noise, g.seed))
+                           g.regularization, g.strain_noise, g.seed, g.volume))
 
 
 def run(scenario: ImageGEMScenario, writer: ResultWriter, progress: Progress) -> dict:
@@ -209,6 +211,9 @@ def measure_and_write(scenario: ImageGEMScenario, sequence: im.ImageSequence, gr
     writer.csv("grains.csv", {"id": np.arange(1, grains.count + 1), "x_m": grains.centroids[:, 0], "y_m": grains.centroids[:, 1],
                               "area_m2": grains.areas, "diameter_m": grains.diameters, "class": np.array(grains.classes),
                               "young_modulus_Pa": grains.young_modulus, "poisson_ratio": grains.poisson_ratio})
+    writer.csv("outlines.csv", {"grain": np.concatenate([np.full(len(o), g + 1) for g, o in enumerate(grains.outlines)]),
+                                "x_m": np.concatenate([o[:, 0] for o in grains.outlines]),
+                                "y_m": np.concatenate([o[:, 1] for o in grains.outlines])})
     writer.csv("strains.csv", tables.strain_columns(results, grains.count))
     writer.csv("forces.csv", tables.force_columns(results))
     from ..imaging.contacts import current_outlines
@@ -226,7 +231,7 @@ def measure_and_write(scenario: ImageGEMScenario, sequence: im.ImageSequence, gr
     writer.figure("figures/force_share.png", plots.force_share_over_time(shares, scenario.title))
     if "mean_pore_pressure_Pa" in table and "applied_stress_Pa" in table:
         writer.figure("figures/stress_partition.png", plots.stress_partition(table, scenario.title))
-        if np.all(np.isfinite(table["consolidation_ratio"])):
+        if "consolidation_ratio" in table:
             writer.figure("figures/stress_partition_ratio.png", plots.stress_partition(table, scenario.title, "consolidation_ratio"))
     return results
 

@@ -77,9 +77,35 @@ def test_full_chain_on_a_small_consolidating_packing(tmp_path):
     assert s["force_relative_error"] < 0.30
     assert s["effective_stress_error"] < 0.08
     assert s["partition_error"] < 0.08
-    for name in ("grains.csv", "strains.csv", "forces.csv", "effective_stress.csv", "images/reference.png",
+    for name in ("grains.csv", "outlines.csv", "strains.csv", "forces.csv", "effective_stress.csv", "images/reference.png",
                  "figures/force_chains.png", "figures/stress_partition.png", "figures/closed_loop_errors.png"):
         assert (out / name).is_file(), name
+
+
+def test_photographs_from_files_give_what_the_closed_loop_measured(tmp_path):
+    """The closed loop's photographs, labels and times.csv given back as [images]: the same
+    sigma' image by image (the same pipeline from the same files), and the pore pressure and
+    applied stress columns carried into effective_stress.csv."""
+    loop = tmp_path / "loop"
+    assert main(["run", "image-gem-closed-loop", "--out", str(loop), "--quiet", "--set", "synthetic.packing.large_count=2",
+                 "--set", "synthetic.packing.small_count=14", "--set", "synthetic.image_steps=[2000, 8000]", "--set", "gem.samples=0"]) == 0
+    folder = loop / "images"
+    (tmp_path / "own.toml").write_text(
+        f'kind = "image-gem"\n[images]\nreference = "{folder / "reference.png"}"\n'
+        f'files = ["{folder / "image_000.png"}", "{folder / "image_001.png"}"]\n'
+        f'times_file = "{folder / "times.csv"}"\nlabels = "{folder / "labels.png"}"\npixel_size = 1e-4\n[gem]\nsamples = 0\n')
+    own = tmp_path / "own"
+    assert main(["run", str(tmp_path / "own.toml"), "--out", str(own), "--quiet"]) == 0
+    expected, found = (loader_csv(loop / "effective_stress.csv"), loader_csv(own / "effective_stress.csv"))
+    assert np.allclose(found["syy_Pa"], expected["syy_Pa"], rtol=1e-9)
+    assert np.allclose(found["effective_plus_pressure_Pa"], expected["effective_plus_pressure_Pa"], rtol=1e-9)
+    assert (own / "figures" / "stress_partition.png").is_file()
+
+
+def loader_csv(path):
+    from poromech.io.results import read_csv
+
+    return read_csv(path)
 
 
 def test_images_of_different_sizes_are_refused():
