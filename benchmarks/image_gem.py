@@ -4,7 +4,7 @@ process) on the same first image and labels, both starting from rest.
 
 Prints the medians of REPEATS runs: DIC per image (poromech's per-grain loop on spam's
 registration), contacts + GEM with 20 bootstrap re-solutions per image, and the ratio to ddic
-with the largest difference of the deformation gradients where both converged. Run:
+with both one's rms strain error against the photographs' truth. Run:
 ``.venv/bin/python benchmarks/image_gem.py`` (needs ``pip install 'poromech[dic]'``).
 """
 
@@ -35,10 +35,11 @@ def photographs():
     young = np.where(2 * packing.radii >= 0.0135, 55e6, 21.5e6)
     elasticity = np.array([gem.plane_elasticity(e, 0.49, "stress") for e in young])
     camera = {"pixel": spec.pixel_size, "speckle_px": spec.speckle_px, "blur_px": spec.blur_px, "noise": spec.noise}
-    sequence, _, discs = cl.photograph(states[1:], states[0], packing.radii, elasticity, packing.length, 0.6, camera,
-                                       spec.margin, spec.seed)
+    sequence, truths, discs = cl.photograph(states[1:], states[0], packing.radii, elasticity, packing.length, 0.6, camera,
+                                            spec.margin, spec.seed)
     labels = discs.labels()
-    return scenario, sequence, labels, image_gem.grains_of(sequence.reference, labels, spec.pixel_size, scenario.grains)
+    grains = image_gem.grains_of(sequence.reference, labels, spec.pixel_size, scenario.grains)
+    return scenario, sequence, labels, grains, truths[0].strains[cl.grain_to_disc(grains.centroids, discs.centres)]
 
 
 def ddic_maps(reference, image, labels):
@@ -54,7 +55,7 @@ def ddic_maps(reference, image, labels):
 
 
 def main() -> None:
-    scenario, sequence, labels, grains = photographs()
+    scenario, sequence, labels, grains, first_truth = photographs()
     dic_settings, gem_settings = image_gem.settings(scenario)
     print(f"{grains.count} grains, {len(sequence.images)} images of {sequence.shape[1]} x {sequence.shape[0]} pixels")
     dic_times, gem_times = [], []
@@ -84,10 +85,12 @@ def main() -> None:
         f_ddic, converged = ddic_maps(sequence.reference, first, labels)
         theirs.append(time.perf_counter() - t0)
     both = converged & motions.ok
-    difference = np.abs(motions.deformation_gradient[both] - f_ddic[both]).max()
+    ddic_strain = dic.GrainMotions(f_ddic, np.zeros((grains.count, 2)), np.ones(grains.count), np.zeros((grains.count, 3))).strain
+    rms = lambda strain: float(np.sqrt(np.mean((strain[both] - first_truth[both]) ** 2)))  # noqa: E731
     print(f"first image from rest: poromech {statistics.median(ours):.2f} s, spam ddic {statistics.median(theirs):.2f} s "
-          f"(ratio {statistics.median(ours) / statistics.median(theirs):.2f}); {both.sum()} grains converged in both, "
-          f"largest |F difference| {difference:.2e}")
+          f"(ratio {statistics.median(ours) / statistics.median(theirs):.2f}); {both.sum()} grains converged in both; "
+          f"rms strain error against the truth: poromech {rms(motions.strain):.2e}, ddic {rms(ddic_strain):.2e} "
+          f"(rms strain {float(np.sqrt(np.mean(first_truth[both] ** 2))):.2e})")
 
 
 if __name__ == "__main__":

@@ -76,8 +76,6 @@ def _system(problem: GEMProblem, strains: np.ndarray):
     da = normal_out + mu * tangent
     db = normal_out - mu * tangent
     a_mat = np.zeros((6 * n, 2 * m))
-    rhs = np.zeros(6 * n)
-    stress = np.einsum("nij,nj->ni", problem.elasticity, strains)  # (N, 3) measured particle stress
     for particles, sign in ((c.particle_a, 1.0), (c.particle_b, -1.0)):
         for k in range(m):
             i = particles[k]
@@ -92,10 +90,15 @@ def _system(problem: GEMProblem, strains: np.ndarray):
                 a_mat[6 * i + 3, col] += f[0] * lever[0] / problem.volumes[i]
                 a_mat[6 * i + 4, col] += f[1] * lever[1] / problem.volumes[i]
                 a_mat[6 * i + 5, col] += 0.5 * (f[0] * lever[1] + f[1] * lever[0]) / problem.volumes[i]
-    rhs[3::6] = stress[:, 0]
-    rhs[4::6] = stress[:, 1]
-    rhs[5::6] = stress[:, 2]
-    return a_mat, rhs, da, db
+    return a_mat, _rhs(problem, strains), da, db
+
+
+def _rhs(problem: GEMProblem, strains: np.ndarray) -> np.ndarray:
+    """The right-hand side: zero for the balances, the particle stress C_i : eps_i for the rest."""
+    rhs = np.zeros(6 * len(problem.volumes))
+    stress = np.einsum("nij,nj->ni", problem.elasticity, strains)
+    rhs[3::6], rhs[4::6], rhs[5::6] = stress[:, 0], stress[:, 1], stress[:, 2]
+    return rhs
 
 
 def _scales(problem: GEMProblem, strains: np.ndarray, unknown: np.ndarray | None = None):
@@ -167,8 +170,7 @@ def solve(problem: GEMProblem, strains: np.ndarray, regularization: float | None
         runs = []
         for _ in range(samples):
             noisy = strains + rng.normal(0.0, 1.0, strains.shape) * noise
-            a_n, rhs_n, _, _ = _system(problem, noisy)
-            runs.append(_forces(_solve(a_n, rhs_n, weights, regularization, f_ref)[0], da, db))
+            runs.append(_forces(_solve(a_mat, _rhs(problem, noisy), weights, regularization, f_ref)[0], da, db))
         std = np.std(np.array(runs), axis=0)
     return GEMResult(forces, regularization, float(res / norm_rhs), std, np.array(runs) if samples > 0 else None)
 
