@@ -149,7 +149,7 @@ def correlate(reference: np.ndarray, image: np.ndarray, grains: Grains, guess: G
             # each start is screened by a quick linear registration; the one that correlates is refined
             # with cubic interpolation (linear interpolation biases sub-pixel motion)
             f_new, u_local, converged, n = _register_spam(ref, mov, mask, local_centroid, f_start, u_start,
-                                                    min(max_iterations, SCREENING_ITERATIONS), cubic=False)
+                                                          min(max_iterations, SCREENING_ITERATIONS), cubic=False)
             quality = _quality(ref, mov, mask, local_centroid, f_new, u_local)
             if quality[0] >= min_correlation:
                 f_new, u_local, converged, n = _register_spam(ref, mov, mask, local_centroid, f_new, u_local, max_iterations)
