@@ -9,7 +9,8 @@ Both start from the previous image's map (tracking through a sequence); a grain 
 (a jump of more than its window margin between images) is found again by a masked normalised
 A grain lost from the guess (a rod that rolled or jumped between images) is searched for: its
 reference pixels, turned in steps of 10 degrees, are matched against the image by normalised
-cross-correlation (scikit-image), and registration restarts from the best pose.
+cross-correlation (scikit-image; large grains on coarsened images first, then refined), and
+registration restarts from the best pose.
 
 Per grain the result is the deformation gradient F (world frame), the displacement of its
 centroid, and from the polar decomposition F = V R its rotation and small strain
@@ -187,34 +188,60 @@ def _pixel_rotation(angle: float) -> np.ndarray:
     return world_to_pixel_tensor(np.array([[c, -s], [s, c]]))
 
 
+SEARCH_RADIUS_PX = 20  # grains larger than this are searched at a coarser scale first
+FINE_TURNS = np.arange(-6.0, 6.1, 2.0)  # [deg] around the coarse search's best rotation
+
+
 def _search_pose(reference, image, grain_mask, window, shift, margin):
     """The whole-pixel translation (from the window's place) and the rotation [deg] at which the
-    grain's reference pixels, turned by each of :data:`SEARCHED_TURNS` about its centroid, best
-    match the image (normalised cross-correlation, scikit-image's ``match_template``) within a
-    search reach of four margins or the grain's radius, whichever is larger. Outside the grain
-    (and a ring of two pixels of pore space, which shows its outline) the template is neutral."""
-    from skimage.feature import match_template
+    grain's reference pixels, turned about its centroid, best match the image (normalised
+    cross-correlation, scikit-image's ``match_template``) within a search reach of four margins or
+    the grain's radius, whichever is larger. Outside the grain (and a ring of two pixels of pore
+    space, which shows its outline) the template is neutral. A grain of more than
+    :data:`SEARCH_RADIUS_PX` is searched over :data:`SEARCHED_TURNS` on images coarsened to that
+    radius, then over :data:`FINE_TURNS` around the best and a few pixels at full scale."""
+    from skimage.transform import downscale_local_mean
 
     r0, r1, c0, c1 = window
     template = _crop(reference, r0, r1, c0, c1)
     mask = ndimage.binary_dilation(grain_mask[r0:r1, c0:c1], iterations=2)
-    centre = np.array(ndimage.center_of_mass(mask))
     reach = int(max(4 * margin, 0.5 * max(r1 - r0, c1 - c0)))
     area = _crop(image, r0 + shift[0] - reach, r1 + shift[0] + reach, c0 + shift[1] - reach, c1 + shift[1] + reach)
+    factor = max(1, int(np.sqrt(mask.sum() / np.pi) // SEARCH_RADIUS_PX))
+    if factor == 1:
+        offset, turn = _best_pose(area, template, mask, SEARCHED_TURNS)
+        return shift + offset - reach, turn
+    coarse = (factor, factor)
+    offset, turn = _best_pose(downscale_local_mean(area, coarse), downscale_local_mean(template, coarse),
+                              downscale_local_mean(mask.astype(float), coarse) > 0.5, SEARCHED_TURNS)
+    guess = offset * factor - reach  # translation from the window's place, to within the coarse pixel
+    near = 2 * factor + 2
+    area = _crop(image, r0 + shift[0] + guess[0] - near, r1 + shift[0] + guess[0] + near,
+                 c0 + shift[1] + guess[1] - near, c1 + shift[1] + guess[1] + near)
+    offset, turn = _best_pose(area, template, mask, turn + FINE_TURNS)
+    return shift + guess + offset - near, turn
+
+
+def _best_pose(area, template, mask, turns):
+    """(peak index in ``area``, rotation [deg]) of the best match of ``template`` turned by each
+    of ``turns`` about the centroid of ``mask``."""
+    from skimage.feature import match_template
+
+    centre = np.array(ndimage.center_of_mass(mask))
     best = (-np.inf, np.zeros(2, dtype=int), 0.0)
-    for turn in SEARCHED_TURNS:
+    for turn in turns:
         back = np.linalg.inv(_pixel_rotation(np.deg2rad(turn)))
         offset = centre - back @ centre
         turned_mask = ndimage.affine_transform(mask.astype(float), back, offset, order=0) > 0.5
-        turned = ndimage.affine_transform(template, back, offset, order=1, mode="nearest")
         if turned_mask.sum() < 10:
             continue
+        turned = ndimage.affine_transform(template, back, offset, order=1, mode="nearest")
         turned = np.where(turned_mask, turned, turned[turned_mask].mean())
         score = match_template(area, turned)
         peak = np.unravel_index(int(np.argmax(score)), score.shape)
         if score[peak] > best[0]:
-            best = (float(score[peak]), np.array(peak) - reach, float(turn))
-    return shift + best[1], best[2]
+            best = (float(score[peak]), np.array(peak), float(turn))
+    return best[1], best[2]
 
 
 def _register_spam(ref, mov, mask, centroid, f_rc, u_rc, max_iterations, cubic=True):
