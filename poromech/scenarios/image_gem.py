@@ -130,9 +130,13 @@ class ImageGEMScenario(StrictModel):
 
 
 def preflight(scn: ImageGEMScenario) -> MemoryEstimate:
-    """The photographs as the data they claim to be; memory: the images and GEM's dense system."""
+    """The photographs and labels as the data they claim to be (sizes, materials by class); memory:
+    the images and GEM's dense system."""
     if scn.images is not None:
         sequence = read_sequence(scn.images)
+        if scn.images.labels is not None:
+            labels = _read_labels(scn.images.labels)
+            grains_of(sequence.reference, labels, scn.images.pixel_size, scn.grains)  # the labels fit the reference
         pixels = sequence.reference.size * (len(sequence.images) + 2)
         grains = 4 * sequence.reference.size / (np.pi * (scn.grains.min_diameter / scn.images.pixel_size) ** 2)
     else:

@@ -174,3 +174,14 @@ def test_segmentation_finds_touching_speckled_discs_and_their_areas():
     assert sorted(nearest) == [0, 1, 2, 3]
     assert np.all(np.abs(grains.areas / (np.pi * radii[nearest] ** 2) - 1) < 0.05)
     assert np.all(np.linalg.norm(grains.centroids - centres[nearest], axis=1) < 1.0 * pixel)
+
+
+def test_a_label_file_of_another_size_is_refused_before_any_work(tmp_path):
+    import imageio.v3 as iio
+
+    names = _photographs(tmp_path)
+    iio.imwrite(tmp_path / "labels.png", np.ones((30, 40), dtype=np.uint16))
+    (tmp_path / "s.toml").write_text(f'kind = "image-gem"\n[images]\nreference = "{names[0]}"\nfiles = ["{names[1]}", "{names[2]}"]\n'
+                                     'pixel_size = 1e-4\ntimes = [1.0, 2.0]\nlabels = "labels.png"\n')
+    with pytest.raises(loader.ScenarioError, match="the label image is 40 x 30 pixels, the reference 40 x 40"):
+        loader.load(str(tmp_path / "s.toml"), [])
