@@ -103,30 +103,39 @@ def fitted_consolidation(scenario: DEMConsolidationScenario, writer: ResultWrite
     return fit
 
 
+def consolidating_column(pk: PackingSpec, ct: ContactSpec, fl: FluidSpec, stress: float, servo_gain: float,
+                         level_set: LevelSetDiscsSpec | None = None):
+    """The saturated packing ready to consolidate: discs placed, expanded and relaxed (then, with
+    ``level_set``, relaxed again as LS-DEM discs), the fluid column, and the top wall's servo for
+    the applied total ``stress`` [Pa]. Returns (packing, sim, fluid, servo)."""
+    law = ContactLaw(ct.normal_stiffness, ct.tangential_stiffness, ct.friction, ct.damping)
+    packing, target = polydisperse_packing((pk.large_count, pk.small_count), (pk.large_diameter, pk.small_diameter),
+                                         pk.solid_fraction, pk.length, pk.density, pk.seed, pk.aspect)
+    sim = expand_radii(DEM2D, packing, target, law)
+    sim.relax(1e-5, 200_000)
+    if level_set is not None:
+        sim = lsdem.discs_as_level_sets(packing, law, level_set.node_spacing, level_set.grid_cells, level_set.node_contacts)
+        sim.relax(1e-5, 200_000)
+        packing = sim.p  # the same discs, now moved by the LS-DEM
+    width = packing.walls[1] - packing.walls[0]
+    mean_d = float(np.average(2 * packing.radii, weights=packing.radii**2))
+    fluid = FluidColumn(fl.cells, fl.viscosity, fl.bulk_modulus, fl.permeability, mean_d)
+    servo = ServoConsolidation(sim, fluid, stress * width * packing.length, servo_gain, law.normal_stiffness, fl.update_every)
+    return packing, sim, fluid, servo
+
+
 def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Progress) -> dict:
     from ..plots import granular as plots
 
-    pk, ct, fl, ld = scenario.packing, scenario.contact, scenario.fluid, scenario.load
-    law = ContactLaw(ct.normal_stiffness, ct.tangential_stiffness, ct.friction, ct.damping)
+    fl, ld = scenario.fluid, scenario.load
     with progress.task("packing by radius expansion", total=None):
-        packing, target = polydisperse_packing((pk.large_count, pk.small_count), (pk.large_diameter, pk.small_diameter),
-                                             pk.solid_fraction, pk.length, pk.density, pk.seed, pk.aspect)
-        sim = expand_radii(DEM2D, packing, target, law)
-        sim.relax(1e-5, 200_000)
-        if scenario.level_set is not None:
-            lv = scenario.level_set
-            sim = lsdem.discs_as_level_sets(packing, law, lv.node_spacing, lv.grid_cells, lv.node_contacts)
-            sim.relax(1e-5, 200_000)
-            packing = sim.p  # the same discs, now moved by the LS-DEM
+        packing, sim, fluid, servo = consolidating_column(scenario.packing, scenario.contact, fl, ld.stress, ld.servo_gain,
+                                                          scenario.level_set)
     width = packing.walls[1] - packing.walls[0]
-    target_force = ld.stress * width * packing.length
-    mean_d = float(np.average(2 * packing.radii, weights=packing.radii**2))
-    fluid = FluidColumn(fl.cells, fl.viscosity, fl.bulk_modulus, fl.permeability, mean_d)
     top0 = packing.walls[3]
     iso: dict[str, np.ndarray] = {}
     snapshots = set(np.unique(np.geomspace(ld.record_every, ld.steps, 6).round().astype(int) // ld.record_every * ld.record_every))
 
-    servo = ServoConsolidation(sim, fluid, target_force, ld.servo_gain, law.normal_stiffness, fl.update_every)
     ends = list(range(0, ld.steps + 1, ld.record_every))  # the last step of each chunk: the records
     if ends[-1] != ld.steps:
         ends.append(ld.steps)  # the steps after the last record

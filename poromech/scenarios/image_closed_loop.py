@@ -22,13 +22,12 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from ..granular import gem
-from ..granular.dem import DEM2D, ContactLaw, expand_radii, polydisperse_packing
-from ..granular.dem_fluid import FluidColumn, ServoConsolidation
+from ..granular.dem import polydisperse_packing
 from ..imaging import closed_loop as cl
 from ..imaging import images as im
 from ..io.results import ResultWriter
 from ..progress import Progress
-from .dem_consolidation import FluidSpec
+from .dem_consolidation import FluidSpec, consolidating_column
 from .dem_oedometer import ContactSpec, PackingSpec
 from .schema import StrictModel
 
@@ -55,30 +54,17 @@ class SyntheticSpec(StrictModel):
         return self
 
 
-def _packing(spec: SyntheticSpec):
-    pk = spec.packing
-    packing, target = polydisperse_packing((pk.large_count, pk.small_count), (pk.large_diameter, pk.small_diameter),
-                                         pk.solid_fraction, pk.length, pk.density, pk.seed, pk.aspect)
-    return packing, target
-
-
 def pixels(spec: SyntheticSpec) -> float:
     """Pixels of one photograph, from the box the packing is placed in."""
-    packing, _ = _packing(spec)
+    pk = spec.packing
+    packing, _ = polydisperse_packing((pk.large_count, pk.small_count), (pk.large_diameter, pk.small_diameter),
+                                      pk.solid_fraction, pk.length, pk.density, pk.seed, pk.aspect)
     w = packing.walls
     return float(((w[1] - w[0] + 2 * spec.margin) / spec.pixel_size) * ((w[3] - w[2] + 2 * spec.margin) / spec.pixel_size))
 
 
 def consolidation_states(spec: SyntheticSpec, progress: Progress):
-    pk, ct, fl = spec.packing, spec.contact, spec.fluid
-    law = ContactLaw(ct.normal_stiffness, ct.tangential_stiffness, ct.friction, ct.damping)
-    packing, target = _packing(spec)
-    sim = expand_radii(DEM2D, packing, target, law)
-    sim.relax(1e-5, 200_000)
-    mean_d = float(np.average(2 * packing.radii, weights=packing.radii**2))
-    fluid = FluidColumn(fl.cells, fl.viscosity, fl.bulk_modulus, fl.permeability, mean_d)
-    width = packing.walls[1] - packing.walls[0]
-    servo = ServoConsolidation(sim, fluid, spec.stress * width * pk.length, spec.servo_gain, law.normal_stiffness, fl.update_every)
+    packing, _, fluid, servo = consolidating_column(spec.packing, spec.contact, spec.fluid, spec.stress, spec.servo_gain)
     with progress.task("DEM-fluid consolidation (photographs)", total=len(spec.image_steps) + 1) as advance:
         states = cl.record_states(servo, [0] + list(spec.image_steps), lambda: fluid.pressure.mean(), advance)
     return packing, states
