@@ -17,7 +17,6 @@ import time
 
 import numpy as np
 
-from poromech.granular import gem
 from poromech.imaging import closed_loop as cl
 from poromech.imaging import dic
 from poromech.imaging import images as im
@@ -32,8 +31,7 @@ def photographs():
     scenario = loader.load("image-gem-closed-loop", []).model
     spec = scenario.synthetic
     packing, states = image_closed_loop.consolidation_states(spec, Progress(quiet=True))
-    young = np.where(2 * packing.radii >= 0.0135, 55e6, 21.5e6)
-    elasticity = np.array([gem.plane_elasticity(e, 0.49, "stress") for e in young])
+    elasticity = image_closed_loop.rod_elasticity(scenario, packing.radii)
     camera = {"pixel": spec.pixel_size, "speckle_px": spec.speckle_px, "blur_px": spec.blur_px, "noise": spec.noise}
     sequence, truths, discs = cl.photograph(states[1:], states[0], packing.radii, elasticity, packing.length, 0.6, camera,
                                             spec.margin, spec.seed)

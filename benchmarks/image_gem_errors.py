@@ -16,9 +16,6 @@ from __future__ import annotations
 import dataclasses
 import time
 
-import numpy as np
-
-from poromech.granular import gem
 from poromech.imaging import closed_loop as cl
 from poromech.imaging import pipeline as pl
 from poromech.progress import Progress
@@ -35,8 +32,7 @@ def main() -> None:
     scenario = loader.load("image-gem-closed-loop", [f"synthetic.image_steps={IMAGE_STEPS}"]).model
     spec = scenario.synthetic
     packing, states = image_closed_loop.consolidation_states(spec, Progress(quiet=True))
-    young = np.where(2 * packing.radii >= 0.0135, 55e6, 21.5e6)
-    elasticity = np.array([gem.plane_elasticity(e, 0.49, "stress") for e in young])
+    elasticity = image_closed_loop.rod_elasticity(scenario, packing.radii)
     dic_settings, gem_settings = image_gem.settings(scenario)
     print("pixel_mm speckle_px noise | strain_rms_error strain_rel | force_rel (true strains) | sigma_err (true strains) "
           "| failed s_per_image")

@@ -119,7 +119,13 @@ def describe_grains(labels: np.ndarray, pixel: float, classes=SEED_CLASSES) -> G
         contour += np.array([box[0].start - 1, box[1].start - 1])
         outlines.append(pixel_to_world(contour, rows, pixel))
     areas = area_px * pixel**2
-    diameters = np.sqrt(4.0 * areas / np.pi)
+    names, young, poisson = materials(np.sqrt(4.0 * areas / np.pi), classes)
+    return Grains(labels, pixel, pixel_to_world(centroid_rc, rows, pixel), areas, tuple(outlines), names, young, poisson)
+
+
+def materials(diameters: np.ndarray, classes=SEED_CLASSES) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
+    """(class names, Young's moduli [Pa], Poisson's ratios) of grains of these equivalent
+    diameters [m]: the first class whose range holds each; ValueError naming one that none holds."""
     names, young, poisson = [], [], []
     for g, d in enumerate(diameters):
         match = [c for c in classes if c.min_diameter <= d < c.max_diameter]
@@ -128,5 +134,4 @@ def describe_grains(labels: np.ndarray, pixel: float, classes=SEED_CLASSES) -> G
         names.append(match[0].name)
         young.append(match[0].young_modulus)
         poisson.append(match[0].poisson_ratio)
-    return Grains(labels, pixel, pixel_to_world(centroid_rc, rows, pixel), areas, tuple(outlines), tuple(names),
-                  np.array(young), np.array(poisson))
+    return tuple(names), np.array(young), np.array(poisson)

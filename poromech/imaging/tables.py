@@ -8,6 +8,20 @@ import numpy as np
 from ..granular import contact_stress as cs
 
 
+def grain_columns(grains) -> dict[str, np.ndarray]:
+    """Per grain of the reference: id (its label), centroid, area, diameter, class and material."""
+    return {"id": np.arange(1, grains.count + 1), "x_m": grains.centroids[:, 0], "y_m": grains.centroids[:, 1],
+            "area_m2": grains.areas, "diameter_m": grains.diameters, "class": np.array(grains.classes),
+            "young_modulus_Pa": grains.young_modulus, "poisson_ratio": grains.poisson_ratio}
+
+
+def outline_columns(grains) -> dict[str, np.ndarray]:
+    """Each grain's outline in the reference, point by point."""
+    return {"grain": np.concatenate([np.full(len(o), g + 1) for g, o in enumerate(grains.outlines)]),
+            "x_m": np.concatenate([o[:, 0] for o in grains.outlines]),
+            "y_m": np.concatenate([o[:, 1] for o in grains.outlines])}
+
+
 def strain_columns(results, count: int) -> dict[str, np.ndarray]:
     m = [r.motions for r in results]
     rows = {"time_s": np.repeat([r.time for r in results], count), "grain": np.tile(np.arange(1, count + 1), len(results))}

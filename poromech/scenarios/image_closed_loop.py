@@ -25,6 +25,7 @@ from ..granular import gem
 from ..granular.dem import polydisperse_packing
 from ..imaging import closed_loop as cl
 from ..imaging import images as im
+from ..imaging.segmentation import materials
 from ..io.results import ResultWriter
 from ..progress import Progress
 from .dem_consolidation import FluidSpec, consolidating_column
@@ -70,21 +71,33 @@ def consolidation_states(spec: SyntheticSpec, progress: Progress):
     return packing, states
 
 
+def rod_elasticity(scenario, radii: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) plane elasticity of rods of these radii [m] from the scenario's grain classes."""
+    from .image_gem import grain_classes
+
+    _, young, poisson = materials(2 * radii, grain_classes(scenario.grains))
+    return np.array([gem.plane_elasticity(e, nu, scenario.gem.plane) for e, nu in zip(young, poisson)])
+
+
+def require_classes(scenario) -> None:
+    """ValueError naming the rod size that no grain class holds."""
+    from .image_gem import grain_classes
+
+    pk = scenario.synthetic.packing
+    for key, diameter in (("large_diameter", pk.large_diameter), ("small_diameter", pk.small_diameter)):
+        try:
+            materials(np.array([diameter]), grain_classes(scenario.grains))
+        except ValueError:
+            raise ValueError(f"synthetic.packing.{key} = {diameter:g} m falls in no grains.classes entry") from None
+
+
 def run(scenario, writer: ResultWriter, progress: Progress) -> dict:
     from ..plots import granular as plots
     from .image_gem import grains_of, measure_and_write, summary
 
     spec = scenario.synthetic
     packing, states = consolidation_states(spec, progress)
-    classes = scenario.grains.classes
-    diameters = 2 * packing.radii
-    young, poisson = np.zeros(len(diameters)), np.zeros(len(diameters))
-    for c in classes:
-        inside = (diameters >= c.min_diameter) & (diameters < c.max_diameter)
-        young[inside], poisson[inside] = c.young_modulus, c.poisson_ratio
-    if np.any(young == 0):
-        raise ValueError(f"a rod of diameter {diameters[young == 0][0]:g} m falls in no grains.classes entry")
-    elasticity = np.array([gem.plane_elasticity(e, nu, scenario.gem.plane) for e, nu in zip(young, poisson)])
+    elasticity = rod_elasticity(scenario, packing.radii)
     camera = {"pixel": spec.pixel_size, "speckle_px": spec.speckle_px, "blur_px": spec.blur_px, "noise": spec.noise}
     with progress.task("photographing", total=len(states) - 1) as advance:
         sequence, truths, discs = cl.photograph(states[1:], states[0], packing.radii, elasticity, packing.length,

@@ -140,7 +140,9 @@ def preflight(scn: ImageGEMScenario) -> MemoryEstimate:
         pixels = sequence.reference.size * (len(sequence.images) + 2)
         grains = 4 * sequence.reference.size / (np.pi * (scn.grains.min_diameter / scn.images.pixel_size) ** 2)
     else:
-        pixels, grains = image_closed_loop.pixels(scn.synthetic), scn.synthetic.packing.large_count + scn.synthetic.packing.small_count
+        pk = scn.synthetic.packing
+        image_closed_loop.require_classes(scn)
+        pixels, grains = image_closed_loop.pixels(scn.synthetic), pk.large_count + pk.small_count
     from .gem import dense_system_bytes
 
     return MemoryEstimate({"images": 8.0 * pixels, "least squares": dense_system_bytes(int(grains), int(3 * grains))},
@@ -163,8 +165,12 @@ def _times(spec: ImagesSpec) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     return table["time_s"], {k: table[k] for k in ("pore_pressure_Pa", "applied_stress_Pa") if k in table}
 
 
+def grain_classes(spec: GrainsSpec) -> tuple[GrainClass, ...]:
+    return tuple(GrainClass(c.name, c.min_diameter, c.max_diameter, c.young_modulus, c.poisson_ratio) for c in spec.classes)
+
+
 def grains_of(reference: np.ndarray, labels: np.ndarray | None, pixel: float, spec: GrainsSpec, mask=None):
-    classes = tuple(GrainClass(c.name, c.min_diameter, c.max_diameter, c.young_modulus, c.poisson_ratio) for c in spec.classes)
+    classes = grain_classes(spec)
     if labels is None:
         labels = segment_grains(reference, spec.min_diameter / pixel, mask=mask)
     elif labels.shape != reference.shape:
@@ -206,24 +212,17 @@ def _read_labels(path: Path) -> np.ndarray:
 
 def measure_and_write(scenario: ImageGEMScenario, sequence: im.ImageSequence, grains, writer: ResultWriter, progress: Progress,
                       pore_pressure=None, applied_stress=None) -> list[pl.ImageMeasurement]:
-    from ..imaging.dic import GrainMotions
     from ..plots import granular as plots
 
     dic_settings, gem_settings = settings(scenario)
     with progress.task("DIC + GEM (grain x image)", total=grains.count * len(sequence.images)) as advance:
         results = pl.measure(sequence, grains, dic_settings, gem_settings, on_grain=advance)
-    writer.csv("grains.csv", {"id": np.arange(1, grains.count + 1), "x_m": grains.centroids[:, 0], "y_m": grains.centroids[:, 1],
-                              "area_m2": grains.areas, "diameter_m": grains.diameters, "class": np.array(grains.classes),
-                              "young_modulus_Pa": grains.young_modulus, "poisson_ratio": grains.poisson_ratio})
-    writer.csv("outlines.csv", {"grain": np.concatenate([np.full(len(o), g + 1) for g, o in enumerate(grains.outlines)]),
-                                "x_m": np.concatenate([o[:, 0] for o in grains.outlines]),
-                                "y_m": np.concatenate([o[:, 1] for o in grains.outlines])})
+    writer.csv("grains.csv", tables.grain_columns(grains))
+    writer.csv("outlines.csv", tables.outline_columns(grains))
     writer.csv("strains.csv", tables.strain_columns(results, grains.count))
     writer.csv("forces.csv", tables.force_columns(results))
-    from ..imaging.contacts import current_outlines
-
-    unloaded, _ = current_outlines(grains, GrainMotions.at_rest(grains.count))
-    table = tables.stress_columns(results, pore_pressure, applied_stress, max(o[:, 1].max() for o in unloaded))
+    unloaded_top = max(o[:, 1].max() for o in grains.outlines)  # the reference outlines are the unloaded state
+    table = tables.stress_columns(results, pore_pressure, applied_stress, unloaded_top)
     writer.csv("effective_stress.csv", table)
     shares, orientation = tables.force_statistics(results)
     writer.csv("force_statistics.csv", shares)

@@ -118,6 +118,9 @@ RUN_CASES = [
     ("incompressible rods in plane strain", ["run", "image-gem-closed-loop", "--set", "gem.plane=\"strain\"", "--set",
                                              'grains.classes=[{name = "rod", young_modulus = 2e7, poisson_ratio = 0.5}]'],
      "possible only with gem.plane"),
+    ("rods in no grain class", ["run", "image-gem-closed-loop", "--set",
+                                'grains.classes=[{name = "rod", max_diameter = 0.01, young_modulus = 2e7, poisson_ratio = 0.49}]'],
+     "synthetic.packing.large_diameter = 0.02 m falls in no grains.classes entry"),
     # gem
     ("GEM particles not data", ["run", "{tmp}/gem.toml"], "not a CSV file"),
     ("GEM two sources", ["run", "{tmp}/gem.toml", "--set", 'files.particles="particles.csv"', "--set",
