@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import time
 
+from poromech.errors import SolverError
 from poromech.imaging import closed_loop as cl
 from poromech.imaging import pipeline as pl
 from poromech.progress import Progress
@@ -45,7 +46,7 @@ def main() -> None:
         t0 = time.perf_counter()
         try:
             results, threshold = pl.measure(sequence, grains, dic_settings, gem_settings), ""
-        except ValueError as refusal:  # too noisy for the default threshold: say so, then look past it
+        except SolverError as refusal:  # too noisy for the default threshold: say so, then look past it
             print(f"{pixel * 1e3:8.3g} {speckle:10.3g} {noise:5.3g} | refused: {refusal}", flush=True)
             loose = dataclasses.replace(dic_settings, min_correlation=LOOSE_CORRELATION)
             t0 = time.perf_counter()

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import SolverError
 from ..granular import contact_stress as cs
 from ..granular import gem
 from . import dic
@@ -79,7 +80,8 @@ def forces_and_stress(grains: Grains, motions: dic.GrainMotions, settings: GEMSe
     contacts, box = contact_network(grains, motions, settings.contact_tolerance * grains.pixel, settings.walls,
                                     settings.wall_tolerance * grains.pixel)
     if contacts.size == 0:
-        raise ValueError("no contacts found between the grains: is contact_tolerance (pixels) too small?")
+        raise SolverError(f"no contacts found between the grains within {settings.contact_tolerance:g} px "
+                          "(gem.contact_tolerance_px) of each other, nor with the walls")
     if strains is None:
         strains = np.where(motions.ok[:, None], motions.strain, np.nan)
     noise = motions.strain_std if settings.strain_noise is None else settings.strain_noise
@@ -110,7 +112,9 @@ def measure(sequence: ImageSequence, grains: Grains, dic_settings: DICSettings, 
         motions = dic.correlate(sequence.reference, image, grains, guess, dic_settings.engine, dic_settings.margin,
                                 dic_settings.min_correlation, dic_settings.max_iterations, on_grain, dic_settings.edge)
         if not motions.ok.any():
-            raise ValueError(f"image {sequence.label(k)}: no grain could be correlated with the reference")
+            raise SolverError(f"photograph {sequence.label(k)} (t = {sequence.times[k]:g} s): no grain could be correlated with the "
+                              f"reference (best ZNCC {motions.correlation.max():.3f}, below min_correlation = "
+                              f"{dic_settings.min_correlation:g}): too noisy, or not the same specimen?")
         guess = _next_guess(guess, motions)
         contacts, force_std, box, sigma, sigma_std, result = forces_and_stress(grains, motions, gem_settings, elasticity)
         out.append(ImageMeasurement(float(sequence.times[k]), motions, contacts, force_std, box, sigma, sigma_std,

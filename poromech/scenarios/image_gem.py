@@ -130,13 +130,12 @@ class ImageGEMScenario(StrictModel):
 
 
 def preflight(scn: ImageGEMScenario) -> MemoryEstimate:
-    """The photographs and labels as the data they claim to be (sizes, materials by class); memory:
-    the images and GEM's dense system."""
+    """The photographs as the data they claim to be, grains found (segmenting is quick), each in a
+    class; memory: the images and GEM's dense system."""
     if scn.images is not None:
         sequence = read_sequence(scn.images)
-        if scn.images.labels is not None:
-            labels = _read_labels(scn.images.labels)
-            grains_of(sequence.reference, labels, scn.images.pixel_size, scn.grains)  # the labels fit the reference
+        labels = _read_labels(scn.images.labels) if scn.images.labels is not None else None
+        grains_of(sequence.reference, labels, scn.images.pixel_size, scn.grains, sequence.mask)  # grains found, each in a class
         pixels = sequence.reference.size * (len(sequence.images) + 2)
         grains = 4 * sequence.reference.size / (np.pi * (scn.grains.min_diameter / scn.images.pixel_size) ** 2)
     else:
@@ -173,6 +172,9 @@ def grains_of(reference: np.ndarray, labels: np.ndarray | None, pixel: float, sp
     classes = grain_classes(spec)
     if labels is None:
         labels = segment_grains(reference, spec.min_diameter / pixel, mask=mask)
+        if labels.max() == 0:
+            raise ValueError(f"no grain of at least grains.min_diameter = {spec.min_diameter:g} m "
+                             f"({spec.min_diameter / pixel:.3g} px) found in the reference photograph")
     elif labels.shape != reference.shape:
         raise ValueError(f"the label image is {labels.shape[1]} x {labels.shape[0]} pixels, the reference {reference.shape[1]} x {reference.shape[0]}")
     return describe_grains(labels, pixel, classes)

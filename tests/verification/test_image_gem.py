@@ -185,3 +185,11 @@ def test_a_label_file_of_another_size_is_refused_before_any_work(tmp_path):
                                      'pixel_size = 1e-4\ntimes = [1.0, 2.0]\nlabels = "labels.png"\n')
     with pytest.raises(loader.ScenarioError, match="the label image is 40 x 30 pixels, the reference 40 x 40"):
         loader.load(str(tmp_path / "s.toml"), [])
+
+
+def test_photographs_without_grains_are_refused_before_any_work(tmp_path):
+    names = _photographs(tmp_path)  # noise, no 5 mm grain in 40 x 40 pixels of 0.1 mm
+    (tmp_path / "s.toml").write_text(f'kind = "image-gem"\n[images]\nreference = "{names[0]}"\nfiles = ["{names[1]}", "{names[2]}"]\n'
+                                     'pixel_size = 1e-4\ntimes = [1.0, 2.0]\n')
+    with pytest.raises(loader.ScenarioError, match="no grain of at least grains.min_diameter = 0.005 m"):
+        loader.load(str(tmp_path / "s.toml"), [])
