@@ -65,7 +65,7 @@ def main() -> None:
             t1 = time.perf_counter()
             pl.forces_and_stress(grains, motions, gem_settings)
             t2 = time.perf_counter()
-            guess = pl._next_guess(guess, motions)
+            guess = pl.next_guess(guess, motions)
             dic_run, gem_run = dic_run + t1 - t0, gem_run + t2 - t1
         dic_times.append(dic_run / len(sequence.images))
         gem_times.append(gem_run / len(sequence.images))

@@ -140,6 +140,15 @@ def force_orientation(contacts: Contacts, loading_direction=(0.0, 1.0)) -> tuple
 
 
 
+def force_statistics_at(contacts: Contacts, time: float) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """One time's rows of the force-share table (seed 002 Fig. A.1: percentile, share of the
+    contacts and of the total force above it) and of the force-against-orientation table (Fig. 5B)."""
+    pct, share_c, share_f = force_share_above_percentiles(contacts)
+    angle, magnitude = force_orientation(contacts)
+    return ({"time_s": np.full(len(pct), time), "percentile": pct, "contact_share": share_c, "force_share": share_f},
+            {"time_s": np.full(len(angle), time), "angle_deg": angle, "force_N": magnitude})
+
+
 def contact_columns(contacts: Contacts) -> dict[str, np.ndarray]:
     """Columns of the contact CSV read by :func:`read_contacts_csv` (2-D or 3-D)."""
     axes = ("x", "y", "z")[: contacts.dim]

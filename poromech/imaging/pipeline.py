@@ -115,7 +115,7 @@ def measure(sequence: ImageSequence, grains: Grains, dic_settings: DICSettings, 
             raise SolverError(f"photograph {sequence.label(k)} (t = {sequence.times[k]:g} s): no grain could be correlated with the "
                               f"reference (best ZNCC {motions.correlation.max():.3f}, below min_correlation = "
                               f"{dic_settings.min_correlation:g}): too noisy, or not the same specimen?")
-        guess = _next_guess(guess, motions)
+        guess = next_guess(guess, motions)
         contacts, force_std, box, sigma, sigma_std, result = forces_and_stress(grains, motions, gem_settings, elasticity)
         out.append(ImageMeasurement(float(sequence.times[k]), motions, contacts, force_std, box, sigma, sigma_std,
                                     result.regularization, result.residual))
@@ -124,7 +124,7 @@ def measure(sequence: ImageSequence, grains: Grains, dic_settings: DICSettings, 
     return out
 
 
-def _next_guess(previous: dic.GrainMotions | None, motions: dic.GrainMotions) -> dic.GrainMotions:
+def next_guess(previous: dic.GrainMotions | None, motions: dic.GrainMotions) -> dic.GrainMotions:
     """The next image starts from this one's maps, except where a grain failed (its last good map)."""
     if previous is None:
         previous = dic.GrainMotions.at_rest(len(motions.status))

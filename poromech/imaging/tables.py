@@ -75,11 +75,6 @@ def stress_columns(results, pore_pressure=None, applied_stress=None, reference_t
 def force_statistics(results) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Per image: the share of contacts and of the total force above each force percentile
     (seed 002 Fig. A.1), and each contact's force against its orientation (Fig. 5B)."""
-    shares, orientation = [], []
-    for r in results:
-        pct, share_c, share_f = cs.force_share_above_percentiles(r.contacts)
-        shares.append({"time_s": np.full(len(pct), r.time), "percentile": pct, "contact_share": share_c, "force_share": share_f})
-        angle, magnitude = cs.force_orientation(r.contacts)
-        orientation.append({"time_s": np.full(len(angle), r.time), "angle_deg": angle, "force_N": magnitude})
+    shares, orientation = zip(*(cs.force_statistics_at(r.contacts, r.time) for r in results))
     merge = lambda parts: {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}  # noqa: E731
     return merge(shares), merge(orientation)

@@ -155,11 +155,7 @@ def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Prog
         if k % ld.record_every or k not in snapshots:
             return {}, {}
         iso[f"pore_pressure_Pa_t={k * sim.dt:.3g}s"] = fluid.pressure.copy()
-        contacts_now = sim.contacts()
-        pct, share_c, share_f = cs.force_share_above_percentiles(contacts_now)
-        angle, magnitude = cs.force_orientation(contacts_now)
-        return ({"time_s": np.full(len(pct), k * sim.dt), "percentile": pct, "contact_share": share_c, "force_share": share_f},
-                {"time_s": np.full(len(angle), k * sim.dt), "angle_deg": angle, "force_N": magnitude})
+        return cs.force_statistics_at(sim.contacts(), k * sim.dt)
 
     stepping = ExplicitChunks(lambda n: (servo.advance(n), None),
                               lambda st: ends[st.stop] - (ends[st.stop - 1] if st.stop else -1), len(ends))

@@ -11,6 +11,7 @@ pytest.importorskip("spam", reason="the image correlation needs the optional ext
 
 from poromech.cli import main  # noqa: E402
 from poromech.imaging import dic, images, segmentation, synthetic  # noqa: E402
+from poromech.io.results import read_csv  # noqa: E402
 from poromech.scenarios import loader  # noqa: E402
 
 ONE_CLASS = (segmentation.GrainClass("rod", 0.0, 1.0, 21.5e6, 0.49),)
@@ -96,16 +97,10 @@ def test_photographs_from_files_give_what_the_closed_loop_measured(tmp_path):
         f'times_file = "{folder / "times.csv"}"\nlabels = "{folder / "labels.png"}"\npixel_size = 1e-4\n[gem]\nsamples = 0\n')
     own = tmp_path / "own"
     assert main(["run", str(tmp_path / "own.toml"), "--out", str(own), "--quiet"]) == 0
-    expected, found = (loader_csv(loop / "effective_stress.csv"), loader_csv(own / "effective_stress.csv"))
+    expected, found = read_csv(loop / "effective_stress.csv"), read_csv(own / "effective_stress.csv")
     assert np.allclose(found["syy_Pa"], expected["syy_Pa"], rtol=1e-9)
     assert np.allclose(found["effective_plus_pressure_Pa"], expected["effective_plus_pressure_Pa"], rtol=1e-9)
     assert (own / "figures" / "stress_partition.png").is_file()
-
-
-def loader_csv(path):
-    from poromech.io.results import read_csv
-
-    return read_csv(path)
 
 
 def test_images_of_different_sizes_are_refused():
