@@ -17,6 +17,7 @@ from scipy.spatial import cKDTree
 
 from ..granular import contact_stress as cs
 from ..granular import gem
+from ..stepping import Callback, ExplicitChunks, WholeSteps, integrate
 from .images import ImageSequence
 from .pipeline import ImageMeasurement, forces_and_stress
 from .synthetic import Camera, SpeckledDiscs, deformation_gradients
@@ -33,20 +34,24 @@ class PackingState:
     applied_stress: float  # top wall [Pa], compression positive
 
 
-def record_states(servo, at_steps: list[int], pressure, on_step=None) -> list[PackingState]:
+def record_states(servo, at_steps: list[int], pressure, callbacks=()) -> list[PackingState]:
     """Advance a DEM-fluid consolidation (:class:`poromech.granular.dem_fluid.ServoConsolidation`)
-    and keep its state at each of ``at_steps`` (0 included: before the first step)."""
+    through the stepping loop, one chunk to each of ``at_steps`` (0 included: before the first
+    step), and keep its state there; ``callbacks`` join the loop (e.g. a progress bar)."""
     sim, states = servo.sim, []
     p = sim.p
     width = p.walls[1] - p.walls[0]
-    done = 0
-    for k in at_steps:
-        servo.advance(k - done)
-        done = k
-        states.append(PackingState(k * sim.dt, p.positions.copy(), p.angles.copy(), p.walls.copy(), sim.contacts(),
-                                   float(pressure()), float(sim.wall_force[3] / (width * p.length))))
-        if on_step is not None:
-            on_step()
+
+    class KeepStates(Callback):
+        def step(self, run) -> None:
+            if run.at_stop:
+                k = at_steps[run.stop - 1]
+                states.append(PackingState(k * sim.dt, p.positions.copy(), p.angles.copy(), p.walls.copy(), sim.contacts(),
+                                           float(pressure()), float(sim.wall_force[3] / (width * p.length))))
+
+    chunks = ExplicitChunks(lambda n: (servo.advance(n), None),
+                            lambda st: at_steps[st.stop] - (at_steps[st.stop - 1] if st.stop else 0), len(at_steps))
+    integrate(chunks, WholeSteps(), [KeepStates(), *callbacks])
     return states
 
 

@@ -28,6 +28,7 @@ from ..imaging import images as im
 from ..imaging.segmentation import materials
 from ..io.results import ResultWriter
 from ..progress import Progress
+from ..stepping import ShowProgress
 from .dem_consolidation import FluidSpec, consolidating_column
 from .dem_oedometer import ContactSpec, PackingSpec
 from .schema import StrictModel
@@ -66,8 +67,8 @@ def pixels(spec: SyntheticSpec) -> float:
 
 def consolidation_states(spec: SyntheticSpec, progress: Progress):
     packing, _, fluid, servo = consolidating_column(spec.packing, spec.contact, spec.fluid, spec.stress, spec.servo_gain)
-    with progress.task("DEM-fluid consolidation (photographs)", total=len(spec.image_steps) + 1) as advance:
-        states = cl.record_states(servo, [0] + list(spec.image_steps), lambda: fluid.pressure.mean(), advance)
+    states = cl.record_states(servo, [0] + list(spec.image_steps), lambda: fluid.pressure.mean(),
+                              [ShowProgress(progress, "DEM-fluid consolidation (photographs)")])
     return packing, states
 
 
