@@ -10,9 +10,12 @@ pressure and the settlement (``poromech.calibration``), figures ``stress_partiti
 ``fit_settlement.png`` (Figs. 4B-C), ``force_share.png`` (Fig. A.1 at several times), with the
 data in ``force_statistics.csv`` and ``force_orientation.csv`` (Fig. 5B) per time.
 Key figures: fitted ``consolidation_coefficient_m2_per_s`` and ``constrained_modulus_Pa`` with
-their standard errors, ``predicted_consolidation_coefficient_m2_per_s`` = k E_fit / mu for a
-given permeability, and ``max_partition_error`` = max |sigma' + p - sigma_applied| / sigma_applied
-over the second half of the run.
+their standard errors (Terzaghi on the unloaded height), the packing's
+``drained_constrained_modulus_Pa`` (a copy loaded dry by the same servo,
+:func:`~poromech.granular.dem_fluid.drained_constrained_modulus`),
+``predicted_consolidation_coefficient_m2_per_s`` = k E_drained / mu (k the cells' series mean),
+and ``max_partition_error`` = max |sigma' + p - sigma_applied| / sigma_applied from the first
+output after the start on.
 
 With ``[level_set]`` the same expanded packing runs as level-set discs (LS-DEM, the stiffnesses
 at every penetrating surface node, as seed 002 App. B computed its modulus) instead of one spring
@@ -21,6 +24,7 @@ per contact; the fluid sees them as the same discs.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Literal
 
 import numpy as np
@@ -30,7 +34,7 @@ from ..calibration.consolidation import fit_consolidation
 from ..granular import contact_stress as cs
 from ..granular import lsdem
 from ..granular.dem import DEM2D, ContactLaw, polydisperse_packing, expand_radii
-from ..granular.dem_fluid import FluidColumn, ServoConsolidation
+from ..granular.dem_fluid import FluidColumn, ServoConsolidation, drained_constrained_modulus
 from ..errors import SolverError
 from ..io.results import ResultWriter
 from ..progress import Progress
@@ -43,16 +47,20 @@ from .dem_oedometer import ContactSpec, PackingSpec, packing_size
 class FluidSpec(StrictModel):
     cells: int = Field(12, ge=3, description="fluid cells over the height")
     viscosity: float = Field(1e-3, gt=0, description="dynamic viscosity mu [Pa s]")
-    bulk_modulus: float = Field(1e7, gt=0, description="fluid bulk modulus K_f [Pa] (softer than water keeps explicit coupling stable)")
+    bulk_modulus: float = Field(2.2e9, gt=0, description="fluid bulk modulus K_f [Pa] (water: 2.2e9; an incompressible "
+                                "fluid through the Python API, FluidColumn with math.inf)")
     permeability: float | None = Field(1.5e-10, gt=0, description="intrinsic permeability k [m^2]; absent: Kozeny-Carman")
-    update_every: int = Field(10, ge=1, description="DEM steps per fluid step")
+    update_every: int = Field(5, ge=1, le=10, description="DEM steps per implicit fluid step (well below a contact's "
+                              "period of about 60 steps; 1 to 5 agree within 0.4 % of the stress)")
 
 
 class ConsolidationLoadSpec(StrictModel):
     stress: float = Field(gt=0, description="applied total vertical stress, compression positive [Pa]")
     steps: int = Field(40_000, ge=100, description="DEM time steps")
     record_every: int = Field(400, ge=1, description="steps between rows of the CSV")
-    servo_gain: float = Field(0.02, gt=0, le=0.2, description="fraction of the force error the top wall corrects per step [-]")
+    servo_gain: float = Field(0.1, gt=0, le=0.2, description="fraction of the force error the top wall corrects per step [-]")
+    local_damping: float = Field(0.0, ge=0, lt=1, description="Cundall's local damping while saturated [-] (the fluid's "
+                                 "drag damps the grains; local damping would resist the skeleton's settlement)")
 
 
 class LevelSetDiscsSpec(StrictModel):
@@ -87,7 +95,8 @@ def preflight(scn: DEMConsolidationScenario) -> MemoryEstimate:
 
 def fitted_consolidation(scenario: DEMConsolidationScenario, writer: ResultWriter, data, height: float):
     """Terzaghi's c_v and E fitted to the bottom pore pressure and the settlement of the run
-    (seed 002 Fig. 4B-C), with the data-against-fit figures."""
+    (seed 002 Fig. 4B-C), with the data-against-fit figures; ``height`` is the unloaded one (small
+    strain, as the drained modulus is measured)."""
     from ..plots import consolidation as cplots
 
     later = data["time_s"] > 0
@@ -104,10 +113,11 @@ def fitted_consolidation(scenario: DEMConsolidationScenario, writer: ResultWrite
 
 
 def consolidating_column(pk: PackingSpec, ct: ContactSpec, fl: FluidSpec, stress: float, servo_gain: float,
-                         level_set: LevelSetDiscsSpec | None = None):
-    """The saturated packing ready to consolidate: discs placed, expanded and relaxed (then, with
-    ``level_set``, relaxed again as LS-DEM discs), the fluid column, and the top wall's servo for
-    the applied total ``stress`` [Pa]. Returns (packing, sim, fluid, servo)."""
+                         level_set: LevelSetDiscsSpec | None = None, local_damping: float = 0.0):
+    """The saturated packing ready to consolidate: discs placed, expanded and relaxed with the
+    contact's local damping (then, with ``level_set``, relaxed again as LS-DEM discs), the fluid
+    column, and the top wall's servo for the applied total ``stress`` [Pa]; from then on the
+    grains have ``local_damping``. Returns (packing, sim, fluid, servo)."""
     law = ContactLaw(ct.normal_stiffness, ct.tangential_stiffness, ct.friction, ct.damping)
     packing, target = polydisperse_packing((pk.large_count, pk.small_count), (pk.large_diameter, pk.small_diameter),
                                          pk.solid_fraction, pk.length, pk.density, pk.seed, pk.aspect)
@@ -117,6 +127,7 @@ def consolidating_column(pk: PackingSpec, ct: ContactSpec, fl: FluidSpec, stress
         sim = lsdem.discs_as_level_sets(packing, law, level_set.node_spacing, level_set.grid_cells, level_set.node_contacts)
         sim.relax(1e-5, 200_000)
         packing = sim.p  # the same discs, now moved by the LS-DEM
+    sim.law = dataclasses.replace(law, damping=local_damping)
     width = packing.walls[1] - packing.walls[0]
     mean_d = float(np.average(2 * packing.radii, weights=packing.radii**2))
     fluid = FluidColumn(fl.cells, fl.viscosity, fl.bulk_modulus, fl.permeability, mean_d)
@@ -130,9 +141,12 @@ def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Prog
     fl, ld = scenario.fluid, scenario.load
     with progress.task("packing by radius expansion", total=None):
         packing, sim, fluid, servo = consolidating_column(scenario.packing, scenario.contact, fl, ld.stress, ld.servo_gain,
-                                                          scenario.level_set)
+                                                          scenario.level_set, ld.local_damping)
     width = packing.walls[1] - packing.walls[0]
-    top0 = packing.walls[3]
+    top0, height = float(packing.walls[3]), float(packing.walls[3] - packing.walls[2])
+    with progress.task("drained modulus of the packing", total=None):
+        drained_modulus = drained_constrained_modulus(servo, 1000, scenario.contact.damping)
+    conductivity = 1.0 / np.mean(1.0 / fluid.conductivity(fluid.porosity(sim)))  # k / mu in series
     iso: dict[str, np.ndarray] = {}
     snapshots = set(np.unique(np.geomspace(ld.record_every, ld.steps, 6).round().astype(int) // ld.record_every * ld.record_every))
 
@@ -146,9 +160,9 @@ def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Prog
             return {}
         sigma = cs.effective_stress(sim.contacts(), sim.volume, include_walls=True)
         return {"time_s": k * sim.dt, "settlement_m": top0 - packing.walls[3],
-                "pore_pressure_bottom_Pa": float(fluid.pressure[0]), "mean_pore_pressure_Pa": float(fluid.pressure.mean()),
+                "pore_pressure_bottom_Pa": float(fluid.pressure[0]), "mean_pore_pressure_Pa": fluid.mean_pressure(sim),
                 "contact_stress_yy_Pa": -sigma[1, 1], "applied_stress_Pa": sim.wall_force[3] / (width * packing.length),
-                "effective_plus_pressure_Pa": -sigma[1, 1] + float(fluid.pressure.mean())}
+                "effective_plus_pressure_Pa": -sigma[1, 1] + fluid.mean_pressure(sim)}
 
     def force_snapshot(run):
         k = ends[run.stop - 1]
@@ -170,7 +184,6 @@ def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Prog
     writer.csv("force_statistics.csv", stats.table())
     writer.csv("force_orientation.csv", orientation.table())
 
-    height = packing.walls[3] - packing.walls[2]
     try:
         fit, fit_failure = fitted_consolidation(scenario, writer, data, height), None
     except SolverError as exc:  # the run is complete; only its Terzaghi reading is missing
@@ -178,21 +191,21 @@ def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Prog
     writer.figure("figures/stress_partition.png", plots.stress_partition(data, scenario.title))
     writer.figure("figures/force_share.png", plots.force_share_over_time(stats.table(), scenario.title))
 
-    half = data["time_s"] >= 0.5 * data["time_s"][-1]
-    partition = np.abs(data["effective_plus_pressure_Pa"][half] - data["applied_stress_Pa"][half]) / ld.stress
+    loaded = data["time_s"] > 0
+    partition = np.abs(data["effective_plus_pressure_Pa"][loaded] - data["applied_stress_Pa"][loaded]) / ld.stress
     if fit is not None:
         fitted = {
             "consolidation_coefficient_m2_per_s": fit.consolidation_coefficient,
             "consolidation_coefficient_std_m2_per_s": fit.consolidation_coefficient_std,
             "constrained_modulus_Pa": fit.constrained_modulus,
             "constrained_modulus_std_Pa": fit.constrained_modulus_std,
-            "predicted_consolidation_coefficient_m2_per_s":
-                fl.permeability * fit.constrained_modulus / fl.viscosity if fl.permeability else None,
         }
     else:
         fitted = {"consolidation_coefficient_m2_per_s": None, "constrained_modulus_Pa": None, "fit_failure": fit_failure}
     return {
         **fitted,
+        "drained_constrained_modulus_Pa": float(drained_modulus),
+        "predicted_consolidation_coefficient_m2_per_s": float(conductivity * drained_modulus),
         "max_partition_error": float(np.max(partition)),
         "particles": int(len(packing.radii)),
         "height_m": float(height),

@@ -66,8 +66,8 @@ def pixels(spec: SyntheticSpec) -> float:
 
 
 def consolidation_states(spec: SyntheticSpec, progress: Progress):
-    packing, _, fluid, servo = consolidating_column(spec.packing, spec.contact, spec.fluid, spec.stress, spec.servo_gain)
-    states = cl.record_states(servo, [0] + list(spec.image_steps), lambda: fluid.pressure.mean(),
+    packing, sim, fluid, servo = consolidating_column(spec.packing, spec.contact, spec.fluid, spec.stress, spec.servo_gain)
+    states = cl.record_states(servo, [0] + list(spec.image_steps), lambda: fluid.mean_pressure(sim),
                               [ShowProgress(progress, "DEM-fluid consolidation (photographs)")])
     return packing, states
 

@@ -99,6 +99,8 @@ RUN_CASES = [
     ("too few rows to fit", ["run", "dem-oedometer", "--set", "loading.record_every=2000"], "at least 6 are needed"),
     ("too many discs", ["run", "dem-oedometer", "--set", "packing.small_count=900000000"], "packing.small_count: the run would need"),
     ("one fluid cell", ["run", "dem-consolidation", "--set", "fluid.cells=1"], "fluid.cells = 1"),
+    ("fluid step beyond a contact's period", ["run", "dem-consolidation", "--set", "fluid.update_every=40"],
+     "fluid.update_every = 40"),
     # lsdem
     ("LS node spacing beyond the grain", ["run", "lsdem-oedometer", "--set", "level_set.node_spacing=0.005", "--set",
                                           "sweep.values=[0.005]"], "exceeds a disc's smallest semi-axis"),

@@ -121,9 +121,10 @@ def test_3d_packing_contact_stress_equals_wall_stress():
 
 @pytest.mark.slow
 def test_dem_fluid_consolidation_obeys_terzaghi_partition(tmp_path):
-    """Seed 002 Fig. 4: during consolidation the contact-force stress plus the pore pressure
-    carries the applied stress; the pore pressure decays and a Terzaghi fit finds a c_v of the
-    size k E / mu predicts."""
+    """Seed 002 Fig. 4 with water: from the first output on, the contact-force stress plus the
+    pore pressure carries the applied stress (within 2 %); the pore pressure decays, and a
+    Terzaghi fit finds c_v within 10 % of k E_oed / mu for the packing's drained modulus (5 % on
+    the example's larger packing, ``docs/dem_fluid.md``)."""
     out = tmp_path / "cons"
     args = ["run", "dem-consolidation", "--out", str(out), "--quiet"]
     for item in ("packing.small_count=100", "packing.large_count=10", "load.steps=20000", "fluid.permeability=3e-10"):
@@ -136,6 +137,6 @@ def test_dem_fluid_consolidation_obeys_terzaghi_partition(tmp_path):
     assert p.max() > 0.5 * 2e4 and p[-1] < 0.3 * p.max()
     assert rows["contact_stress_yy_Pa"][-1] > 0.8 * 2e4
     ratio = summary["consolidation_coefficient_m2_per_s"] / summary["predicted_consolidation_coefficient_m2_per_s"]
-    assert 0.6 < ratio < 1.4
+    assert 0.9 < ratio < 1.1
     for name in ("stress_partition", "fit_pore_pressure", "fit_settlement", "force_share"):
         assert (out / "figures" / f"{name}.png").exists()
