@@ -9,7 +9,7 @@
    the measured B implies (for the softer fluids the skeleton is loaded to a fraction of the
    stress, where its secant modulus differs).
 
-Run: ``.venv/bin/python benchmarks/dem_fluid.py`` (about 4 minutes on 2 cores).
+Run: ``.venv/bin/python benchmarks/dem_fluid.py`` (about 2 minutes on 2 cores).
 """
 
 from __future__ import annotations

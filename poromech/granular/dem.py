@@ -82,22 +82,9 @@ class ContactLaw:
 
 
 @njit(cache=True)
-def _append_pair(out_i, out_j, m, i, j):
-    """Append (i, j) at position m, doubling the buffers when full."""
-    if m >= out_i.shape[0]:
-        grow_i = np.empty(2 * out_i.shape[0], dtype=np.int64)
-        grow_j = np.empty(2 * out_i.shape[0], dtype=np.int64)
-        grow_i[:m] = out_i[:m]
-        grow_j[:m] = out_j[:m]
-        out_i, out_j = grow_i, grow_j
-    out_i[m] = i
-    out_j[m] = j
-    return out_i, out_j, m + 1
-
-
-@njit(cache=True)
-def _find_pairs(x, r, cell, x0, y0, nx, ny):
-    """Overlapping pairs (i < j) by a cell list; keys i * N + j sorted ascending."""
+def _scan_pairs_2d(x, r, cell, x0, y0, nx, ny, out_i, out_j):
+    """Overlapping pairs (i < j) by a cell list, written while they fit in ``out_i``/``out_j``;
+    returns how many there are (the caller enlarges the buffers and scans again when more)."""
     n = x.shape[0]
     head = -np.ones(nx * ny, dtype=np.int64)
     nxt = -np.ones(n, dtype=np.int64)
@@ -109,8 +96,6 @@ def _find_pairs(x, r, cell, x0, y0, nx, ny):
         c = cx[i] + nx * cy[i]
         nxt[i] = head[c]
         head[c] = i
-    out_i = np.empty(8 * n + 16, dtype=np.int64)
-    out_j = np.empty(8 * n + 16, dtype=np.int64)
     m = 0
     for i in range(n):
         for dy in range(-1, 2):
@@ -128,11 +113,34 @@ def _find_pairs(x, r, cell, x0, y0, nx, ny):
                         ddy = x[j, 1] - x[i, 1]
                         rr = r[i] + r[j]
                         if ddx * ddx + ddy * ddy < rr * rr:
-                            out_i, out_j, m = _append_pair(out_i, out_j, m, i, j)
+                            if m < out_i.shape[0]:
+                                out_i[m] = i
+                                out_j[m] = j
+                            m += 1
                     j = nxt[j]
+    return m
+
+
+@njit(cache=True)
+def _sorted_pairs(out_i, out_j, m, n):
     keys = out_i[:m] * n + out_j[:m]
     order = np.argsort(keys)
     return out_i[:m][order], out_j[:m][order], keys[order]
+
+
+@njit(cache=True)
+def _find_pairs(x, r, cell, x0, y0, nx, ny):
+    """Overlapping pairs (i < j) by a cell list; keys i * N + j sorted ascending. (Written into
+    preallocated buffers: growing them inside the loop cost ten times the search.)"""
+    n = x.shape[0]
+    out_i = np.empty(8 * n + 16, dtype=np.int64)
+    out_j = np.empty(8 * n + 16, dtype=np.int64)
+    m = _scan_pairs_2d(x, r, cell, x0, y0, nx, ny, out_i, out_j)
+    if m > out_i.shape[0]:
+        out_i = np.empty(m, dtype=np.int64)
+        out_j = np.empty(m, dtype=np.int64)
+        _scan_pairs_2d(x, r, cell, x0, y0, nx, ny, out_i, out_j)
+    return _sorted_pairs(out_i, out_j, m, n)
 
 
 @njit(cache=True)
@@ -404,9 +412,9 @@ def expand_radii(sim_factory, packing: DiscPacking, target_radii: np.ndarray, la
 
 # -- three dimensions: spheres in a box of six frictionless walls --------------------------------
 @njit(cache=True)
-def _find_pairs_3d(x, r, cell, origin, dims, skin):
-    """Sphere pairs (i < j) closer than r_i + r_j + skin, by a cell list (a Verlet list);
-    keys i * N + j sorted ascending."""
+def _scan_pairs_3d(x, r, cell, origin, dims, skin, out_i, out_j):
+    """Sphere pairs (i < j) closer than r_i + r_j + skin by a cell list, written while they fit in
+    ``out_i``/``out_j``; returns how many there are."""
     n = x.shape[0]
     nx, ny, nz = dims[0], dims[1], dims[2]
     head = -np.ones(nx * ny * nz, dtype=np.int64)
@@ -418,9 +426,6 @@ def _find_pairs_3d(x, r, cell, origin, dims, skin):
         c = cidx[i, 0] + nx * (cidx[i, 1] + ny * cidx[i, 2])
         nxt[i] = head[c]
         head[c] = i
-    cap = 16 * n + 16
-    out_i = np.empty(cap, dtype=np.int64)
-    out_j = np.empty(cap, dtype=np.int64)
     m = 0
     for i in range(n):
         for dz in range(-1, 2):
@@ -443,11 +448,27 @@ def _find_pairs_3d(x, r, cell, origin, dims, skin):
                             d2 = x[j, 2] - x[i, 2]
                             rr = r[i] + r[j] + skin
                             if d0 * d0 + d1 * d1 + d2 * d2 < rr * rr:
-                                out_i, out_j, m = _append_pair(out_i, out_j, m, i, j)
+                                if m < out_i.shape[0]:
+                                    out_i[m] = i
+                                    out_j[m] = j
+                                m += 1
                         j = nxt[j]
-    keys = out_i[:m] * n + out_j[:m]
-    order = np.argsort(keys)
-    return out_i[:m][order], out_j[:m][order], keys[order]
+    return m
+
+
+@njit(cache=True)
+def _find_pairs_3d(x, r, cell, origin, dims, skin):
+    """Sphere pairs (i < j) closer than r_i + r_j + skin, by a cell list (a Verlet list);
+    keys i * N + j sorted ascending."""
+    n = x.shape[0]
+    out_i = np.empty(16 * n + 16, dtype=np.int64)
+    out_j = np.empty(16 * n + 16, dtype=np.int64)
+    m = _scan_pairs_3d(x, r, cell, origin, dims, skin, out_i, out_j)
+    if m > out_i.shape[0]:
+        out_i = np.empty(m, dtype=np.int64)
+        out_j = np.empty(m, dtype=np.int64)
+        _scan_pairs_3d(x, r, cell, origin, dims, skin, out_i, out_j)
+    return _sorted_pairs(out_i, out_j, m, n)
 
 
 @njit(cache=True)

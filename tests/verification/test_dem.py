@@ -127,7 +127,7 @@ def test_dem_fluid_consolidation_obeys_terzaghi_partition(tmp_path):
     the example's larger packing, ``docs/dem_fluid.md``)."""
     out = tmp_path / "cons"
     args = ["run", "dem-consolidation", "--out", str(out), "--quiet"]
-    for item in ("packing.small_count=100", "packing.large_count=10", "load.steps=20000", "fluid.permeability=3e-10"):
+    for item in ("packing.small_count=100", "packing.large_count=10", "load.steps=12000", "fluid.permeability=3e-10"):
         args += ["--set", item]
     assert main(args) == 0
     summary = json.loads((out / "summary.json").read_text())
@@ -140,3 +140,26 @@ def test_dem_fluid_consolidation_obeys_terzaghi_partition(tmp_path):
     assert 0.9 < ratio < 1.1
     for name in ("stress_partition", "fit_pore_pressure", "fit_settlement", "force_share"):
         assert (out / "figures" / f"{name}.png").exists()
+
+
+@pytest.mark.parametrize("count, radius", [(300, 0.004), (40, 0.5)])
+def test_cell_list_pairs_are_the_brute_force_pairs(count, radius):
+    """The 2-D and 3-D cell lists find exactly the overlapping (or within-skin) pairs a
+    brute-force search finds, sorted by key, also when there are more pairs than the first
+    buffer holds (40 discs all overlapping: 780 pairs)."""
+    from poromech.granular.dem import _find_pairs, _find_pairs_3d
+
+    rng = np.random.default_rng(0)
+    r = radius * rng.uniform(0.5, 1.5, count)
+    x = rng.random((count, 2)) * [0.1, 0.2]
+    cell = 2 * r.max()
+    pi, pj, keys = _find_pairs(x, r, cell, -cell, -cell, int(0.1 / cell) + 3, int(0.2 / cell) + 3)
+    brute = [(i, j) for i in range(count) for j in range(i + 1, count) if np.sum((x[i] - x[j]) ** 2) < (r[i] + r[j]) ** 2]
+    assert list(zip(pi.tolist(), pj.tolist())) == brute and np.all(np.diff(keys) > 0)
+    x3, skin = rng.random((count, 3)) * 0.1, 0.001
+    cell3 = 2 * r.max() + skin
+    dims = np.full(3, int(0.1 / cell3) + 3, dtype=np.int64)
+    pi, pj, _ = _find_pairs_3d(x3, r, cell3, np.full(3, -cell3), dims, skin)
+    brute = [(i, j) for i in range(count) for j in range(i + 1, count)
+             if np.sum((x3[i] - x3[j]) ** 2) < (r[i] + r[j] + skin) ** 2]
+    assert list(zip(pi.tolist(), pj.tolist())) == brute

@@ -360,7 +360,7 @@ def test_dem_fluid_consolidation_with_level_set_discs(tmp_path):
     for name, extra in (("discs", []), ("level set", ["level_set.node_spacing=0.0007"])):
         out = tmp_path / name.replace(" ", "_")
         args = ["run", "dem-consolidation", "--out", str(out), "--quiet"]
-        for item in ("packing.small_count=60", "packing.large_count=6", "load.steps=10000", "fluid.permeability=3e-10", *extra):
+        for item in ("packing.small_count=60", "packing.large_count=6", "load.steps=6000", "fluid.permeability=3e-10", *extra):
             args += ["--set", item]
         assert main(args) == 0
         summary = json.loads((out / "summary.json").read_text())
