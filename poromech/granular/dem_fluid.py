@@ -104,13 +104,18 @@ class FluidColumn:
         self._missed = np.zeros(self.cells)  # cell strain the last step's prediction missed
 
     def faces(self, walls: np.ndarray) -> np.ndarray:
-        return np.linspace(walls[2], walls[3], self.cells + 1)
+        return self.nodes(walls)[::2]
 
-    def porosity(self, sim: DEM2D) -> np.ndarray:
-        faces = self.faces(sim.p.walls)
-        below = disc_area_below(faces, sim.p.positions[:, 1], sim.p.radii)  # (N, cells + 1)
-        solid = np.diff(below, axis=1).sum(axis=0)
-        cell_area = (sim.p.walls[1] - sim.p.walls[0]) * np.diff(faces)
+    def _below_nodes(self, sim: DEM2D) -> np.ndarray:
+        """(N, 2 cells + 1): each disc's area below each node's line [m^2], what the porosity, the
+        fluid forces, the drag and the solid crossings are all read from."""
+        return disc_area_below(self.nodes(sim.p.walls), sim.p.positions[:, 1], sim.p.radii)
+
+    def porosity(self, sim: DEM2D, below: np.ndarray | None = None) -> np.ndarray:
+        """n per cell from the discs' exact areas (``below``: :meth:`_below_nodes`, if at hand)."""
+        below = self._below_nodes(sim) if below is None else below
+        solid = np.diff(below[:, ::2], axis=1).sum(axis=0)
+        cell_area = (sim.p.walls[1] - sim.p.walls[0]) * np.diff(self.faces(sim.p.walls))
         return np.clip(1.0 - solid / cell_area, 0.05, 0.95)
 
     def conductivity(self, porosity: np.ndarray) -> np.ndarray:
@@ -149,32 +154,31 @@ class FluidColumn:
         nodal = self.node_pressure_matrix(self.conductivity(self.porosity(sim))) @ self.pressure
         return float(0.5 * (nodal[:-1] + nodal[1:]).mean())
 
-    def force_matrix(self, sim: DEM2D, porosity: np.ndarray) -> np.ndarray:
+    def force_matrix(self, sim: DEM2D, porosity: np.ndarray, below: np.ndarray | None = None) -> np.ndarray:
         """(N, cells): the fluid's vertical force on each particle per unit pressure in each cell.
         Between two nodes the profile's drop, times the box's width and length, pushes the solid
         there, shared by the discs' exact areas between the two lines: ``-(V / (1 - n)) dp/dy`` per
         piece of disc, so the forces add up to the bottom pressure times the bottom's area, and
         their moment to the profile's mean pressure times the volume (Terzaghi's partition)."""
         p = sim.p
-        lines = self.nodes(p.walls)
-        pieces = np.diff(disc_area_below(lines, p.positions[:, 1], p.radii), axis=1)  # (N, 2 cells)
+        pieces = np.diff(self._below_nodes(sim) if below is None else below, axis=1)  # (N, 2 cells)
         share = pieces / np.maximum(pieces.sum(axis=0), 1e-300)
         drop = -np.diff(self.node_pressure_matrix(self.conductivity(porosity)), axis=0)  # (2 cells, cells)
         return (p.walls[1] - p.walls[0]) * p.length * share @ drop
 
     def particle_forces(self, sim: DEM2D) -> np.ndarray:
         """(N, 2) fluid forces of the current pressure [N]."""
+        below = self._below_nodes(sim)
         out = np.zeros((len(sim.p.radii), 2))
-        out[:, 1] = self.force_matrix(sim, self.porosity(sim)) @ self.pressure
+        out[:, 1] = self.force_matrix(sim, self.porosity(sim, below), below) @ self.pressure
         return out
 
-    def _drag_relative_motion(self, sim: DEM2D, porosity: np.ndarray, duration: float) -> None:
+    def _drag_relative_motion(self, sim: DEM2D, porosity: np.ndarray, duration: float, below: np.ndarray) -> None:
         """The fluid's drag on each grain's motion relative to the skeleton around it: that motion
         decays as exp(-c t / m_i) with c = mu n V_i / (k (1 - n)) (Darcy's drag for the fluid
         pushed through the pores at the grain's relative speed), exactly over the fluid step."""
         p = sim.p
-        lines = self.nodes(p.walls)
-        pieces = np.diff(disc_area_below(lines, p.positions[:, 1], p.radii), axis=1)  # (N, 2 cells)
+        pieces = np.diff(below, axis=1)  # (N, 2 cells)
         share = pieces / np.maximum(pieces.sum(axis=1), 1e-300)[:, None]  # each disc's fraction in each piece
         weights = share * sim.mass[:, None]  # the mass of each disc in each piece: momentum is kept
         local = (weights.T @ p.velocities) / np.maximum(weights.sum(axis=0), 1e-300)[:, None]  # (2 cells, 2)
@@ -185,7 +189,7 @@ class FluidColumn:
         decay = np.exp(-drag * duration / sim.mass)[:, None]
         p.velocities[:] = around + (p.velocities - around) * decay
 
-    def _top_weights(self, sim: DEM2D) -> np.ndarray:
+    def _top_weights(self, sim: DEM2D, below: np.ndarray) -> np.ndarray:
         """(N,): the discs whose mean displacement is the skeleton's at the drained top plate: those
         touching it (the plate's own motion first squeezes its contacts, and the water between the
         plate and the grains drains freely), else the top half-cell's discs by area."""
@@ -193,7 +197,7 @@ class FluidColumn:
         y, r = p.positions[:, 1], p.radii
         weights = (y + r > p.walls[3]).astype(float)
         if not weights.any():
-            weights = disc_area_below(self.nodes(p.walls)[[-2, -1]], y, r) @ np.array([-1.0, 1.0])
+            weights = below[:, -1] - below[:, -2]
         return weights / max(weights.sum(), 1e-300)
 
     def _face_displacements(self, sim: DEM2D, start: _StepStart) -> np.ndarray:
@@ -212,14 +216,15 @@ class FluidColumn:
         last step's actual volume change that its prediction missed; then set the fluid forces."""
         p, dt = sim.p, sim.dt
         fluid_dt = steps * dt
-        n = self.porosity(sim)
-        self._drag_relative_motion(sim, n, fluid_dt)
+        below = self._below_nodes(sim)  # the positions hold still until the DEM steps
+        n = self.porosity(sim, below)
+        self._drag_relative_motion(sim, n, fluid_dt, below)
         h = (p.walls[3] - p.walls[2]) / self.cells
         lines = self.faces(p.walls)[:-1]  # the bottom wall and the inner faces
         solid_width = np.concatenate([[1.0], 1.0 - 0.5 * (n[:-1] + n[1:])]) * (p.walls[1] - p.walls[0])
         to_displacement = 1.0 / solid_width  # [1/m]: solid area moved up across a line -> displacement
         chords = disc_chords(lines, p.positions[:, 1], p.radii) * to_displacement  # (N, faces): d(moved)/dy_i
-        top = self._top_weights(sim)
+        top = self._top_weights(sim, below)
 
         def strain(dy):  # cell strains [-] of a (small) vertical displacement of every disc, (N, ...)
             faces = np.concatenate([chords.T @ dy, top[None, :] @ dy])
@@ -227,7 +232,7 @@ class FluidColumn:
 
         reach = 0.5 * dt * dt * steps * (steps + 1) / sim.mass
         free = steps * dt * p.velocities[:, 1] + reach * sim.force[:, 1]  # with the current forces
-        forces = self.force_matrix(sim, n)
+        forces = self.force_matrix(sim, n, below)
         coupling = strain(reach[:, None] * forces)  # (cells, cells): strain per unit pressure change
         predicted = strain(free[:, None])[:, 0]
 
@@ -247,7 +252,7 @@ class FluidColumn:
         if not np.all(np.isfinite(new)):
             bad = np.nonzero(~np.isfinite(new))[0]
             raise SolverError(f"non-finite pore pressure in fluid cell(s) {bad.tolist()} of {self.cells}")
-        self._start = _StepStart(lines, self._solid_below(sim, lines), p.positions[:, 1].copy(), top, to_displacement, h,
+        self._start = _StepStart(lines, below[:, :-1:2].sum(axis=0), p.positions[:, 1].copy(), top, to_displacement, h,
                                  predicted + coupling @ (new - self.pressure))
         self.pressure = new
         pushed = forces @ new

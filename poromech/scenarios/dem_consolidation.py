@@ -159,10 +159,11 @@ def run(scenario: DEMConsolidationScenario, writer: ResultWriter, progress: Prog
         if k % ld.record_every:
             return {}
         sigma = cs.effective_stress(sim.contacts(), sim.volume, include_walls=True)
+        mean_pressure = fluid.mean_pressure(sim)
         return {"time_s": k * sim.dt, "settlement_m": top0 - packing.walls[3],
-                "pore_pressure_bottom_Pa": float(fluid.pressure[0]), "mean_pore_pressure_Pa": fluid.mean_pressure(sim),
+                "pore_pressure_bottom_Pa": float(fluid.pressure[0]), "mean_pore_pressure_Pa": mean_pressure,
                 "contact_stress_yy_Pa": -sigma[1, 1], "applied_stress_Pa": sim.wall_force[3] / (width * packing.length),
-                "effective_plus_pressure_Pa": -sigma[1, 1] + fluid.mean_pressure(sim)}
+                "effective_plus_pressure_Pa": -sigma[1, 1] + mean_pressure}
 
     def force_snapshot(run):
         k = ends[run.stop - 1]
