@@ -59,7 +59,8 @@ class FixedStressFlow:
         (C_k + S_s + beta) p^{k+1} + dt L(c_k) p^{k+1}
             = (C_k + beta) p^k + S_s p^n - n (S_r^k - S_r^n) - alpha_k (eps_v^k - eps_v^n)
 
-    ``C_k = n dS_r/dp`` and ``c_k = k k_r / mu`` at p^k. At convergence (p^{k+1} = p^k) either
+    ``C_k = n dS_r/dp`` and ``c_k = k k_r / mu`` at p^k (each bond's the mean over the pressures
+    between its ends, :meth:`FlowSolver.bond_conductivity`). At convergence (p^{k+1} = p^k) either
     form is the backward-Euler water balance of the coupled step. The mechanics sees the pore
     shift :meth:`pore_shift` (``alpha S_r p_w``, passive air; ``alpha p`` when saturated)."""
 
@@ -141,7 +142,7 @@ class FixedStressFlow:
         beta = alpha * alpha / self.drained_bulk_modulus
         capacity = soil.capacity(suction)[free]
         conductivity = flow.boundary_conductivity(soil.conductivity(suction), soil.conductivity)
-        lap = flow.laplacian_of(conductivity)
+        lap = flow.laplacian_of(conductivity, flow.bond_conductivity(p_k, lambda pressure: soil.conductivity(-pressure)))
         system = sp.diags(capacity + soil.storage + beta) + dt * (lap[free] @ flow._expand)
         sat_change = (saturation - self.saturation(p_old))[free]
         rhs = ((capacity + beta) * p_k[free] + soil.storage * p_old[free] - soil.porosity * sat_change

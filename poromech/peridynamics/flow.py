@@ -140,14 +140,18 @@ class ConductivityLaplacian:
         self._at_pair = np.searchsorted(keys, self._owner.astype(np.int64) * n + self._neighbour)
         self._at_owner = np.searchsorted(keys, self._owner.astype(np.int64) * (n + 1))
 
-    def __call__(self, conductivity: np.ndarray) -> sp.csr_matrix:
+    def __call__(self, conductivity: np.ndarray, bond_conductivity: np.ndarray | None = None) -> sp.csr_matrix:
+        """L(c) for the per-point ``conductivity``; ``bond_conductivity`` (one value per bond, in
+        the families' order) replaces the pair means c_ij of the bond-based part."""
         conductivity = np.ascontiguousarray(conductivity, dtype=float)
         data = np.zeros(self._indices.size)
         f = self.bond_fraction
         if f < 1.0:  # -(1 - f) div(c grad p)
             _correspondence_data(self._indptr, self._indices, *self._operands, conductivity, self.dim, -(1.0 - f), data)
         if f > 0.0:
-            coeff = f * self._base * 0.5 * (conductivity[self._owner] + conductivity[self._neighbour])
+            pair = (0.5 * (conductivity[self._owner] + conductivity[self._neighbour]) if bond_conductivity is None
+                    else bond_conductivity)
+            coeff = f * self._base * pair
             data -= np.bincount(self._at_pair, coeff, minlength=data.size)
             data += np.bincount(self._at_owner, coeff, minlength=data.size)
         return sp.csr_matrix((data, self._indices, self._indptr), shape=(self.n, self.n))
@@ -157,6 +161,20 @@ def blended_laplacian(model: CorrespondenceModel, conductivity: np.ndarray, bond
                       gradient: sp.csr_matrix | None = None, divergence: sp.csr_matrix | None = None) -> sp.csr_matrix:
     """L(c) of :class:`ConductivityLaplacian`, once (for many conductivities, keep the object)."""
     return ConductivityLaplacian(model, bond_fraction, gradient, divergence)(conductivity)
+
+
+_GAUSS_POINTS, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(4)
+
+
+def path_mean(conductivity_of_pressure, p_a: np.ndarray, p_b: np.ndarray) -> np.ndarray:
+    """The mean of c(p) over the pressures between ``p_a`` and ``p_b``,
+    ``int_0^1 c(p_a + t (p_b - p_a)) dt`` (four-point Gauss-Legendre): the Kirchhoff mean
+    ``(Phi(p_b) - Phi(p_a)) / (p_b - p_a)`` with ``Phi = int c dp``, and c at the common
+    pressure where the two meet."""
+    p_a, p_b = np.broadcast_arrays(np.asarray(p_a, dtype=float), np.asarray(p_b, dtype=float))
+    t = 0.5 * (_GAUSS_POINTS[:, None] + 1.0)
+    values = conductivity_of_pressure((p_a.ravel() + t * (p_b - p_a).ravel()).ravel()).reshape(t.size, -1)
+    return (0.5 * _GAUSS_WEIGHTS @ values).reshape(p_a.shape)
 
 
 @dataclass
@@ -222,11 +240,71 @@ class FlowSolver:
                 self.offsets = shift if self.offsets is None else self.offsets + shift
         self._dt = None
         self._lu = None
+        self._bond_ends = None  # of bond_conductivity, found on its first call
 
-    def laplacian_of(self, conductivity: np.ndarray) -> sp.csr_matrix:
+    def laplacian_of(self, conductivity: np.ndarray, bond_conductivity: np.ndarray | None = None) -> sp.csr_matrix:
         """The blended operator L(c) of this body for another conductivity per point (e.g. the
-        unsaturated k k_r / mu of the current state) [m^2/(Pa s) per m^2]."""
-        return self._assembler(conductivity)
+        unsaturated k k_r / mu of the current state) [m^2/(Pa s) per m^2]; ``bond_conductivity``
+        (per bond, :meth:`bond_conductivity`) replaces the pair means in its bond-based part."""
+        return self._assembler(conductivity, bond_conductivity)
+
+    def bond_conductivity(self, p: np.ndarray, conductivity_of_pressure) -> np.ndarray:
+        """Each bond's conductivity for a pressure-dependent c(p) [m^2/(Pa s)]: the mean of c over
+        the pressures between its two ends (:func:`path_mean`), so that the bond's flux
+        c_ij (p_j - p_i) is the difference of the Kirchhoff potential Phi = int c dp between
+        them. The bond-based operator then is the unit-conductivity one acting on Phi: exact
+        in c for steady one-dimensional flow whatever the bond's length, and as consistent as
+        the unit operator where Phi is smooth (c_ij = c((p_i + p_j)/2) + O((p_j - p_i)^2)). A
+        pair mean of the ends instead carries the wet end's conductivity across a drying
+        front a horizon wide, and the front runs ahead.
+
+        ``p`` the pressures of the points (completed, :meth:`complete`). A bond reaching a
+        ghost that holds p_b on its plane (an anti-mirror, p_g = 2 p_b - p_k) gets the
+        Kirchhoff potential mirrored the same way, Phi_g = 2 Phi(p_b) - Phi(p_k): its mean is
+        the pressure-weighted blend of the means from each end to the plane (clipped to
+        their range when the two ends lie on either side of p_b)."""
+        owner, neighbour = self._assembler._owner, self._assembler._neighbour
+        p = np.asarray(p, dtype=float)
+        if self._bond_ends is None:
+            self._bond_ends = self._balance_bonds()
+        pairs, reverse, crossing, inner, ghost, partner, plane = self._bond_ends
+        conductivity_at_ends = conductivity_of_pressure(p)
+        mean = 0.5 * (conductivity_at_ends[owner] + conductivity_at_ends[neighbour])  # bonds no balance reads
+        mean[pairs] = path_mean(conductivity_of_pressure, p[owner[pairs]], p[neighbour[pairs]])
+        mean[reverse] = mean[pairs]
+        if crossing.size:
+            drop_i, drop_k = plane - p[inner], plane - p[partner]
+            mean_i, mean_k = path_mean(conductivity_of_pressure, p[inner], plane), path_mean(conductivity_of_pressure, p[partner], plane)
+            total, scale = drop_i + drop_k, np.abs(drop_i) + np.abs(drop_k)
+            blend = np.where(np.abs(total) > 1e-9 * scale, (mean_i * drop_i + mean_k * drop_k) / np.where(total == 0, 1.0, total),
+                             0.5 * (mean_i + mean_k))
+            mean[crossing] = np.clip(blend, np.minimum(mean_i, mean_k), np.maximum(mean_i, mean_k))
+        return mean
+
+    def _balance_bonds(self):
+        """The bonds :meth:`bond_conductivity` evaluates, once: each pair with a free end (one
+        direction, and the reverse bond's index), and the bonds from a free point to a ghost
+        that holds a pressure on its plane (with the free end, the ghost's partner and the
+        plane's pressure)."""
+        owner, neighbour = self._assembler._owner, self._assembler._neighbour
+        n = self.model.size
+        free = np.zeros(n, bool)
+        free[self._free] = True
+        pairs = np.nonzero((owner < neighbour) & (free[owner] | free[neighbour]))[0]
+        key = owner.astype(np.int64) * n + neighbour
+        order = np.argsort(key)
+        reverse = order[np.searchsorted(key, neighbour.astype(np.int64)[pairs] * n + owner[pairs], sorter=order)]
+        partner, plane = np.full(n, -1), np.zeros(n)
+        if self.ghosts is not None and self.signs is not None:
+            held = self.signs < 0
+            partner[self.ghosts[held]] = self.partners[held]
+            if self.offsets is not None:
+                plane[self.ghosts[held]] = 0.5 * self.offsets[held]
+        ghost_end = np.where(partner[neighbour] >= 0, neighbour, owner)
+        inner_end = np.where(partner[neighbour] >= 0, owner, neighbour)
+        crossing = np.nonzero((partner[ghost_end] >= 0) & free[inner_end])[0]
+        ghost = ghost_end[crossing]
+        return pairs, reverse, crossing, inner_end[crossing], ghost, partner[ghost], plane[ghost]
 
     def potential(self, p: np.ndarray) -> np.ndarray:
         """The fluid potential the flow acts on: p, or p + rho_w g z with an elevation head [Pa]."""
@@ -367,7 +445,10 @@ class UnsaturatedFlowSolver:
     retention curve's ``(1 - phi^s) dpsi/dt``), backward Euler with the modified Picard
     iteration of Celia, Bouloutas & Zarba (1990) on the peridynamic operator rebuilt with the
     current conductivity (the saturation linearised about the last iterate, which conserves
-    water at convergence); a step whose iteration does not converge is halved. ``flow``
+    water at convergence); a step whose iteration does not converge is halved. Each bond's
+    conductivity is the mean of k k_r / mu over the pressures between its ends
+    (``conductivity_mean = "path"``, :meth:`FlowSolver.bond_conductivity`: fronts keep their
+    speed) or, for comparison, the mean of its ends' values (``"arithmetic"``). ``flow``
     supplies the body, the ghosts and their offsets (a prescribed suction s_b on a plane is an
     anti-mirror with offset -2 s_b)."""
 
@@ -376,19 +457,32 @@ class UnsaturatedFlowSolver:
     tolerance: float = 1e-9
     max_iterations: int = 60
     max_cuts: int = 30
+    conductivity_mean: str = "path"  # of each bond: "path" (FlowSolver.bond_conductivity) or "arithmetic" (of its ends)
 
-    def _solve(self, conductivity_free, diag, rhs):
+    def __post_init__(self) -> None:
+        if self.conductivity_mean not in ("path", "arithmetic"):
+            raise ValueError(f"conductivity_mean must be 'path' or 'arithmetic', not {self.conductivity_mean!r}")
+
+    def laplacian(self, p: np.ndarray) -> sp.csr_matrix:
+        """L(c(p)) at the completed pressures ``p`` [Pa]: per-point conductivities (ghosts as
+        :meth:`FlowSolver.boundary_conductivity`) and, with the path mean, per-bond ones."""
+        flow, soil = self.flow, self.soil
+
+        def of_pressure(pressure):
+            return soil.conductivity(-pressure)
+
+        conductivity = flow.boundary_conductivity(of_pressure(p), soil.conductivity)
+        bonds = flow.bond_conductivity(p, of_pressure) if self.conductivity_mean == "path" else None
+        return flow.laplacian_of(conductivity, bonds)
+
+    def _solve(self, p_free, diag, rhs):
+        """Solves ``(diag + L(c(p))) p' = rhs`` at the free points, c at the iterate ``p_free``."""
         flow = self.flow
         free = flow._free
-        conductivity = np.zeros(flow.model.size)
-        conductivity[free] = conductivity_free
-        conductivity = flow.boundary_conductivity(conductivity, self.soil.conductivity)
-        lap = flow.laplacian_of(conductivity)
+        lap = self.laplacian(flow.complete(self._p_free_to_full(p_free)))
         system = sp.diags(diag) + lap[free] @ flow._expand
         b = rhs - lap[free] @ flow.constant_part() + flow.source_part()[free] - flow.gravity_part(lap)[free]
-        p_free = splu(system.tocsc()).solve(b)
-        self._last = p_free
-        return p_free
+        return splu(system.tocsc()).solve(b)
 
     def _p_free_to_full(self, p_free):
         p = np.zeros(self.flow.model.size)
@@ -397,24 +491,17 @@ class UnsaturatedFlowSolver:
 
     def step(self, p: np.ndarray, dt: float) -> tuple[np.ndarray, float]:
         """(p_w at t + dt', dt') with dt' <= dt (halved until the iteration converges) [Pa]."""
-        free = self.flow._free
-        p_free = self.flow.complete(p)[free]
-        self._last = p_free
-
-        def solve(conductivity, diag, rhs):
-            return self._solve(conductivity, diag, rhs)
-
+        p_free = self.flow.complete(p)[self.flow._free]
         for _ in range(self.max_cuts):
             try:
-                new_free = self._picard(p_free, dt, solve)
+                new_free = self._picard(p_free, dt)
                 return self.flow.complete(self._p_free_to_full(new_free)), dt
             except RuntimeError:
                 dt *= 0.5
         raise RuntimeError(f"Picard iteration did not converge even with a step of {dt:.3g} s")
 
-    def _picard(self, p_old: np.ndarray, dt: float, solve) -> np.ndarray:
-        """One backward-Euler step of ``n dS/dt + S_s dp/dt + L(c) p = 0`` at the free points;
-        ``solve(conductivity, diag, rhs)`` solves ``(diag + L(c)) p = rhs``."""
+    def _picard(self, p_old: np.ndarray, dt: float) -> np.ndarray:
+        """One backward-Euler step of ``n dS/dt + S_s dp/dt + L(c) p = 0`` at the free points."""
         soil = self.soil
         sat_old = soil.saturation(-p_old)
         p = p_old.copy()
@@ -425,7 +512,7 @@ class UnsaturatedFlowSolver:
             # (C + S_s)/dt p^{m+1} + L p^{m+1} = C/dt p^m - n (S^m - S^n)/dt + S_s/dt p^n
             diag = (cap + soil.storage) / dt
             rhs = cap / dt * p - soil.porosity * (soil.saturation(s) - sat_old) / dt + soil.storage / dt * p_old
-            p_new = solve(soil.conductivity(s), diag, rhs)
+            p_new = self._solve(p, diag, rhs)
             change = float(np.max(np.abs(p_new - p)))
             p = p_new
             if change <= self.tolerance * scale:

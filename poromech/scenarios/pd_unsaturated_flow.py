@@ -75,7 +75,9 @@ class UnsaturatedNumericsSpec(StrictModel):
     time_step_start: float = Field(1e-3, gt=0, description="first time step [s]")
     growth: float = Field(1.1, ge=1.0, le=2.0, description="factor between consecutive steps [-]")
     time_step_max: float = Field(5.0, gt=0, description="largest time step [s]")
-    bond_fraction: float = Field(0.3, ge=0, le=1, description="share of the bond-based Darcy operator [-]")
+    bond_fraction: float = Field(1.0, ge=0, le=1, description="share of the bond-based Darcy operator [-]")
+    conductivity_mean: Literal["path", "arithmetic"] = Field(
+        "path", description="each bond's k k_r/mu: the mean over the pressures between its ends, or of its ends' values")
     reference_cells: int = Field(800, ge=50, description="cells of the finite-volume reference [-]")
 
 
@@ -121,7 +123,7 @@ def build(scn: PDUnsaturatedFlowScenario):
     head = scn.soil.water_unit_weight * x if col.gravity else None
     flow = FlowSolver(model, np.ones(n), np.ones(n), np.zeros(n, bool), 0.0, ghosts, partners, signs,
                       scn.numerics.bond_fraction, offsets, elevation_head=head)
-    return UnsaturatedFlowSolver(flow, soil), inside
+    return UnsaturatedFlowSolver(flow, soil, conductivity_mean=scn.numerics.conductivity_mean), inside
 
 
 def run(scenario: PDUnsaturatedFlowScenario, writer: ResultWriter, progress: Progress) -> dict:

@@ -233,12 +233,13 @@ def test_pd_unsaturated_drying_follows_the_reference_and_improves_with_the_horiz
     assert main(["run", "pd-unsaturated-drying", "--out", str(coarse_dir), "--quiet", "--set", "numerics.reference_cells=400",
                  "--set", "column.spacing=0.01"]) == 0
     coarse = json.loads((coarse_dir / "summary.json").read_text())
-    # measured at dx = 0.5 cm, delta = 1 cm: 22 %, 13 %, 7 % (the nonlocal flux averages the
-    # conductivity over the horizon across the drying front); stated tolerances just above
-    for t, tol in ((50, 0.25), (200, 0.15), (1000, 0.08)):
+    # each bond's conductivity the mean over its pressures (path mean), bond-based operator:
+    # measured 2.5 / 0.62 / 0.12 % at dx = 0.5 cm (delta = 1 cm), 8.2 / 2.2 / 0.45 % at 1 cm;
+    # the arithmetic pair mean blended with the correspondence operator gave 22 / 13 / 7 %
+    for t in (50, 200, 1000):
         key = f"relative_l2_error_t={t}"
-        assert fine[key] < tol
-        assert fine[key] < coarse[key]
+        assert fine[key] < 0.05
+        assert observed_order([0.01, 0.005], [coarse[key], fine[key]]) > 1.4  # measured 1.7 / 1.8 / 1.9
     profiles = read_csv(out / "profiles.csv")
     assert np.all(np.diff(profiles["suction_Pa"][profiles["time_s"] == 1000.0]) < 0)  # drier toward x = 0
 
@@ -285,7 +286,7 @@ def test_pd_gravity_drainage_follows_the_reference_and_converges(tmp_path):
         assert main(["run", "pd-unsaturated-drainage", "--out", str(out), "--quiet", "--set", f"column.spacing={spacing}",
                      "--set", "numerics.reference_cells=200"]) == 0
         summaries[name] = json.loads((out / "summary.json").read_text())
-    # measured 0.29 / 0.081 / 0.042 % at dx = 1 cm, 1.2 / 0.31 / 0.16 % at 2 cm (delta = 2 dx)
+    # measured 0.19 / 0.097 / 0.037 % at dx = 1 cm, 0.69 / 0.35 / 0.14 % at 2 cm (delta = 2 dx)
     for t in (100, 1000, 10000):
         key = f"relative_l2_error_t={t}"
         assert summaries["fine"][key] < 0.005
@@ -361,9 +362,9 @@ def test_pd_unsaturated_consolidation_follows_the_reference_and_converges(tmp_pa
     fine = json.loads((fine_dir / "summary.json").read_text())
     coarse = json.loads((coarse_dir / "summary.json").read_text())
     keys = [f"relative_l2_error_Tv={tv:g}" for tv in (0.05, 0.2, 1.0)]
-    # measured 0.36 / 0.15 / 0.37 % at dx = 0.5 cm and 1.6 / 0.71 / 1.3 % at 1 cm
+    # measured 0.35 / 0.16 / 0.39 % at dx = 0.5 cm and 1.6 / 0.71 / 1.4 % at 1 cm
     assert max(fine[k] for k in keys) < 0.006
-    assert all(observed_order([0.01, 0.005], [coarse[k], fine[k]]) > 1.7 for k in keys)  # measured 2.2 / 2.2 / 1.8
+    assert all(observed_order([0.01, 0.005], [coarse[k], fine[k]]) > 1.7 for k in keys)  # measured 2.2 / 2.2 / 1.9
     assert fine["settlement_relative_error_end"] < 1e-4
     assert fine["fixed_stress_iterations"] > fine["steps"]  # the split iterates
     fields = sorted((fine_dir / "fields").glob("*.vtu"))

@@ -149,3 +149,43 @@ def test_prescribed_inflow_reaches_the_darcy_steady_state_and_leaves_through_the
     assert np.max(np.abs(p[inside] - exact[inside])) < 0.15 * q / conductivity * height  # measured 10.5 %
     drained = solver.outflow_across(p, inside)
     assert drained == pytest.approx(q * area, rel=1e-6)
+
+
+def test_path_mean_conductivity_makes_steady_nonlinear_flow_exact():
+    """Each bond's path mean of c(p) turns its flux into the difference of the Kirchhoff
+    potential Phi = int c dp, so a steady 1-D flow with c = c0 exp(p / P) (Phi linear in x, p
+    far from linear) is an exact steady state of the bond-based operator at every point, the
+    points next to the held planes included; the arithmetic pair mean leaves a residual."""
+    from poromech.peridynamics.flow import path_mean
+
+    c0, scale = 1e-9, 2e3  # [m^2/(Pa s)], [Pa]
+
+    def conductivity(p):
+        return c0 * np.exp(np.asarray(p) / scale)
+
+    def kirchhoff(p):
+        return c0 * scale * np.exp(np.asarray(p) / scale)
+
+    a, b = np.linspace(-12e3, 0.0, 7), np.linspace(0.0, -3e3, 7)
+    assert np.allclose(path_mean(conductivity, a, b) * (b - a), kirchhoff(b) - kirchhoff(a), rtol=1e-5)
+    dx, length, width = 0.01, 0.2, 0.04
+    layers = 6  # two horizons of 3 dx
+    cloud = grid_from_counts([-layers * dx, -layers * dx], [dx, dx], [20 + 2 * layers, 4 + 2 * layers], thickness=0.01)
+    model = model_for(cloud)
+    x, y = cloud.positions.T
+    inside = (x > 0) & (x < length) & (y > 0) & (y < width)
+    p_left, p_right = -12e3, -1e3  # held on x = 0 and x = length
+    ghosts, partners, signs = mirror_ghosts(cloud.positions, inside, [(0, 0.0, -1), (0, length, -1), (1, 0.0, 1), (1, width, 1)], dx)
+    offsets = np.where(signs < 0, 2.0 * np.where(x[ghosts] < 0, p_left, p_right), 0.0)
+    n = cloud.size
+    flow = FlowSolver(model, np.ones(n), np.ones(n), np.zeros(n, bool), 0.0, ghosts, partners, signs, 1.0, offsets)
+    phi = kirchhoff(p_left) + (kirchhoff(p_right) - kirchhoff(p_left)) * x / length  # linear: steady
+    p = flow.complete(np.where(inside, scale * np.log(np.clip(phi, 1e-300, None) / (c0 * scale)), 0.0))
+    free = flow._free
+    per_point = flow.boundary_conductivity(conductivity(p), lambda s: conductivity(-s))
+    path = flow.laplacian_of(per_point, flow.bond_conductivity(p, conductivity)) @ p
+    arithmetic = flow.laplacian_of(per_point) @ p
+    typical = np.max(np.abs(flow.laplacian_of(per_point) @ np.where(inside, 0.0, p)))  # the boundary's pull
+    # measured 6.3e-2 and 2.3e-7 (the four-point quadrature of the exponential)
+    assert np.max(np.abs(arithmetic[free])) > 1e-2 * typical
+    assert np.max(np.abs(path[free])) < 1e-6 * typical
