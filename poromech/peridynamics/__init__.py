@@ -1,15 +1,16 @@
 """State-based correspondence peridynamics of porous media (seed 000): the body and its force
 state, boundary-value problems, quasi-static and explicit solvers, peridynamic flow, the coupled
-hydro-mechanical solvers, and the seed's specimen and consolidation column as builders.
+hydro-mechanical solvers, and the seed's specimen, the consolidation column and the
+plate-compressed block as builders.
 
 Stress positive in tension; pore pressures positive in compression; suction s = p_a - p_w."""
 
-from .column import Column, consolidation_column
+from .column import Column, PlateBlock, consolidation_column, plate_block
 from .coupling import (
     AitkenFixedStress, FixedStressFlow, FixedStressIteration, FixedStressSplit, FlowSplit, PlainFixedStress,
     TwoPhaseFixedStressFlow, air_flow_like,
 )
-from .flow import FlowSolver, FlowStepping, UnsaturatedFlowSolver, mirror_ghosts
+from .flow import FlowSolver, FlowStepping, UnsaturatedFlowSolver, flow_body_beyond, mirror_ghosts, path_mean
 from .loading import LoadingState, QuasiStaticLoading
 from .model import CorrespondenceModel, pore_shift
 from .observers import ColumnRecord, CompressionRecord
@@ -18,8 +19,10 @@ from .solvers import ExplicitSolver, Problem, QuasiStaticSolver
 from .specimen import Specimen, compression_specimen
 
 __all__ = [
-    "AitkenFixedStress", "FixedStressIteration", "PlainFixedStress", "Column", "ColumnRecord", "CompressionRecord", "CorrespondenceModel", "CoupledState", "CoupledTimeStepping", "ExplicitSolver", "FixedStressFlow",
-    "FixedStressSplit", "FlowSolver", "FlowSplit", "FlowStepping", "LoadingState", "PoroelasticSolver", "Problem",
+    "AitkenFixedStress", "Column", "ColumnRecord", "CompressionRecord", "CorrespondenceModel", "CoupledState",
+    "CoupledTimeStepping", "ExplicitSolver", "FixedStressFlow", "FixedStressIteration", "FixedStressSplit", "FlowSolver",
+    "FlowSplit", "FlowStepping", "LoadingState", "PlainFixedStress", "PlateBlock", "PoroelasticSolver", "Problem",
     "QuasiStaticLoading", "QuasiStaticSolver", "Specimen", "TwoPhaseFixedStressFlow", "UnsaturatedFlowSolver",
-    "air_flow_like", "compression_specimen", "consolidation_column", "mirror_ghosts", "pore_shift",
+    "air_flow_like", "compression_specimen", "consolidation_column", "flow_body_beyond", "mirror_ghosts", "path_mean",
+    "plate_block", "pore_shift",
 ]

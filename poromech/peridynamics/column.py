@@ -1,12 +1,15 @@
-"""A consolidation column as a peridynamic body (plane strain), built from named arguments.
+"""A consolidation column as a peridynamic body (plane strain), built from named arguments; and
+a block compressed between smooth plates with drained free sides (:func:`plate_block`).
 
 A column ``width x height`` with ``y = 0`` the drained and fixed face (as in
-:mod:`poromech.reference.terzaghi`); with ``drainage = "base-and-top"`` the top row of points
-is also held at the drained pressure (two-sided drainage, H_dr = L/2, the drained plane half a
-spacing below the top surface). Fictitious layers two horizons thick surround the column on the
-sides and below it: mirror ghosts for the mechanics (lateral confinement, and a smooth base whose
-mirror continues the linear displacement field exactly), mirror ghosts for the flow (no flux
-through the sides; the drained pressure on the base plane by the anti-mirror). The top is a free
+:mod:`poromech.reference.terzaghi`); with ``drainage = "base-and-top"`` the top surface drains
+too (two-sided drainage, H_dr = L/2): the flow's body reaches two horizons above it
+(:func:`poromech.peridynamics.flow.flow_body_beyond`), and those points are anti-mirror ghosts
+holding the drained pressure on the top plane, which the skeleton never sees. Fictitious
+layers two horizons thick surround the column on the sides and below it: mirror ghosts for the
+mechanics (lateral confinement, and a smooth base whose mirror continues the linear displacement
+field exactly), mirror ghosts for the flow (no flux through the sides; the drained pressure on
+the base plane by the anti-mirror). The top is a free
 surface loaded by the total stress ``load_stress`` [Pa, compression positive] (as the
 peridynamic force of that uniform stress) and is impermeable (a free surface has no bonds to
 carry flux).
@@ -20,10 +23,10 @@ from typing import Literal
 
 import numpy as np
 
-from ..geometry.cloud import grid_with_layers, grid_with_layers_size
+from ..geometry.cloud import grid_from_counts, grid_with_layers, grid_with_layers_size
 from ..geometry.families import bonds_per_lattice_point, build_families
 from ..materials.law import Law
-from .flow import FlowSolver, mirror_ghosts
+from .flow import FlowSolver, flow_body_beyond, mirror_ghosts
 from .model import CorrespondenceModel
 from .solvers import Problem
 
@@ -32,7 +35,7 @@ from .solvers import Problem
 class Column:
     problem: Problem
     flow: FlowSolver
-    inside: np.ndarray  # mask of the column proper
+    inside: np.ndarray  # mask of the column proper (of the mechanics' points)
     top: np.ndarray  # mask of its top row of points
     modulus: float  # constrained (P-wave) modulus of the skeleton [Pa]
     conductivity: float = 0.0  # k / mu [m^2/(Pa s)]
@@ -46,8 +49,16 @@ class Column:
         return saturated_consolidation(self.conductivity, self.storage, biot, self.modulus, self.load_stress)
 
     def column_pressure(self, value: float) -> np.ndarray:
-        """``value`` [Pa] in the column, 0 in the fictitious layers (e.g. the undrained start)."""
-        return np.where(self.inside, value, 0.0)
+        """``value`` [Pa] in the column, 0 in the fictitious layers (e.g. the undrained start), at
+        every point of the flow's body."""
+        return np.where(self.flow_inside, value, 0.0)
+
+    @property
+    def flow_inside(self) -> np.ndarray:
+        """:attr:`inside` over the flow's body (which may reach beyond the mechanics' points)."""
+        mask = np.zeros(self.flow.model.size, bool)
+        mask[: self.inside.size] = self.inside
+        return mask
 
     @property
     def y(self) -> np.ndarray:
@@ -98,16 +109,89 @@ def consolidation_column(*, height: float, width: float, spacing: float, law: La
     problem.body_force = -model.force_of_uniform_stress(np.array([0.0, -load_stress, 0.0, 0.0, 0.0, 0.0]))
     x, y = cloud.positions.T
     inside = (x > 0) & (x < width) & (y > 0)
-    ghosts, partners, signs = mirror_ghosts(cloud.positions, inside, [(0, 0.0, 1), (0, width, 1), (1, 0.0, -1)], dx)
     top = inside & (y > height - dx)
-    held = np.zeros(n, bool)
-    keep = np.ones(len(ghosts), bool)
-    if drainage == "base-and-top":
-        held = top.copy()
-        keep = ~held[partners]  # lateral ghosts of held points are held too
-        held[ghosts[~keep]] = True
-    ghosts, partners, signs = ghosts[keep], partners[keep], signs[keep]
-    offsets = np.where(signs < 0, 2.0 * drained_pressure, 0.0) if drained_pressure != 0.0 else None  # p on the base plane
-    flow = FlowSolver(model, np.full(n, conductivity), np.full(n, storage), held, drained_pressure, ghosts, partners, signs,
-                      bond_fraction, offsets)
+    planes = [(0, 0.0, 1), (0, width, 1), (1, 0.0, -1)]
+    body = model
+    if drainage == "base-and-top":  # the top drains too: the flow's own anti-mirror ghosts above it
+        body = flow_body_beyond(model, [(1, height)])
+        planes.append((1, height, -1))
+    flow_inside = np.zeros(body.size, bool)
+    flow_inside[:n] = inside
+    ghosts, partners, signs = mirror_ghosts(body.cloud.positions, flow_inside, planes, dx)
+    offsets = np.where(signs < 0, 2.0 * drained_pressure, 0.0) if drained_pressure != 0.0 else None  # p on the drained planes
+    size = body.size
+    flow = FlowSolver(body, np.full(size, conductivity), np.full(size, storage), np.zeros(size, bool), drained_pressure,
+                      ghosts, partners, signs, bond_fraction, offsets)
     return Column(problem, flow, inside, top, modulus, conductivity, storage, load_stress)
+
+
+@dataclass
+class PlateBlock:
+    problem: Problem
+    flow: FlowSolver
+    inside: np.ndarray  # mask of the block proper (of the mechanics' points)
+    plate: np.ndarray  # mask of the top plate's layer
+    half_width: float  # a [m]: the drained faces at x = +-a
+
+    @property
+    def flow_inside(self) -> np.ndarray:
+        """:attr:`inside` over the flow's body."""
+        mask = np.zeros(self.flow.model.size, bool)
+        mask[: self.inside.size] = self.inside
+        return mask
+
+
+def plate_block(*, half_width: float, height: float, spacing: float, law: Law, strain: float, conductivity: float,
+                storage: float, horizon_factor: float = 3.0, thickness: float = 0.01,
+                drained_faces: Literal["ghosts", "held"] = "ghosts", stabilization: float = 0.1,
+                bond_fraction: float = 0.3) -> PlateBlock:
+    """A plane-strain block ``2 half_width x height`` (x in [-a, a], y in [0, height]) of ``law``
+    compressed by the vertical ``strain`` (> 0 shortening, at load factor 1) between smooth rigid
+    plates, its lateral faces free and drained at p = 0 (the displacement-controlled Mandel
+    problem, closed form :func:`poromech.porous_media.consolidation.plate_compression_consolidation`).
+    The base y = 0 is a symmetry plane (mirror ghosts for the skeleton and the flow); the top
+    plate is a layer two horizons thick with u_y = -strain y and u_x free (one point pinned);
+    the flow has no flux through base and plate. ``drained_faces = "ghosts"``: anti-mirror ghosts
+    of a flow body that reaches beyond the free faces (:func:`~poromech.peridynamics.flow.flow_body_beyond`);
+    ``"held"``: the outermost columns of points held at p = 0 (for comparison: their neighbours'
+    flow families are cut by the face)."""
+    if not (spacing > 0 and horizon_factor > 1 and half_width > 0 and conductivity > 0 and storage >= 0):
+        raise ValueError("need positive sizes, a horizon factor above 1, a positive conductivity and a non-negative storage")
+    dx = spacing
+    horizon = horizon_factor * dx
+    layers = int(math.ceil(2.0 * horizon_factor - 1e-9))
+    if height < 2.0 * horizon - 1e-12:
+        raise ValueError(f"the block's height ({height:g} m) must be at least two horizons ({2 * horizon:g} m): the "
+                         "mirror ghosts below its base and above its top need partners inside")
+    nx, ny = int(round(2.0 * half_width / dx)), int(round(height / dx))
+    if abs(nx * dx - 2.0 * half_width) > 1e-9 * half_width or abs(ny * dx - height) > 1e-9 * height:
+        raise ValueError(f"the block's width {2 * half_width:g} m and height {height:g} m must be whole numbers of cells of {dx:g} m")
+    cloud = grid_from_counts([-half_width, -layers * dx], [dx, dx], [nx, ny + 2 * layers], thickness=thickness)
+    model = CorrespondenceModel(cloud, build_families(cloud, horizon), law, law.p_wave_modulus, stabilization)
+    n, d = cloud.size, 2
+    x, y = cloud.positions.T
+    plate = y > height
+    problem = Problem(model, np.zeros((n, d), bool), np.zeros((n, d)), np.zeros((n, d)), np.zeros((n, d)))
+    problem.add_symmetry_plane(1, 0.0, side=-1)
+    problem.constrained[plate, 1] = True
+    problem.rate[plate, 1] = -strain * y[plate]
+    problem.constrained[np.nonzero(plate)[0][np.argmin(np.abs(x[plate]) + y[plate])], 0] = True  # against rigid motion
+    inside = (y > 0) & (y < height)
+    planes = [(1, 0.0, 1), (1, height, 1)]
+    body, held = model, np.zeros(n, bool)
+    if drained_faces == "ghosts":
+        body = flow_body_beyond(model, [(0, -half_width), (0, half_width)])
+        planes += [(0, -half_width, -1), (0, half_width, -1)]
+    else:
+        held = inside & (np.abs(x) > half_width - dx)
+    flow_inside = np.zeros(body.size, bool)
+    flow_inside[:n] = inside
+    ghosts, partners, signs = mirror_ghosts(body.cloud.positions, flow_inside, planes, dx)
+    held = np.concatenate([held, np.zeros(body.size - n, bool)])
+    keep = ~held[partners]  # the mirror ghosts of held points are held too
+    held[ghosts[~keep]] = True
+    ghosts, partners, signs = ghosts[keep], partners[keep], signs[keep]
+    size = body.size
+    flow = FlowSolver(body, np.full(size, conductivity), np.full(size, storage), held, 0.0, ghosts, partners, signs,
+                      bond_fraction)
+    return PlateBlock(problem, flow, inside, plate, half_width)

@@ -287,7 +287,8 @@ class TwoPhaseFixedStressFlow:
         sat = self.saturation(p_k)
         rho = self.air.density_ratio(p_k[:, 1])
         weight_w, weight_a = self.biot * sat, self.biot * (1.0 - sat) * rho  # of d(eps_v) in each balance
-        d_eps = eps_iter - eps_old
+        d_eps = np.zeros(n)  # the skeleton's points come first; the flow's own ghosts have no strain
+        d_eps[: np.size(eps_iter)] = eps_iter - eps_old
         # fixed stress: d eps_v ~ (alpha / K_dr) (S_r dp_w + (1 - S_r) dp_a)
         stress = self.biot / self.drained_bulk_modulus
         j_ww = dw_dpw + weight_w * stress * sat
@@ -400,13 +401,15 @@ class FixedStressSplit:
         split, law = self.flow, self.law
         last = {"result": None}
 
+        points = problem.model.size  # the flow's body may reach beyond the skeleton (its own ghosts)
+
         def mechanics(p):
-            problem.pore_shift = split.pore_shift(p)
+            problem.pore_shift = split.pore_shift(p)[:points]
             state_k = state
             if self.hydraulic_state:
                 state_k = state.copy()
-                state_k[:, law.suction_index] = np.maximum(split.suction(p), 0.0)
-                state_k[:, law.saturation_index] = split.saturation(p)
+                state_k[:, law.suction_index] = np.maximum(split.suction(p)[:points], 0.0)
+                state_k[:, law.saturation_index] = split.saturation(p)[:points]
             previous = last["result"]
             result = solver.solve(guess if previous is None else previous.u, state_k, load, where)
             last["result"] = result
@@ -418,5 +421,5 @@ class FixedStressSplit:
             mechanics, lambda p_k, eps_k: split.solve(p_old, p_k, eps_old, eps_k, dt), p_old, eps_old, split.drained_pressure)
         if p is None:
             return last["result"], None
-        problem.pore_shift = split.pore_shift(p)
+        problem.pore_shift = split.pore_shift(p)[:points]
         return result, (p, eps, iterations)

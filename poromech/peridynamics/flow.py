@@ -402,6 +402,36 @@ class FlowSolver:
         return -self.model.cloud.volumes * (self.divergence @ (self.flux_operator @ self.potential(self.complete(p))))
 
 
+def flow_body_beyond(model: CorrespondenceModel, planes: list[tuple[int, float]]) -> CorrespondenceModel:
+    """The body of a flow that reaches beyond the mechanics' ``model`` across the ``planes``
+    [(axis, coordinate)] (faces that drain but are free for the skeleton): the model's points,
+    first and in their order, then the mirror images across each plane of its points within two
+    horizons of it on the inside (their volumes copied; a corner beyond two planes is reached
+    from the images of the first). Their families are built on the whole body, so that
+    :func:`mirror_ghosts` with sign -1 on these planes gives the points next to the face complete
+    families, as at a drained symmetry plane; the skeleton never sees them."""
+    from scipy.spatial import cKDTree
+
+    from ..geometry.cloud import PointCloud
+    from ..geometry.families import build_families
+
+    cloud, horizon = model.cloud, model.families.horizon
+    positions, volumes = cloud.positions.copy(), cloud.volumes.copy()
+    centre = positions.mean(axis=0)
+    for axis, coordinate in planes:
+        outward = 1.0 if coordinate > centre[axis] else -1.0
+        near = np.nonzero((outward * (coordinate - positions[:, axis]) > 0)
+                          & (outward * (coordinate - positions[:, axis]) < 2.0 * horizon))[0]
+        images = positions[near].copy()
+        images[:, axis] = 2.0 * coordinate - images[:, axis]
+        distance, _ = cKDTree(positions).query(images)
+        new = distance > 1e-6 * cloud.spacing  # a point already there (the model's own layers) stays
+        positions = np.vstack([positions, images[new]])
+        volumes = np.concatenate([volumes, volumes[near[new]]])
+    body = PointCloud(positions, volumes, cloud.spacing, cloud.thickness)
+    return CorrespondenceModel(body, build_families(body, horizon), model.law, 1.0, 0.0, model.influence)
+
+
 def mirror_ghosts(positions: np.ndarray, inside: np.ndarray, planes: list[tuple[int, float, int]], spacing: float):
     """Ghost points outside the region ``inside`` and their mirror images across ``planes``
     [(axis, coordinate, sign)]: a point beyond several planes is reflected across each, and its

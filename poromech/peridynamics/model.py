@@ -76,6 +76,7 @@ class CorrespondenceModel:
         self.families = families
         self.law = law
         self.dim = cloud.dim
+        self.influence = influence
         omega = influence_function(families.lengths, families.horizon, influence)
         self.weights = omega * families.volume_fraction * cloud.volumes[families.neighbors]
         n, d = cloud.size, cloud.dim

@@ -37,9 +37,10 @@ class CompressionRecord:
                   "axial_strain": 0.0 if first else st.load / spec.height, "axial_stress_Pa": force / spec.area,
                   "platen_force_N": force, "iterations": 0 if first else st.iterations}
         if split is not None:
-            values["mean_pore_pressure_Pa"] = 0.0 if first else float(np.mean(split.flow.water(st.pressure)[spec.inside]))
+            pressure = st.pressure[: spec.model.size]  # the flow's body may reach beyond the specimen
+            values["mean_pore_pressure_Pa"] = 0.0 if first else float(np.mean(split.flow.water(pressure)[spec.inside]))
             if self.active_air:
-                values["mean_pore_air_pressure_Pa"] = 0.0 if first else float(np.mean(st.pressure[spec.inside, 1]))
+                values["mean_pore_air_pressure_Pa"] = 0.0 if first else float(np.mean(pressure[spec.inside, 1]))
             values["split_iterations"] = 0 if first else st.split_iterations
         return values
 
@@ -52,12 +53,13 @@ class CompressionRecord:
         st, split = run.state, self.split
         f = self.spec.fields(st.u, st.stress, st.material, st.deformation_gradient)
         if split is not None and run.steps > 0:
-            f["pore_pressure_Pa"] = split.flow.water(st.pressure).copy()
+            pressure = st.pressure[: self.spec.model.size]
+            f["pore_pressure_Pa"] = split.flow.water(pressure).copy()
             if split.flow.soil is not None:
-                f["suction_Pa"] = split.flow.suction(st.pressure)
-                f["degree_of_saturation"] = split.flow.saturation(st.pressure)
-            if st.pressure.ndim == 2:
-                f["pore_air_pressure_Pa"] = st.pressure[:, 1].copy()
+                f["suction_Pa"] = split.flow.suction(pressure)
+                f["degree_of_saturation"] = split.flow.saturation(pressure)
+            if pressure.ndim == 2:
+                f["pore_air_pressure_Pa"] = pressure[:, 1].copy()
         return f
 
     def frame_writer(self, writer: ResultWriter, series: str):
@@ -97,6 +99,7 @@ class ColumnRecord:
         self.suction = split.suction if split is not None else None
         y = column.y
         self.order = np.argsort(y[column.inside], kind="stable")
+        self.points = column.problem.model.size  # the flow's body may reach beyond them (its own ghosts)
 
     def settlement_row(self, run) -> dict:
         st = run.state
@@ -104,11 +107,12 @@ class ColumnRecord:
 
     def isochrone(self, run) -> dict:
         """The pore pressure (and air pressure) of the column's points by height at a stop."""
-        st, inside, order = run.state, self.column.inside, self.order
+        inside, order = self.column.inside, self.order
+        p = run.state.p[: self.points]
         rows = {"time_factor": np.full(order.size, self.time_factors[run.stop - 1]), "y_m": self.column.y[inside][order],
-                "pore_pressure_Pa": self.water(st.p)[inside][order]}
+                "pore_pressure_Pa": self.water(p)[inside][order]}
         if self.air is not None:
-            rows["pore_air_pressure_Pa"] = st.p[:, 1][inside][order]
+            rows["pore_air_pressure_Pa"] = p[:, 1][inside][order]
         return rows
 
     def frame_writer(self, writer: ResultWriter):
@@ -117,12 +121,13 @@ class ColumnRecord:
 
         def write(run) -> None:
             st = run.state
-            fields = {"displacement_m": st.u, "pore_pressure_Pa": self.water(st.p),
+            p = st.p[: self.points]
+            fields = {"displacement_m": st.u, "pore_pressure_Pa": self.water(p),
                       "volumetric_strain": self.solver.volumetric_strain(st.u), "column": self.column.inside.astype(float)}
             if self.soil is not None:
-                fields.update(suction_Pa=self.suction(st.p), degree_of_saturation=self.soil.saturation(self.suction(st.p)))
+                fields.update(suction_Pa=self.suction(p), degree_of_saturation=self.soil.saturation(self.suction(p)))
             if self.air is not None:
-                fields["pore_air_pressure_Pa"] = st.p[:, 1]
+                fields["pore_air_pressure_Pa"] = p[:, 1]
             writer.field_frame(st.t, points, cells, fields)
 
         return write
@@ -134,7 +139,7 @@ class ColumnRecord:
         if np.all(np.isfinite(st.p)) and np.max(np.abs(excess)) <= 10.0 * abs(self.scale) + 1.0:
             return None
         worst = int(np.argmax(np.abs(np.nan_to_num(excess, nan=np.inf))))
-        where = np.round(self.column.problem.model.cloud.positions[worst], 5)
+        where = np.round(self.column.flow.model.cloud.positions[worst], 5)
         return (f"the pore pressure diverged at step {run.steps + 1} (t = {st.t:.4g} s, T_v = {st.t / self.t_c:.4g}): "
                 f"{self.water(st.p)[worst]:.4g} Pa at x = {where} m, more than 10 times the undrained excess {self.scale:.4g} Pa")
 

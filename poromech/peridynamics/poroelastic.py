@@ -38,9 +38,14 @@ Two strategies, chosen by the caller:
 Boundary conditions: constrained displacement DOFs and symmetry mirrors of
 :class:`poromech.peridynamics.solvers.Problem`; pressures held at a value (drained points),
 mirror ghosts of the flow solver (no flux, or a pressure held on a plane) and prescribed fluxes
-(:meth:`FlowSolver.set_face_flux`). No flux by default. The mechanics' mirror ghosts take the
-pore shift of their partners (a mirrored body has the same pressure), whatever the flow's
-ghosts hold.
+(:meth:`FlowSolver.set_face_flux`). No flux by default. A drained face that is free for the
+mechanics gets its anti-mirror ghosts from a flow body that extends the mechanics' one beyond
+it (:func:`poromech.peridynamics.flow.flow_body_beyond`): the ghosts there complete the flow's
+families but are not part of the skeleton (holding the face's own points at the drained
+pressure instead leaves their neighbours with families cut by the face, and the first steps
+of a fast load oscillate from point to point by up to twice the undrained pressure). The
+mechanics' mirror ghosts take the pore shift of their partners (a mirrored body has the same
+pressure), whatever the flow's ghosts hold.
 """
 
 from __future__ import annotations
@@ -151,6 +156,14 @@ class PoroelasticSolver:
             raise ValueError(f"biot must lie in (0, 1], got {biot!r}")
         if flow.elevation_head is not None or (air_flow is not None and air_flow.elevation_head is not None):
             raise ValueError("the coupled solver neglects gravity in the flow: give the FlowSolver no elevation_head")
+        if flow.model is not problem.model:
+            shared = problem.model.size
+            if (flow.model.size < shared or flow.model.dim != problem.model.dim
+                    or not np.allclose(flow.model.cloud.positions[:shared], problem.model.cloud.positions)):
+                raise ValueError("the flow's body must be the mechanics' body (or extend it: the same points first, "
+                                 "in the same order)")
+            if np.any(flow._free >= shared):
+                raise ValueError("the flow's own points beyond the mechanics' body must be ghosts or held points")
         self.problem, self.flow, self.biot, self.strategy = problem, flow, biot, strategy
         if state is None:  # the law's initial state at every point
             state = np.tile(problem.model.law.initial_state, (problem.model.size, 1))
@@ -187,7 +200,9 @@ class PoroelasticSolver:
         self.expand_p = flow._expand
         # the mechanics' mirror ghosts carry their partner's pore shift (Problem.mirror_source)
         self._shift_source = problem.mirror_source()
-        self.volumetric = volumetric_operator(problem.model, flow.gradient)
+        # a flow body that extends the mechanics' (its own points beyond a drained free face)
+        # shares the first n points; the mechanics' strain comes from the mechanics' families
+        self.volumetric = volumetric_operator(problem.model, flow.gradient if flow.model is model else None)
         if strategy != "fixed-stress":
             self.split = None
         elif air is not None:
@@ -240,11 +255,12 @@ class PoroelasticSolver:
 
     def undrained_start(self, load: float, p: np.ndarray | None = None) -> CoupledStep:
         """The instantaneous (undrained) response to ``load``: one step of zero length, in which
-        the fluid cannot flow, from the unloaded state (pore pressure ``p``, default 0). With a
-        nearly incompressible fluid this equal-order u-p system is not inf-sup stable and the
-        pressure checkerboards; prefer :meth:`equilibrium` with the known undrained pressure
-        there (an unsaturated soil's large storage keeps the step well posed)."""
-        return self.step(np.zeros((self.n, self.d)), np.zeros(self.n) if p is None else p, 0.0, load)
+        the fluid cannot flow, from the unloaded state (pore pressure ``p``, default 0). The
+        equal-order pair's checkerboard pressure modes are not excited by it (they have zero
+        nonlocal gradient: they neither load the skeleton nor follow from its strain); next to
+        drained faces what matters is that their flow families are complete (mirror or
+        :func:`~poromech.peridynamics.flow.flow_body_beyond` ghosts, not held face points)."""
+        return self.step(np.zeros((self.n, self.d)), np.zeros(self.flow.model.size) if p is None else p, 0.0, load)
 
     def step(self, u: np.ndarray, p: np.ndarray, dt: float, load: float) -> CoupledStep:
         """(u, p) at t + dt (dt = 0: undrained) under the load factor ``load`` (body force and

@@ -26,7 +26,7 @@ from ..geometry.cloud import grid_from_counts
 from ..geometry.families import bonds_per_lattice_point, build_families
 from ..materials.law import Law
 from ..materials.tensors import IDENTITY, mean_stress_and_q
-from .flow import FlowSolver
+from .flow import FlowSolver, flow_body_beyond, mirror_ghosts
 from .model import CorrespondenceModel, pore_shift
 from .solvers import Problem
 
@@ -68,8 +68,8 @@ class Specimen:
         return np.column_stack([pos, np.zeros(len(pos))]) if pos.shape[1] == 2 else pos
 
     def faces(self) -> dict[str, np.ndarray]:
-        """Masks of the faces through which a fluid may drain: top/bottom are the platen layers,
-        left/right the outermost column of specimen points."""
+        """Masks of the faces' points: top/bottom are the platen layers, left/right the outermost
+        column of specimen points."""
         pos, dx = self.model.cloud.positions, self.spacing
         return {
             "top": ~self.inside & (pos[:, 1] > 0.5 * self.height),
@@ -101,16 +101,36 @@ class Specimen:
 
     def drained_flow(self, drained_faces, conductivity: float, storage: float, drained_pressure: float,
                      bond_fraction: float = 0.3) -> FlowSolver:
-        """Darcy flow through the specimen with the points of ``drained_faces`` held at
-        ``drained_pressure`` [Pa] and no flux elsewhere; ``conductivity`` k / mu [m^2/(Pa s)],
-        ``storage`` [1/Pa]."""
+        """Darcy flow through the specimen with ``drained_faces`` at ``drained_pressure`` [Pa] and
+        no flux elsewhere; ``conductivity`` k / mu [m^2/(Pa s)], ``storage`` [1/Pa]. A drained
+        platen holds its layer's points (two horizons thick: the specimen's points next to it keep
+        complete families). A drained lateral face, free for the skeleton, is the plane x = 0 or
+        x = width held by anti-mirror ghosts of a flow body that reaches beyond it
+        (:func:`~poromech.peridynamics.flow.flow_body_beyond`; the skeleton never sees them):
+        holding the face's own points instead leaves their neighbours' flow families cut by the
+        face, and a fast load oscillates there from point to point."""
         n = self.model.size
         faces = self.faces()
         fixed = np.zeros(n, bool)
         for face in drained_faces:
-            fixed |= faces[face]
-        return FlowSolver(self.model, np.full(n, conductivity), np.full(n, storage), fixed, drained_pressure,
-                          bond_fraction=bond_fraction)
+            if face in ("top", "bottom"):
+                fixed |= faces[face]
+        planes = [(0, 0.0 if face == "left" else self.width) for face in ("left", "right") if face in drained_faces]
+        if not planes:
+            return FlowSolver(self.model, np.full(n, conductivity), np.full(n, storage), fixed, drained_pressure,
+                              bond_fraction=bond_fraction)
+        body = flow_body_beyond(self.model, planes)
+        size = body.size
+        own = np.zeros(size, bool)
+        own[:n] = True
+        ghosts, partners, signs = mirror_ghosts(body.cloud.positions, own, [(axis, at, -1) for axis, at in planes], self.spacing)
+        fixed = np.concatenate([fixed, np.zeros(size - n, bool)])
+        keep = ~fixed[partners]  # the images of a drained platen's points hold its pressure too
+        fixed[ghosts[~keep]] = True
+        ghosts, partners, signs = ghosts[keep], partners[keep], signs[keep]
+        offsets = 2.0 * drained_pressure * np.ones(ghosts.size) if drained_pressure != 0.0 else None
+        return FlowSolver(body, np.full(size, conductivity), np.full(size, storage), fixed, drained_pressure, ghosts,
+                          partners, signs, bond_fraction, offsets)
 
 
 def _specimen_grid(width: float, height: float, thickness: float, spacing: float, horizon: float, dimension: int):

@@ -25,6 +25,19 @@ def saturated_consolidation(conductivity: float, storage: float, biot: float, mo
     return cv, p0
 
 
+def plate_compression_consolidation(conductivity: float, storage: float, biot: float, shear_modulus: float,
+                                    p_wave_modulus: float, strain: float) -> tuple[float, float]:
+    """(c [m^2/s], undrained excess p_0 [Pa]) of a saturated plane-strain block compressed by a
+    vertical strain ``strain`` (> 0 shortening) between smooth rigid plates, its lateral faces
+    free and drained (the displacement-controlled Mandel problem). The fields depend on x only:
+    sigma_xx = 0 everywhere and eps_yy is held, so d(eps_v) = alpha dp / M, and the pressure
+    obeys ``(S + alpha^2 / M) dp/dt = (k / mu) d2p/dx2`` from ``p_0 = 2 alpha G eps / M /
+    (S + alpha^2 / M)``: Terzaghi's solution across the width (G the shear, M the P-wave
+    modulus of the skeleton)."""
+    compliance = storage + biot * biot / p_wave_modulus
+    return conductivity / compliance, 2.0 * biot * shear_modulus * strain / p_wave_modulus / compliance
+
+
 def unsaturated_consolidation(soil, suction: float, storage: float, biot: float, modulus: float,
                               load: float) -> tuple[float, float]:
     """(c_v, p_0) of an unsaturated column with passive air, linearised about ``suction`` [Pa];

@@ -54,6 +54,7 @@ from pydantic import Field, model_validator
 
 from ..io.results import ResultWriter, merge_case_curves
 from ..peridynamics.coupling import FixedStressFlow, FixedStressSplit, TwoPhaseFixedStressFlow, air_flow_like
+from ..peridynamics.flow import volumetric_operator
 from ..peridynamics.loading import QuasiStaticLoading
 from ..peridynamics.observers import CompressionRecord
 from ..peridynamics.solvers import QuasiStaticSolver
@@ -211,11 +212,13 @@ def flow_split(scn: PDCompressionScenario, spec: Specimen) -> FixedStressSplit:
     flow = spec.drained_flow(cp.drained_faces, cp.permeability / cp.fluid_viscosity, storage, -boundary_suction,
                              cp.bond_fraction)
     bulk = spec.model.law.bulk_modulus
+    # the skeleton's volumetric strain from its own families (the flow's may reach beyond it)
+    volumetric = volumetric_operator(spec.model, flow.gradient if flow.model is spec.model else None)
     if cp.air == "active":
         air = cp.pore_air()
-        half = TwoPhaseFixedStressFlow(flow, air_flow_like(flow, soil, air, init.suction), biot, bulk, soil, air)
+        half = TwoPhaseFixedStressFlow(flow, air_flow_like(flow, soil, air, init.suction), biot, bulk, soil, air, volumetric)
     else:
-        half = FixedStressFlow(flow, biot, bulk, soil)
+        half = FixedStressFlow(flow, biot, bulk, soil, volumetric)
     return FixedStressSplit(half, spec.model.law, cp.tolerance, cp.max_iterations)
 
 

@@ -12,15 +12,17 @@ base whose mirror continues the linear displacement field exactly), mirror ghost
 is a free surface loaded by the total stress ``load.stress`` (as the peridynamic force of that
 uniform stress) and is impermeable (a free surface has no bonds to carry flux).
 
-Saturated: the classical start, the undrained pore pressure ``p0 = alpha q / (alpha^2 + S E_oed)``
-everywhere with the skeleton in equilibrium with it (the equal-order u-p undrained step itself
-checkerboards when the fluid is nearly incompressible, see ``poromech.peridynamics.poroelastic``);
-``c_v = (k / mu) / (S + alpha^2 / E_oed)``.
+Saturated: by default the classical start, the undrained pore pressure
+``p0 = alpha q / (alpha^2 + S E_oed)`` everywhere with the skeleton in equilibrium with it;
+``c_v = (k / mu) / (S + alpha^2 / E_oed)``. ``load.start = "step"`` instead loads the unloaded,
+drained column in its first time step (as a fast load next to a drained face: the base's
+anti-mirror ghosts keep that step free of point-to-point oscillation, see ``docs/pd_flow.md``),
+``"undrained"`` with a step of zero length.
 
 Unsaturated (``[unsaturated]``, passive air): the column starts at the uniform suction s_0 (the
 reference state, u = 0), the base holds p_w = -s_0, and the load enters as one undrained step
-of the coupled solver (fixed-stress split, modified Picard for the retention curve and the
-relative permeability). The reference, :func:`poromech.reference.finite_volume.unsaturated_consolidation_column`,
+(``load.start = "undrained"``, the default there; or ``"step"``) of the coupled solver
+(fixed-stress split, modified Picard for the retention curve and the relative permeability). The reference, :func:`poromech.reference.finite_volume.unsaturated_consolidation_column`,
 takes the same step times on ``unsaturated.reference_cells`` cells, so the comparison measures
 the peridynamic discretisation; T_v uses c_v of the equations linearised about s_0.
 With ``unsaturated.air = "active"`` the pore air is a second unknown, starting at atmospheric
@@ -59,7 +61,7 @@ from ..peridynamics.column import Column, consolidation_column, consolidation_co
 from ..peridynamics.coupling import air_flow_like
 from ..peridynamics.flow import FlowSolver
 from ..peridynamics.observers import ColumnRecord
-from ..peridynamics.poroelastic import CoupledTimeStepping, PoroelasticSolver
+from ..peridynamics.poroelastic import CoupledStep, CoupledTimeStepping, PoroelasticSolver
 from ..porous_media import biot_storage
 from ..porous_media.consolidation import saturated_consolidation, unsaturated_consolidation
 from ..progress import Progress
@@ -114,6 +116,10 @@ class UnsaturatedColumnSpec(VanGenuchtenSpec, PoreAirSpec):
 
 class PDConsolidationLoadSpec(StrictModel):
     stress: float = Field(gt=0, description="total vertical stress on the top, compression positive [Pa]")
+    start: Literal["auto", "equilibrium", "undrained", "step"] = Field("auto", description=(
+        "equilibrium: the undrained excess everywhere, the skeleton in equilibrium with it (the classical start; "
+        "saturated only); undrained: a step of zero length from the unloaded column; step: the first time step "
+        "carries the load from the unloaded, drained column; auto: equilibrium saturated, undrained unsaturated"))
 
 
 class PDConsolidationNumericsSpec(StrictModel):
@@ -148,6 +154,9 @@ class PDConsolidationScenario(StrictModel):
     def _strategy(self) -> "PDConsolidationScenario":
         if self.unsaturated is not None and self.numerics.strategy == "monolithic":
             raise ValueError("numerics.strategy = 'monolithic': an unsaturated column is solved by 'fixed-stress' (or 'auto')")
+        if self.unsaturated is not None and self.load.start == "equilibrium":
+            raise ValueError("load.start = 'equilibrium' needs the undrained excess, known in closed form only when "
+                             "saturated; use 'undrained' or 'step'")
         if self.unsaturated is not None and self.column.drainage != "base":
             raise ValueError(f"column.drainage = {self.column.drainage!r}: an unsaturated column is drained at its base only "
                              "(its 1-D reference is one-sided); use 'base'")
@@ -219,14 +228,14 @@ def reference(scn: PDConsolidationScenario, modulus: float) -> tuple[Terzaghi, f
 def coupled_solver(scn: PDConsolidationScenario, column: Column) -> tuple[PoroelasticSolver, np.ndarray]:
     """The coupled solver of the column by the scenario's strategy, and the initial pressure
     state (the drained pressure; with active air (p_w, p_a), the air at atmospheric pressure)."""
-    problem, n = column.problem, column.problem.model.size
+    problem, n = column.problem, column.flow.model.size  # the flow's body may reach beyond the skeleton's
     soil = scn.soil()
     air = scn.unsaturated.pore_air() if soil is not None else None
     initial = np.full(n, drained_pressure(scn))
     if air is not None:
         initial = np.column_stack([initial, np.zeros(n)])
-    solver = PoroelasticSolver(problem, column.flow, np.zeros((n, 0)), biot=scn.fluid.biot_coefficient, strategy=scn.strategy,
-                               drained_bulk_modulus=column.modulus, tolerance=scn.numerics.tolerance, soil=soil,
+    solver = PoroelasticSolver(problem, column.flow, np.zeros((problem.model.size, 0)), biot=scn.fluid.biot_coefficient,
+                               strategy=scn.strategy, drained_bulk_modulus=column.modulus, tolerance=scn.numerics.tolerance, soil=soil,
                                initial_pressure=initial if soil is not None else None, air=air,
                                air_flow=air_flow(scn, column.flow))
     return solver, initial
@@ -246,10 +255,15 @@ def run(scenario: PDConsolidationScenario, writer: ResultWriter, progress: Progr
 
     t_c = sol.drainage_path**2 / cv  # T_v = c_v t / H_dr^2
     targets = sorted(scenario.time_factors)
-    if soil is None:  # the classical start: p0 everywhere, the skeleton in equilibrium with it
-        start = lambda: solver.equilibrium(np.where(inside, p0, 0.0), 1.0)  # noqa: E731
-    else:  # the undrained step itself: the unsaturated storage keeps it well posed
+    start_kind = scenario.load.start if scenario.load.start != "auto" else ("equilibrium" if soil is None else "undrained")
+    if start_kind == "equilibrium":  # the classical start: p0 everywhere, the skeleton in equilibrium with it
+        start = lambda: solver.equilibrium(column.column_pressure(p0), 1.0)  # noqa: E731
+    elif start_kind == "undrained":  # the undrained step itself (zero length: the fluid cannot flow)
         start = lambda: solver.undrained_start(1.0, initial)  # noqa: E731
+    else:  # unloaded and drained: the first time step carries the load
+        def start() -> CoupledStep:
+            pressures = solver.split.complete(initial) if solver.split is not None else column.flow.complete(initial)
+            return CoupledStep(np.zeros((problem.model.size, problem.model.dim)), pressures, 0)
     stepping = CoupledTimeStepping(solver, [tv * t_c for tv in targets], start)
     num = scenario.numerics
     control = TimeStepControl(num.time_stepping, num.time_step_start * t_c, num.time_step_max * t_c, num.growth,

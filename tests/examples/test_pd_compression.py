@@ -266,3 +266,30 @@ def test_wetting_through_the_platens_weakens_the_specimen(tmp_path):
     cases = {c["case"]: c for c in json.loads((out / "summary.json").read_text())["cases"]}
     peaks = {"dry": cases["boundary_suction=30000"]["peak_axial_stress_Pa"], "wetted": cases["boundary_suction=0"]["peak_axial_stress_Pa"]}
     assert peaks["wetted"] < 0.9 * peaks["dry"]  # measured 401.6 against 489.0 kPa
+
+
+def test_drained_lateral_faces_start_a_fast_load_without_oscillation():
+    """Drained left and right faces (free for the skeleton) are anti-mirror ghosts of a flow body
+    that reaches beyond them: one fast coupled step leaves a smooth pressure across the width
+    (measured max |second difference| 0.004 of the largest pressure; holding the faces' points
+    at p = 0 gave 0.95 and a 4 % wiggle inside), and the skeleton's points are unchanged."""
+    from poromech.peridynamics.solvers import QuasiStaticSolver
+    from poromech.scenarios import pd_compression as pc
+
+    scn = loader.load("pd-coupled-compression", ["coupling.drained_faces=['left', 'right']",
+                                                 "loading.platen_velocity=0.15"]).model.model_copy(update={"sweep": None})
+    spec = pc.build_specimen(scn)
+    splitter = pc.flow_split(scn, spec)
+    n = spec.model.size
+    assert splitter.flow.flow.model.size > n and not np.any(splitter.flow.flow.fixed[:n] & spec.inside)
+    load = 0.001 * spec.height
+    solver = QuasiStaticSolver(spec.problem, 1e-8, scn.numerics.max_iterations)
+    result, (p, _, _) = splitter.solve(solver, spec.problem, np.zeros((n, 2)), spec.state0, load, "test",
+                                       splitter.flow.at_suction(0.0), np.zeros(n), load / 0.15)
+    assert result.converged
+    x, y = spec.model.cloud.positions.T
+    rows = np.unique(y[spec.inside])
+    line = np.nonzero(spec.inside & np.isclose(y, rows[len(rows) // 2]))[0]
+    across = p[line[np.argsort(x[line])]]
+    assert across.min() > 0.9 * across.max()  # undrained inside, the faces drain over a horizon
+    assert np.max(np.abs(np.diff(across, 2))) < 0.02 * across.max()

@@ -70,23 +70,106 @@ def test_the_specimens_aitken_fixed_stress_serves_the_column_too():
     _march_beside_monolithic(scn, problem, flow, inside, modulus, aitken, 200)
 
 
-def test_water_stored_plus_expelled_balances_every_step():
-    scn, problem, flow, inside, top, modulus = column()
+@pytest.mark.parametrize("drainage", ["base", "base-and-top"])
+def test_water_stored_plus_expelled_balances_every_step(drainage):
+    """Also with the top drained through the flow's own ghosts beyond it (a flow body larger
+    than the skeleton's)."""
+    scn, problem, flow, inside, top, modulus = column(f"column.drainage={drainage!r}")
     sol, p0, cv = reference(scn, modulus)
     solver = PoroelasticSolver(problem, flow, np.zeros((problem.model.size, 0)))
-    start = solver.equilibrium(np.where(inside, p0, 0.0), 1.0)
+    region = np.zeros(flow.model.size, bool)
+    region[: inside.size] = inside
+    start = solver.equilibrium(np.where(region, p0, 0.0), 1.0)
     u, p = start.u, start.p
     vol = problem.model.cloud.volumes
     storage = scn.fluid.storage()
     dt = 0.002 * scn.column.height**2 / cv
     for _ in range(5):
         new = solver.step(u, p, dt, 1.0)
-        stored = np.sum(vol[inside] * (storage * (new.p - p)[inside]
+        stored = np.sum(vol[inside] * (storage * (new.p - p)[: inside.size][inside]
                                        + (solver.volumetric_strain(new.u) - solver.volumetric_strain(u))[inside]))
-        expelled = dt * flow.outflow_across(new.p, inside)
+        expelled = dt * flow.outflow_across(new.p, region)
         assert expelled > 0 and stored < 0
         assert abs(stored + expelled) < 1e-9 * abs(stored)
         u, p = new.u, new.p
+
+
+def centre_line(positions, mask, axis):
+    """Indices of the points of ``mask`` on the middle grid line along ``axis``, in order."""
+    across = positions[:, 1 - axis]
+    lines = np.unique(across[mask])
+    on = np.nonzero(mask & np.isclose(across, lines[len(lines) // 2]))[0]
+    return on[np.argsort(positions[on, axis])]
+
+
+@pytest.mark.parametrize("drainage", ["base", "base-and-top"])
+def test_a_load_stepped_on_next_to_drained_faces_gives_the_undrained_pressure_without_oscillation(drainage):
+    """The unloaded, drained column loaded within a first step of 1e-4 H^2/c_v (water's
+    compressibility): the drained faces are anti-mirror ghosts of the flow (at the free top, of a
+    flow body that reaches beyond it), so no point-to-point oscillation starts there. Measured
+    max |second difference| 0.027 / 0.037 p0 and the middle 1.0005 / 0.9987 p0; holding the top
+    row of points at p = 0 instead gave 3.4 p0 and 0.855 p0."""
+    scn = loader.load("pd-consolidation", [f"column.drainage={drainage!r}"]).model
+    col = build_column(scn)
+    sol, p0, cv = reference(scn, col.modulus)
+    solver = PoroelasticSolver(col.problem, col.flow, np.zeros((col.problem.model.size, 0)))
+    first = solver.step(np.zeros((col.problem.model.size, 2)), np.zeros(col.flow.model.size), 1e-4 * sol.drainage_path**2 / cv, 1.0)
+    line = centre_line(col.problem.model.cloud.positions, col.inside, axis=1)
+    p = first.p[line] / p0
+    assert np.max(np.abs(np.diff(p, 2))) < 0.06
+    assert abs(p[len(p) // 2] - 1.0) < 0.01
+
+
+def test_consolidation_loaded_in_its_first_step_follows_terzaghi(tmp_path):
+    """``load.start = "step"``: within 1.5 % of Terzaghi at every output (measured 0.53 / 0.40 /
+    0.27 / 0.52 / 1.02 %, as from the classical undrained start)."""
+    summary = json.loads((run(tmp_path, "step", "load.start='step'") / "summary.json").read_text())
+    assert max(summary[f"relative_l2_error_Tv={tv:g}"] for tv in (0.05, 0.1, 0.2, 0.5, 1.0)) < 0.015
+
+
+def test_plate_compressed_block_with_drained_free_sides_follows_its_closed_form():
+    """The displacement-controlled Mandel problem (plane strain, 40 cm wide, smooth plates, free
+    drained sides; water): Terzaghi across the width from p0 = 2 alpha G eps / M / (S + alpha^2/M).
+    A step of zero length gives p0 everywhere; a first step 1e-4 a^2/c: the middle at p0 within 1 %, no oscillation next to the faces (measured
+    largest rise toward a face 0.031 p0, max |second difference| 0.055 p0; with the faces' points
+    held at p = 0 instead: 1.1 p0 and 1.8 p0); then within 1.5 % of the closed form (measured
+    0.53 / 0.25 / 1.08 % at T = 0.05 / 0.2 / 1)."""
+    from poromech.materials import elastic_law
+    from poromech.materials.elastic import moduli_from_young
+    from poromech.peridynamics.column import plate_block
+    from poromech.porous_media.consolidation import plate_compression_consolidation
+    from poromech.reference.terzaghi import Terzaghi
+
+    half_width, strain, conductivity, storage = 0.2, 1e-3, 1e-9, 0.4 / 2.2e9
+    law = elastic_law(young_modulus=10e6, poisson_ratio=0.3)
+    bulk, shear = moduli_from_young(10e6, 0.3)
+    modulus = bulk + 4.0 * shear / 3.0
+    block = plate_block(half_width=half_width, height=0.03, spacing=0.005, law=law, strain=strain,
+                        conductivity=conductivity, storage=storage)
+    solver = PoroelasticSolver(block.problem, block.flow, np.zeros((block.problem.model.size, 0)))
+    c, p0 = plate_compression_consolidation(conductivity, storage, 1.0, shear, modulus, strain)
+    # zero length: p0 everywhere (measured to 1.8e-6; with held faces, on a 20 cm block, -1.5 to 3.1 p0)
+    undrained = solver.undrained_start(1.0).p[block.flow_inside]
+    assert np.max(np.abs(undrained / p0 - 1.0)) < 1e-5
+    closed_form = Terzaghi(2.0 * half_width, c, modulus, p0, drainage="two-sided")
+    t_c = half_width**2 / c
+    positions = block.flow.model.cloud.positions
+    line = centre_line(positions, block.flow_inside, axis=0)
+    u, p, t, dt = np.zeros((block.problem.model.size, 2)), np.zeros(block.flow.model.size), 0.0, 1e-4 * t_c
+    for factor in (1e-4, 0.05, 0.2, 1.0):
+        while t < factor * t_c * (1 - 1e-12):
+            size = min(dt, factor * t_c - t)
+            step = solver.step(u, p, size, 1.0)
+            u, p, t, dt = step.u, step.p, t + size, min(1.05 * dt, 0.002 * t_c)
+        if factor == 1e-4:
+            profile = p[line] / p0
+            toward_face = profile[len(profile) // 2:]
+            assert abs(profile[len(profile) // 2] - 1.0) < 0.01
+            assert np.max(np.diff(toward_face)) < 0.05 and np.max(np.abs(np.diff(profile, 2))) < 0.08
+        else:
+            inside = block.flow_inside
+            exact = closed_form.pore_pressure(positions[inside, 0] + half_width, t)
+            assert np.linalg.norm(p[inside] - exact) / np.linalg.norm(exact) < 0.015
 
 
 def run(tmp_path, name, *overrides, status=0):
@@ -309,14 +392,16 @@ def test_coupled_column_with_prescribed_inflow_reaches_the_darcy_pressure():
 
 
 def test_two_sided_drainage_follows_terzaghi_and_converges(tmp_path):
-    """Drained base and top (the top row of points held at p = 0, half a spacing below the
-    surface, which shortens the drainage path by dx / 2: about 2.5 % at dx = 0.5 cm)."""
+    """Drained base and top (the top plane by the flow's own anti-mirror ghosts above the free
+    surface)."""
     fine = json.loads((run(tmp_path, "fine", "column.drainage='base-and-top'") / "summary.json").read_text())
     coarse = json.loads((run(tmp_path, "coarse", "column.drainage='base-and-top'", "column.spacing=0.01",
                              "column.width=0.04") / "summary.json").read_text())
     keys = [f"relative_l2_error_Tv={tv:g}" for tv in (0.05, 0.1, 0.2, 0.5, 1.0)]
-    assert max(fine[k] for k in keys) < 0.04  # measured 3.7 % at T_v = 0.05, 2.3-2.7 % later
-    assert all(observed_order([0.01, 0.005], [coarse[k], fine[k]]) > 1.2 for k in keys)  # measured 1.36-1.75
+    # measured 1.6 / 1.0 / 0.64 / 1.3 / 2.5 % at dx = 0.5 cm, 9.8 / 4.7 / 2.4 / 4.3 / 8.4 % at 1 cm (with the
+    # top row held at p = 0 instead: 3.4 / 2.6 / 2.3 / 2.4 / 2.6 %, converging at 1.4-1.8)
+    assert max(fine[k] for k in keys) < 0.03
+    assert all(observed_order([0.01, 0.005], [coarse[k], fine[k]]) > 1.6 for k in keys)  # measured 1.7-2.6
 
 
 def test_unsaturated_consolidation_reference_converges_and_is_terzaghi_when_linear():
@@ -432,6 +517,7 @@ def test_constant_small_steps_stay_stable():
     ("unsaturated.n=0.8", "unsaturated.n = 0.8"),
     ("unsaturated.air='trapped'", "unsaturated.air = 'trapped'"),
     ("unsaturated.air_viscosity=-1e-5", "unsaturated.air_viscosity = -1e-05"),
+    ("load.start='equilibrium'", "load.start = 'equilibrium'"),
 ])
 def test_bad_unsaturated_columns_name_the_key(override, message):
     with pytest.raises(loader.ScenarioError, match=message):
