@@ -272,7 +272,7 @@ def test_drained_lateral_faces_start_a_fast_load_without_oscillation():
     """Drained left and right faces (free for the skeleton) are anti-mirror ghosts of a flow body
     that reaches beyond them: one fast coupled step leaves a smooth pressure across the width
     (measured max |second difference| 0.004 of the largest pressure; holding the faces' points
-    at p = 0 gave 0.95 and a 4 % wiggle inside), and the skeleton's points are unchanged."""
+    at p = 0 gave 0.95 and a 4 % wiggle inside)."""
     from poromech.peridynamics.solvers import QuasiStaticSolver
     from poromech.scenarios import pd_compression as pc
 

@@ -130,10 +130,11 @@ def test_consolidation_loaded_in_its_first_step_follows_terzaghi(tmp_path):
 def test_plate_compressed_block_with_drained_free_sides_follows_its_closed_form():
     """The displacement-controlled Mandel problem (plane strain, 40 cm wide, smooth plates, free
     drained sides; water): Terzaghi across the width from p0 = 2 alpha G eps / M / (S + alpha^2/M).
-    A step of zero length gives p0 everywhere; a first step 1e-4 a^2/c: the middle at p0 within 1 %, no oscillation next to the faces (measured
-    largest rise toward a face 0.031 p0, max |second difference| 0.055 p0; with the faces' points
-    held at p = 0 instead: 1.1 p0 and 1.8 p0); then within 1.5 % of the closed form (measured
-    0.53 / 0.25 / 1.08 % at T = 0.05 / 0.2 / 1)."""
+    A step of zero length gives p0 everywhere; after a first step of 1e-4 a^2/c the middle is at
+    p0 within 1 % with no oscillation next to the faces (measured: largest rise toward a face
+    0.031 p0, max |second difference| 0.055 p0; with the faces' points held at p = 0 instead,
+    1.1 p0 and 1.8 p0); then within 1.5 % of the closed form (measured 0.53 / 0.25 / 1.08 % at
+    T = 0.05 / 0.2 / 1)."""
     from poromech.materials import elastic_law
     from poromech.materials.elastic import moduli_from_young
     from poromech.peridynamics.column import plate_block
