@@ -81,7 +81,7 @@ class PDColumnSpec(StrictModel):
     horizon_factor: float = Field(3.0, ge=2.0, le=5.0, description="horizon / spacing [-]")
     thickness: float = Field(0.01, gt=0, description="out-of-plane thickness of the plane-strain cloud [m]")
     drainage: Literal["base", "base-and-top"] = Field(
-        "base", description="drained faces: the base (anti-mirror plane), or also the top (its row of points held at p = 0)"
+        "base", description="drained faces: the base (anti-mirror plane), or also the top surface (anti-mirror ghosts of the flow above it)"
     )
 
     @model_validator(mode="after")
