@@ -22,6 +22,7 @@ def test_docs_build_without_warnings(tmp_path):
 def test_a_broken_link_fails_the_build(tmp_path):
     source = tmp_path / "docs"
     shutil.copytree(DOCS, source, ignore=shutil.ignore_patterns("_build", "generated"))
+    shutil.copytree(DOCS.parent / "examples", tmp_path / "examples")  # the tutorials' scripts are included
     for page in ("readme.md", "changelog.md"):  # their includes reach outside the copy
         (source / page).write_text(f"# {page}\n")
     (source / "results.md").write_text((source / "results.md").read_text() + "\nSee [a page](no_such_page.md).\n")
