@@ -1,7 +1,8 @@
-"""Command line: ``poromech run | examples | check``.
+"""Command line: ``poromech run | examples | check | stress | verify``.
 
 Exit status: 0 success; 2 bad input (scenario, overrides, result directory); 3 the solver stopped
-(divergence, no convergence) with a message saying where and when.
+(divergence, no convergence) with a message saying where and when; ``verify``: 1 when a
+verification case fails.
 """
 
 from __future__ import annotations
@@ -45,6 +46,14 @@ def _parser() -> argparse.ArgumentParser:
     stress.add_argument("--out", type=Path, help="result directory (default: results/stress-NAME)")
     stress.add_argument("--overwrite", action="store_true", help="replace files in an existing result directory")
 
+    verify = sub.add_parser("verify", help="run the verification cases and write the report",
+                            description="Run every solver's verification against its closed form or independent reference "
+                                        "and write a report (table, convergence plots); exit status 1 if a case fails.")
+    verify.add_argument("--quick", action="store_true", help="coarse resolutions only (about a minute on 2 cores)")
+    verify.add_argument("--case", dest="cases", action="append", metavar="NAME", help="run only this case (repeatable)")
+    verify.add_argument("--out", type=Path, default=Path("results/verify"), help="report directory (default: results/verify)")
+    verify.add_argument("--quiet", action="store_true", help="print nothing")
+
     check = sub.add_parser("check", help="validate a scenario and print it resolved", description="Validate a scenario without running it; print the resolved TOML.")
     check.add_argument("scenario", help="TOML file or example name")
     check.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key (repeatable)")
@@ -75,6 +84,13 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.command == "stress":
         return _stress(args)
+    if args.command == "verify":
+        from .verify import main as verify
+
+        try:
+            return verify(args.quick, args.out, args.cases, args.quiet)
+        except ValueError as exc:
+            return _error(str(exc), 2)
     resume = getattr(args, "resume", None)
     try:
         if resume is not None:
