@@ -28,6 +28,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/lsdem.py
 	$(BIN)/python benchmarks/mpm.py
 	$(BIN)/python benchmarks/pd_coupled.py
+	$(BIN)/python benchmarks/pd_drained_faces.py
+	$(BIN)/python benchmarks/dem_fluid.py
 
 clean:
 	rm -rf $(VENV) results build docs/_build *.egg-info
