@@ -26,7 +26,7 @@ import numpy as np
 from ..geometry.cloud import grid_from_counts, grid_with_layers, grid_with_layers_size
 from ..geometry.families import bonds_per_lattice_point, build_families
 from ..materials.law import Law
-from .flow import FlowSolver, flow_body_beyond, mirror_ghosts
+from .flow import FlowSolver, flow_body_beyond, hold_ghosts_of_held, mirror_ghosts, over_body
 from .model import CorrespondenceModel
 from .solvers import Problem
 
@@ -56,9 +56,7 @@ class Column:
     @property
     def flow_inside(self) -> np.ndarray:
         """:attr:`inside` over the flow's body (which may reach beyond the mechanics' points)."""
-        mask = np.zeros(self.flow.model.size, bool)
-        mask[: self.inside.size] = self.inside
-        return mask
+        return over_body(self.inside, self.flow.model)
 
     @property
     def y(self) -> np.ndarray:
@@ -115,9 +113,7 @@ def consolidation_column(*, height: float, width: float, spacing: float, law: La
     if drainage == "base-and-top":  # the top drains too: the flow's own anti-mirror ghosts above it
         body = flow_body_beyond(model, [(1, height)])
         planes.append((1, height, -1))
-    flow_inside = np.zeros(body.size, bool)
-    flow_inside[:n] = inside
-    ghosts, partners, signs = mirror_ghosts(body.cloud.positions, flow_inside, planes, dx)
+    ghosts, partners, signs = mirror_ghosts(body.cloud.positions, over_body(inside, body), planes, dx)
     offsets = np.where(signs < 0, 2.0 * drained_pressure, 0.0) if drained_pressure != 0.0 else None  # p on the drained planes
     size = body.size
     flow = FlowSolver(body, np.full(size, conductivity), np.full(size, storage), np.zeros(size, bool), drained_pressure,
@@ -136,9 +132,7 @@ class PlateBlock:
     @property
     def flow_inside(self) -> np.ndarray:
         """:attr:`inside` over the flow's body."""
-        mask = np.zeros(self.flow.model.size, bool)
-        mask[: self.inside.size] = self.inside
-        return mask
+        return over_body(self.inside, self.flow.model)
 
 
 def plate_block(*, half_width: float, height: float, spacing: float, law: Law, strain: float, conductivity: float,
@@ -184,13 +178,8 @@ def plate_block(*, half_width: float, height: float, spacing: float, law: Law, s
         planes += [(0, -half_width, -1), (0, half_width, -1)]
     else:
         held = inside & (np.abs(x) > half_width - dx)
-    flow_inside = np.zeros(body.size, bool)
-    flow_inside[:n] = inside
-    ghosts, partners, signs = mirror_ghosts(body.cloud.positions, flow_inside, planes, dx)
-    held = np.concatenate([held, np.zeros(body.size - n, bool)])
-    keep = ~held[partners]  # the mirror ghosts of held points are held too
-    held[ghosts[~keep]] = True
-    ghosts, partners, signs = ghosts[keep], partners[keep], signs[keep]
+    ghosts, partners, signs = mirror_ghosts(body.cloud.positions, over_body(inside, body), planes, dx)
+    held, ghosts, partners, signs = hold_ghosts_of_held(over_body(held, body), ghosts, partners, signs)
     size = body.size
     flow = FlowSolver(body, np.full(size, conductivity), np.full(size, storage), held, 0.0, ghosts, partners, signs,
                       bond_fraction)

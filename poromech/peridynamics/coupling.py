@@ -141,8 +141,7 @@ class FixedStressFlow:
         alpha = self.biot * saturation[free]
         beta = alpha * alpha / self.drained_bulk_modulus
         capacity = soil.capacity(suction)[free]
-        conductivity = flow.boundary_conductivity(soil.conductivity(suction), soil.conductivity)
-        lap = flow.laplacian_of(conductivity, flow.bond_conductivity(p_k, lambda pressure: soil.conductivity(-pressure)))
+        lap = flow.laplacian_at(p_k, soil.conductivity)
         system = sp.diags(capacity + soil.storage + beta) + dt * (lap[free] @ flow._expand)
         sat_change = (saturation - self.saturation(p_old))[free]
         rhs = ((capacity + beta) * p_k[free] + soil.storage * p_old[free] - soil.porosity * sat_change

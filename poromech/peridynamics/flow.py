@@ -248,6 +248,14 @@ class FlowSolver:
         (per bond, :meth:`bond_conductivity`) replaces the pair means in its bond-based part."""
         return self._assembler(conductivity, bond_conductivity)
 
+    def laplacian_at(self, p: np.ndarray, conductivity_of_suction, path_mean: bool = True) -> sp.csr_matrix:
+        """L(c) at the completed pressures ``p`` [Pa] for a conductivity of the suction s = -p
+        (passive air): per point with the ghosts' values of :meth:`boundary_conductivity` and,
+        with ``path_mean``, per bond (:meth:`bond_conductivity`)."""
+        conductivity = self.boundary_conductivity(conductivity_of_suction(-p), conductivity_of_suction)
+        bonds = self.bond_conductivity(p, lambda pressure: conductivity_of_suction(-pressure)) if path_mean else None
+        return self.laplacian_of(conductivity, bonds)
+
     def bond_conductivity(self, p: np.ndarray, conductivity_of_pressure) -> np.ndarray:
         """Each bond's conductivity for a pressure-dependent c(p) [m^2/(Pa s)]: the mean of c over
         the pressures between its two ends (:func:`path_mean`), so that the bond's flux
@@ -402,6 +410,24 @@ class FlowSolver:
         return -self.model.cloud.volumes * (self.divergence @ (self.flux_operator @ self.potential(self.complete(p))))
 
 
+def over_body(mask: np.ndarray, body: CorrespondenceModel) -> np.ndarray:
+    """A mask of the skeleton's points over a flow body that may reach beyond them
+    (:func:`flow_body_beyond`: the skeleton's points come first), False on the flow's own points."""
+    out = np.zeros(body.size, bool)
+    out[: mask.size] = mask
+    return out
+
+
+def hold_ghosts_of_held(held: np.ndarray, ghosts: np.ndarray, partners: np.ndarray, signs: np.ndarray):
+    """Mirror ghosts whose partner is held (a :class:`FlowSolver` wants free partners) hold the
+    pressure themselves: returns (held, ghosts, partners, signs) with those moved from the ghosts
+    to the held points."""
+    keep = ~held[partners]
+    held = held.copy()
+    held[ghosts[~keep]] = True
+    return held, ghosts[keep], partners[keep], signs[keep]
+
+
 def flow_body_beyond(model: CorrespondenceModel, planes: list[tuple[int, float]]) -> CorrespondenceModel:
     """The body of a flow that reaches beyond the mechanics' ``model`` across the ``planes``
     [(axis, coordinate)] (faces that drain but are free for the skeleton): the model's points,
@@ -493,23 +519,12 @@ class UnsaturatedFlowSolver:
         if self.conductivity_mean not in ("path", "arithmetic"):
             raise ValueError(f"conductivity_mean must be 'path' or 'arithmetic', not {self.conductivity_mean!r}")
 
-    def laplacian(self, p: np.ndarray) -> sp.csr_matrix:
-        """L(c(p)) at the completed pressures ``p`` [Pa]: per-point conductivities (ghosts as
-        :meth:`FlowSolver.boundary_conductivity`) and, with the path mean, per-bond ones."""
-        flow, soil = self.flow, self.soil
-
-        def of_pressure(pressure):
-            return soil.conductivity(-pressure)
-
-        conductivity = flow.boundary_conductivity(of_pressure(p), soil.conductivity)
-        bonds = flow.bond_conductivity(p, of_pressure) if self.conductivity_mean == "path" else None
-        return flow.laplacian_of(conductivity, bonds)
-
     def _solve(self, p_free, diag, rhs):
         """Solves ``(diag + L(c(p))) p' = rhs`` at the free points, c at the iterate ``p_free``."""
         flow = self.flow
         free = flow._free
-        lap = self.laplacian(flow.complete(self._p_free_to_full(p_free)))
+        lap = flow.laplacian_at(flow.complete(self._p_free_to_full(p_free)), self.soil.conductivity,
+                                self.conductivity_mean == "path")
         system = sp.diags(diag) + lap[free] @ flow._expand
         b = rhs - lap[free] @ flow.constant_part() + flow.source_part()[free] - flow.gravity_part(lap)[free]
         return splu(system.tocsc()).solve(b)

@@ -26,7 +26,7 @@ from ..geometry.cloud import grid_from_counts
 from ..geometry.families import bonds_per_lattice_point, build_families
 from ..materials.law import Law
 from ..materials.tensors import IDENTITY, mean_stress_and_q
-from .flow import FlowSolver, flow_body_beyond, mirror_ghosts
+from .flow import FlowSolver, flow_body_beyond, hold_ghosts_of_held, mirror_ghosts, over_body
 from .model import CorrespondenceModel, pore_shift
 from .solvers import Problem
 
@@ -121,13 +121,10 @@ class Specimen:
                               bond_fraction=bond_fraction)
         body = flow_body_beyond(self.model, planes)
         size = body.size
-        own = np.zeros(size, bool)
-        own[:n] = True
-        ghosts, partners, signs = mirror_ghosts(body.cloud.positions, own, [(axis, at, -1) for axis, at in planes], self.spacing)
-        fixed = np.concatenate([fixed, np.zeros(size - n, bool)])
-        keep = ~fixed[partners]  # the images of a drained platen's points hold its pressure too
-        fixed[ghosts[~keep]] = True
-        ghosts, partners, signs = ghosts[keep], partners[keep], signs[keep]
+        ghosts, partners, signs = mirror_ghosts(body.cloud.positions, over_body(np.ones(n, bool), body),
+                                                [(axis, at, -1) for axis, at in planes], self.spacing)
+        # the images of a drained platen's points hold its pressure too
+        fixed, ghosts, partners, signs = hold_ghosts_of_held(over_body(fixed, body), ghosts, partners, signs)
         offsets = 2.0 * drained_pressure * np.ones(ghosts.size) if drained_pressure != 0.0 else None
         return FlowSolver(body, np.full(size, conductivity), np.full(size, storage), fixed, drained_pressure, ghosts,
                           partners, signs, bond_fraction, offsets)
