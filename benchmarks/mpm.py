@@ -137,7 +137,7 @@ def main() -> None:
     from poromech.scenarios import loader
     from poromech.scenarios.mpm_compression import build_panel
 
-    scn = loader.load("mpm-compression", ["sweep.values=[0.025]"]).model.model_copy(update={"sweep": None})
+    scn = loader.load("mpm-compression-strain-softening", ["sweep.values=[0.025]"]).model.model_copy(update={"sweep": None})
     model, _ = build_panel(scn)
     dt2 = scn.numerics.apply(model)
     model.advance(5, dt2)
@@ -151,11 +151,11 @@ def main() -> None:
         import tempfile
         from pathlib import Path
 
-        fine = loader.load("mpm-compression", ["sweep.values=[0.0125]"]).model.model_copy(update={"sweep": None})
+        fine = loader.load("mpm-compression-strain-softening", ["sweep.values=[0.0125]"]).model.model_copy(update={"sweep": None})
         with tempfile.TemporaryDirectory() as tmp:
             tic = time.perf_counter()
             result = run_case(fine, ResultWriter(Path(tmp)), Progress(quiet=True), "", False)
-            print(f"seed 001 panel, finest mesh (dx = 1.25 cm): {time.perf_counter() - tic:.1f} s to solution, "
+            print(f"seed 001 panel with strain softening, finest mesh (dx = 1.25 cm): {time.perf_counter() - tic:.1f} s to solution, "
                   f"{result.summary['steps']} steps, peak {result.summary['peak_force_N'] / 1e3:.1f} kN")
 
 

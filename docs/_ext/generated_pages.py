@@ -20,7 +20,8 @@ EXAMPLE_FIGURES = {
     "pd-unsaturated-compression": ["pd_load_curves.png", "pd_plastic_shear_strain.png"],
     "terzaghi": ["terzaghi_isochrones.png"],
     "unsaturated-triaxial": ["unsaturated_triaxial_q.png"],
-    "mpm-compression": ["mpm_load_displacement.png", "mpm_plastic_shear_strain.png"],
+    "mpm-compression": ["mpm_load_displacement.png", "mpm_discontinuity_jump.png"],
+    "mpm-compression-strain-softening": ["mpm_strain_softening_load_displacement.png", "mpm_plastic_shear_strain.png"],
     "pd-consolidation": ["pd_consolidation.png"],
     "pd-unsaturated-consolidation": ["pd_unsaturated_consolidation.png"],
     "pd-active-air-consolidation": ["pd_active_air_consolidation.png"],
@@ -220,6 +221,9 @@ def generate(app) -> None:
         target = out / filename
         if not target.exists() or target.read_text() != text:  # unchanged pages keep their time stamp
             target.write_text(text)
+    for stale in out.glob("*.md"):  # a removed example's or module's page
+        if stale.name not in pages and not (stale.name.startswith("api_") and not app.config.api_reference):
+            stale.unlink()
 
 
 def setup(app):

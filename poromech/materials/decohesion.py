@@ -39,11 +39,14 @@ above, where the failure surface is fixed at bifurcation)::
 
 (a Coulomb line through the tensile strength when the point bifurcates in tension).
 
-**Length scale.** The point's volume is ``V = h^2`` per unit thickness (``h`` the point's size
-in the grid's frame); a line of normal ``n`` through its centre crosses it over ``h /
-max(|n_x|, |n_y|)``, the discontinuity's area per unit thickness ``A``. With ``L = V / A = h
-max(|n_x|, |n_y|)`` the point dissipates ``V / L * integral(t . d[u]) = A G_f``, whatever its
-size: the mesh objectivity the model exists for.
+**Length scale.** A square of size ``h`` (in the grid's frame) is crossed by a line of normal
+``n`` over ``h / max(|n_x|, |n_y|)``, the discontinuity's area per unit thickness ``A``; with
+``L = V / A = h max(|n_x|, |n_y|)`` (:func:`band_length`) the volume ``V = h^2`` dissipates
+``V / L * integral(t . d[u]) = A G_f``, whatever its size: the mesh objectivity the model exists
+for. ``h`` is a single point's size when one point carries the discontinuity (the tests here);
+in the MPM a band of several points' width carries it (:mod:`poromech.mpm.band_tracking`), ``h``
+is the band's width and every point of the band takes the same ``L``, so that the points'
+areas ``V_p / L`` add up to the band's length.
 
 **Pore pressure.** The law works on effective stress (the MPM solver adds -alpha p 1 to it,
 seed 001 Eq. 1), so the traction here is the effective traction: the discontinuity's friction
@@ -72,8 +75,8 @@ _C_MIN = 1e-9  # [Pa] the smallest cohesion kept (a point bifurcating at zero co
 
 @njit(cache=True)
 def band_length(size, nx, ny):
-    """``L = h max(|n_x|, |n_y|)`` [m]: the point's volume over the discontinuity's area across it,
-    for a square point of size ``h`` (see the module docstring)."""
+    """``L = h max(|n_x|, |n_y|)`` [m]: a square's volume over the discontinuity's area across it,
+    for a square of size ``h`` (a point, or a band's width; see the module docstring)."""
     return size * max(abs(nx), abs(ny))
 
 

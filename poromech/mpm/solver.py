@@ -17,7 +17,9 @@ Decohesion (seed 001): with a Drucker-Prager law whose ``softening_on_localizati
 bifurcation check of :func:`poromech.materials.localization.localization_direction` runs every
 ``localization_interval`` steps on the plastic points not yet flagged; where the indicator is
 <= 0 the point's decohesion flag is set, softening starts from its current plastic strain, and
-the band normal's angle and the time are recorded.
+the band normal's angle and the time are recorded. With strong decohesion, the flagged points
+embed their discontinuities along bands chosen by :mod:`poromech.mpm.band_tracking` after
+each check.
 """
 
 from __future__ import annotations
@@ -36,7 +38,9 @@ from ..materials.batch import batch_update
 from ..materials.law import Law
 from ..porous_media.storage import biot_modulus
 from ..materials.localization import localization_direction
+from . import band_tracking
 from . import kernels as K
+from .band_tracking import track_bands
 from .grid import SHAPE_KINDS, Grid, shape_functions
 
 SQRT2 = math.sqrt(2.0)
@@ -62,6 +66,7 @@ class SolidPoints:
     mobility_inverse: np.ndarray  # (N,) mu / k [Pa s / m^2]
     band_angle: np.ndarray  # (N,) band normal angle from x where decohesion started [rad]; NaN before
     decohesion_time: np.ndarray  # (N,) [s]; NaN before
+    band_seed: np.ndarray  # (N,) the seed point of the decohesion band the point belongs to, or -1
 
     @property
     def size(self) -> int:
@@ -144,11 +149,10 @@ def _solid_kernel(update):
     @njit(parallel=True)
     def solid_update(params, node, grad, vs_grid, vf_grid, dt, two_phase, biot, strain, stress, state, state_new,
                      tangent, status, deformation, volume0, volume, porosity0, porosity, rate,
-                     check_localization, plane_strain, angles, decohesion_slots, discontinuity_friction, time, band_angle,
-                     decohesion_time):
-        # the law's state slots of (accumulated plastic strain, bifurcation flag, strain at bifurcation, the
-        # first of the embedded discontinuity's slots or -1 for strain softening)
-        i_strain, i_flag, i_onset, i_jump = decohesion_slots[0], decohesion_slots[1], decohesion_slots[2], decohesion_slots[3]
+                     check_localization, plane_strain, angles, decohesion_slots, time, band_angle, decohesion_time):
+        # the law's state slots of (accumulated plastic strain, bifurcation flag, strain at bifurcation); the
+        # discontinuities are embedded after the check, along bands (band_tracking)
+        i_strain, i_flag, i_onset = decohesion_slots[0], decohesion_slots[1], decohesion_slots[2]
         for p in prange(strain.shape[0]):
             # velocity gradient L = sum v_I (x) grad N_I, kept in scalars (no allocation per point)
             l00 = l01 = l02 = l10 = l11 = l12 = l20 = l21 = l22 = 0.0
@@ -187,10 +191,6 @@ def _solid_kernel(update):
                     state_new[p, i_onset] = state_new[p, i_strain]
                     band_angle[p] = theta
                     decohesion_time[p] = time
-                    if i_jump >= 0:  # embed the discontinuity: the point's size from its initial area (plane strain)
-                        nx, ny = math.cos(theta), math.sin(theta)
-                        length = decohesion.band_length(math.sqrt(volume0[p]), nx, ny)
-                        decohesion.onset(stress[p], nx, ny, length, discontinuity_friction, state_new[p], i_jump)
             if st < 0:
                 continue  # keeps the committed state and the strain it failed at, for the message
             for j in range(state.shape[1]):
@@ -226,7 +226,8 @@ def _stepper(update):
                 node_reaction, node_plate, params, flip, explicit_drag, two_phase, damping, damping_end, project, ramp_time, gravity,
                 biot, inv_ks, inv_kf, rho_s, rho_f, drained_modulus,
                 check_localization, localization_interval, plane_strain, angles, decohesion_slots,
-                discontinuity_friction, reaction_sum, report):
+                discontinuity_friction, reference, band_width, neighbour_start, neighbour_index, edge, band_seed,
+                max_bands, queue, mark, reaction_sum, report):
         n_nodes = nodes.shape[0]
         report[0] = K.ERR_NONE
         report[1] = -1
@@ -275,8 +276,11 @@ def _stepper(update):
             check = check_localization and (step % localization_interval == 0)
             solid_update(params, s_node, s_grad, vs_remap, vf_remap, dt, two_phase, biot, strain, stress, state,
                          state_new, tangent, status, F, vol0, vol, n0, porosity, rate,
-                         check, plane_strain, angles, decohesion_slots, discontinuity_friction, time, band_angle,
-                         decohesion_time)
+                         check, plane_strain, angles, decohesion_slots, time, band_angle, decohesion_time)
+            if check and decohesion_slots[3] >= 0:
+                track_bands(reference, band_width, neighbour_start, neighbour_index, edge, spacing.max(), stress, state,
+                            state_new, band_angle, band_seed, decohesion_slots, discontinuity_friction, max_bands, queue,
+                            mark)
             for p in range(status.shape[0]):
                 if status[p] < 0:
                     report[0] = K.ERR_NOT_FINITE if status[p] == -99 else (K.ERR_POINT_TOO_LARGE if status[p] == -2
@@ -326,6 +330,7 @@ class MPMModel:
     localization_interval: int = 20
     localization_angles: int = 90
     threads: int | None = None  # None: one thread below 4,000 points (launch overhead wins), all above
+    decohesion_bands: int = 1  # the most decohesion bands that may start (band_tracking)
     solid: SolidPoints = field(init=False)
     fluid_points: FluidPoints | None = field(init=False)
     time: float = field(init=False, default=0.0)
@@ -362,6 +367,7 @@ class MPMModel:
             stress=np.zeros((n_pts, 6)), state=np.repeat(self.law.initial_state[None, :], n_pts, axis=0).copy(),
             porosity0=n0.copy(), porosity=n0.copy(), pressure=np.zeros(n_pts), external_force=np.zeros((n_pts, 3)),
             mobility_inverse=mobility, band_angle=np.full(n_pts, np.nan), decohesion_time=np.full(n_pts, np.nan),
+            band_seed=np.full(n_pts, -1, np.int64),
         )
         if self.fluid is not None:
             self.fluid_points = FluidPoints(pos.copy(), np.zeros((n_pts, 3)), self.fluid.porosity * self.fluid.fluid_density * vol)
@@ -403,6 +409,13 @@ class MPMModel:
         self._decohesion_slots = np.array([law.state_index(n) for n in slots] + [law.state_index("band_normal_x") if embedded else -1]
                                           if self._decohesion else [0, 0, 0, -1], np.int64)
         self._discontinuity_friction = law.param("discontinuity_friction") if embedded else 0.0
+        # the bands that embed discontinuities grow through neighbouring points (band_tracking)
+        self._band_width = np.full(n_pts, band_tracking.BAND_WIDTH_CELLS * float(np.max(self.grid.spacing)))
+        self._neighbours = (band_tracking.neighbours(self.solid.reference_position, np.sqrt(self.solid.volume0)) if embedded
+                            else (np.zeros(n_pts + 1, np.int64), np.zeros(0, np.int64)))
+        self._edge = band_tracking.edge_points(self._neighbours[0])
+        self._queue = np.zeros(n_pts, np.int64)
+        self._mark = np.zeros(n_pts, np.bool_)
 
     # -- set-up ------------------------------------------------------------------------------
     @property
@@ -427,6 +440,9 @@ class MPMModel:
         side of ``side``: zero normal velocity of both phases (no flow across) at the plane's nodes
         and beyond."""
         self.fix(self.nodes_beyond(axis, coordinate, side), axis)
+        # a decohesion band that ends here continues as its mirror image (band_tracking)
+        near = np.abs(self.solid.reference_position[:, axis] - coordinate) < np.sqrt(self.solid.volume0)
+        self._edge[near & (self._edge > 0)] = band_tracking.EDGE_SYMMETRY
 
     def fixed_face(self, axis: int, coordinate: float, side: int = -1, phases=("solid", "fluid"), rough: bool = True) -> None:
         """A fixed rigid face: normal velocity zero (and tangential, if ``rough``) at the plane's
@@ -538,7 +554,8 @@ class MPMModel:
             1.0 / fl.fluid_bulk_modulus if fl else 0.0, fl.solid_density if fl else self.density,
             fl.fluid_density if fl else 1.0, self.drained_modulus,
             self._decohesion, max(1, self.localization_interval), self.grid.dim == 2, self.localization_angles,
-            self._decohesion_slots, self._discontinuity_friction, reaction_sum, report,
+            self._decohesion_slots, self._discontinuity_friction, s.reference_position, self._band_width,
+            *self._neighbours, self._edge, s.band_seed, self.decohesion_bands, self._queue, self._mark, reaction_sum, report,
         )
 
     def _failure_message(self, code: int, point: int, done: int, start: float, dt: float, limit: float) -> str:
@@ -576,6 +593,16 @@ class MPMModel:
         per_area = decohesion.cohesive_dissipation(states, first, self.law.param("fracture_energy"))
         embedded = length > 0
         return float(np.sum(self.solid.volume0[embedded] / length[embedded] * per_area[embedded]))
+
+    def band_normals(self) -> np.ndarray:
+        """The angle from x of each decohesion band's normal [rad], one per band (its seed's), in
+        the order the seeds are numbered; empty without bands."""
+        first = int(self._decohesion_slots[3])
+        seeds = np.flatnonzero(self.solid.band_seed == np.arange(self.solid.size))
+        if first < 0 or seeds.size == 0:
+            return np.zeros(0)
+        state = self.solid.state[seeds]
+        return np.arctan2(state[:, first + decohesion.NORMAL_Y], state[:, first + decohesion.NORMAL_X])
 
     def discontinuity_jumps(self) -> np.ndarray | None:
         """``|[u]|`` of each point's discontinuity [m], or None without decohesion."""

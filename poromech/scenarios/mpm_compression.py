@@ -35,6 +35,7 @@ from pydantic import Field, model_validator
 
 from ..io.results import ResultWriter, merge_case_curves
 from ..materials.decohesion import max_length
+from ..mpm.band_tracking import BAND_WIDTH_CELLS
 from ..mpm import Grid, MPMModel, block_points
 from ..mpm.output import point_fields, write_frame
 from ..mpm.solver import block_size, explicit_stepping
@@ -128,14 +129,15 @@ class MPMCompressionScenario(StrictModel):
         if isinstance(mat, DruckerPragerSpec) and mat.localization_softening == "decohesion" and mat.softening_on_localization:
             if self.imperfection is not None:
                 raise ValueError("imperfection pre-softens the cohesion by strain softening; it does not apply to decohesion")
-            # the slip mode's limit with the cohesion as the strength: larger points snap back
+            # the slip mode's limit with the cohesion as the strength: wider bands snap back
             shear = mat.young_modulus / (2.0 * (1.0 + mat.poisson_ratio))
             spacings = self.sweep.values if self.sweep is not None and self.sweep.key == "grid.spacing" else [self.grid.spacing]
-            largest = max(float(v) for v in spacings) / self.grid.points_per_cell
+            widest = max(float(v) for v in spacings) * BAND_WIDTH_CELLS
             limit = max_length(shear, mat.fracture_energy, max(mat.cohesion, 1e-9))
-            if largest > limit:
-                raise ValueError(f"material.fracture_energy = {mat.fracture_energy:g} J/m^2 allows material points up to "
-                                 f"2 G G_f / c^2 = {limit:.3g} m, but the grid's points are {largest:.3g} m: raise it or refine")
+            if widest > limit:
+                raise ValueError(f"material.fracture_energy = {mat.fracture_energy:g} J/m^2 allows decohesion bands up to "
+                                 f"2 G G_f / c^2 = {limit:.3g} m wide, but the grid's are {widest:.3g} m "
+                                 f"({BAND_WIDTH_CELLS} cells): raise it or refine")
         return self
 
     def end_time(self) -> float:
@@ -182,7 +184,8 @@ def build_panel(scn: MPMCompressionScenario) -> tuple[MPMModel, float]:
     grid = Grid.covering([0.0, 0.0], [w, h], dx, padding=scn.grid.padding)
     law = build_law(scn.material)
     model = MPMModel(grid, law, pos, vol, density=scn.panel.density, fluid=scn.fluid.build() if scn.fluid else None,
-                     shape=scn.grid.shape_functions, points_per_cell=scn.grid.points_per_cell)
+                     shape=scn.grid.shape_functions, points_per_cell=scn.grid.points_per_cell,
+                     decohesion_bands=1 if scn.panel.model == "quarter" else 2)
     friction = scn.plates.friction()
     impermeable = scn.plates.drainage == "impermeable"
     model.add_plate(1, h, -scn.plates.plate_velocity, side=-1, friction=friction, impermeable=impermeable)
@@ -257,7 +260,10 @@ def run_case(scn: MPMCompressionScenario, writer: ResultWriter, progress: Progre
     data = curve.table()
     peak = int(np.argmax(data["force_N"]))
     flagged = model.law.report(model.solid.state, "decohesion") > 0
-    angles = model.solid.band_angle[flagged & np.isfinite(model.solid.band_angle)]
+    # the decohesion bands' normals where bands formed, else the median of the points' analyses
+    angles = model.band_normals()
+    if angles.size == 0:
+        angles = model.solid.band_angle[flagged & np.isfinite(model.solid.band_angle)]
     summary = {
         "case": label or "single",
         "peak_force_N": float(data["force_N"][peak]),
@@ -265,6 +271,7 @@ def run_case(scn: MPMCompressionScenario, writer: ResultWriter, progress: Progre
         "final_force_N": float(data["force_N"][-1]),
         "softening_ratio": float(data["force_N"][-1] / data["force_N"][peak]),
         "decohesion_points": int(np.count_nonzero(flagged)),
+        "band_points": int(np.count_nonzero(model.solid.band_seed >= 0)),
         # energies of the whole panel (the quarter model's times 4) per metre of thickness
         "plate_work_J_per_m": float(factor * np.trapezoid(data["force_N"], data["displacement_m"])),
         "discontinuity_dissipation_J_per_m": factor * factor * model.discontinuity_dissipation(),

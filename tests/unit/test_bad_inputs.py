@@ -89,7 +89,7 @@ RUN_CASES = [
     ("too many points per cell", ["run", "mpm-consolidation", "--set", "grid.points_per_cell=9"], "grid.points_per_cell = 9"),
     ("plate too slow", ["run", "mpm-compression", "--set", "plates.plate_velocity=1e-14", "--set", "sweep.values=[0.05]"],
      "time steps"),
-    ("imperfection outside", ["run", "mpm-compression", "--set", "sweep.values=[0.05]", "--set", "imperfection.center=[5.0, 5.0]",
+    ("imperfection outside", ["run", "mpm-compression-strain-softening", "--set", "sweep.values=[0.05]", "--set", "imperfection.center=[5.0, 5.0]",
                               "--set", "imperfection.size=0.1", "--set", "imperfection.plastic_strain=0.1"], "imperfection"),
     ("MPM panel not whole cells", ["run", "mpm-compression", "--set", "sweep.values=[0.03]"], "sweep case"),
     # dem

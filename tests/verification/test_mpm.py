@@ -3,6 +3,7 @@ consolidation against Terzaghi (with refinement), wave speeds of the u-U equatio
 reactions, the seed 001 panel's softening band, failure messages, checkpoint and resume."""
 
 import json
+import math
 
 import meshio
 import numpy as np
@@ -235,9 +236,9 @@ COARSE_PANEL = ["sweep.values=[0.05]", "output.records=40", "output.frames=2", "
                 "output.snapshot_displacements=[0.02]"]
 
 
-def _panel(tmp_path, name, *overrides, status=0):
+def _panel(tmp_path, name, *overrides, status=0, example="mpm-compression"):
     out = tmp_path / name
-    args = ["run", "mpm-compression", "--out", str(out), "--quiet"]
+    args = ["run", example, "--out", str(out), "--quiet"]
     for item in (*COARSE_PANEL, *overrides):
         args += ["--set", item]
     assert main(args) == status
@@ -253,8 +254,8 @@ def _read_case_csv(path):
 
 
 @pytest.mark.slow
-def test_seed_panel_softens_into_a_band(tmp_path):
-    out = _panel(tmp_path, "panel")
+def test_seed_panel_with_strain_softening_softens_into_a_band(tmp_path):
+    out = _panel(tmp_path, "panel", example="mpm-compression-strain-softening")
     s = json.loads((out / "summary.json").read_text())
     curve = _read_case_csv(out / "load_curve.csv")
     assert {"case", "displacement_m", "force_N"} <= set(curve)
@@ -263,8 +264,6 @@ def test_seed_panel_softens_into_a_band(tmp_path):
     assert 0.0 < s["displacement_at_peak_m"] < 0.015
     assert s["decohesion_points"] > 0
     # the plastic strain concentrates in a band: most of it on a small part of the panel
-    import meshio
-
     frames = sorted((out / "fields" / "spacing=0.05").glob("*.vtu"))
     mesh = meshio.read(frames[-1])
     eps = mesh.point_data["plastic_shear_strain"]
@@ -301,7 +300,7 @@ def test_panel_resume_continues_to_the_same_result(tmp_path, monkeypatch):
         ("mpm-compression", "fluid.permeability=-1", "fluid.permeability = -1"),
         ("mpm-compression", "grid.spacing=0.03", "not a whole number of grid.spacing"),
         ("mpm-compression", "panel.density=2000", "give panel.density for a single-phase panel"),
-        ("mpm-compression", "material.localization_softening=decohesion", "needs fracture_energy"),
+        ("mpm-compression-strain-softening", "material.localization_softening=decohesion", "needs fracture_energy"),
         ("mpm-consolidation", "fluid.porosity=1.5", "fluid.porosity = 1.5"),
         ("mpm-wave", "column.probe_depths=[3.0, 1.0]", "must increase"),
     ],
@@ -311,23 +310,31 @@ def test_bad_mpm_scenarios_are_rejected_before_any_work(kind, override, message,
         loader.load(kind, [override])
 
 
-def test_decohesion_refuses_points_too_large_for_their_fracture_energy():
-    """2 G G_f / c^2 = 0.0096 m for G_f = 0.5 J/m^2: the coarsest mesh's 2.5 cm points would snap back."""
-    with pytest.raises(loader.ScenarioError, match="allows material points up to"):
-        loader.load("mpm-compression", ["material.localization_softening=decohesion", "material.fracture_energy=0.5"])
-    loader.load("mpm-compression", ["material.localization_softening=decohesion", "material.fracture_energy=2.0"])
+def test_decohesion_refuses_bands_too_wide_for_their_fracture_energy():
+    """2 G G_f / c^2 = 0.0096 m for G_f = 0.5 J/m^2: the coarsest mesh's bands (three 5 cm cells)
+    would snap back; G_f = 8 J/m^2 allows 0.154 m."""
+    with pytest.raises(loader.ScenarioError, match="allows decohesion bands up to"):
+        loader.load("mpm-compression", ["material.fracture_energy=0.5"])
+    loader.load("mpm-compression", ["material.fracture_energy=8.0"])
 
 
 @pytest.mark.slow
-def test_seed_panel_with_decohesion_embeds_discontinuities_that_dissipate(tmp_path):
-    """The coarse panel with strong decohesion: points bifurcate, embed a discontinuity whose jump
-    grows, the discontinuities dissipate energy, and the panel softens after its peak."""
-    out = _panel(tmp_path, "decohesion", "material.localization_softening=decohesion", "material.fracture_energy=20",
-                 "plates.final_displacement=0.012", "output.snapshot_displacements=[0.012]")
+def test_seed_panel_with_decohesion_forms_one_band_that_dissipates_the_fracture_energy(tmp_path):
+    """The coarse panel with the seed's strong decohesion: the band that crosses the panel from its
+    centre embeds discontinuities, the force drops after the peak, and the band dissipates G_f per
+    unit length: G_f times the four bands' length of the full panel (the quarter's band mirrored)."""
+    out = _panel(tmp_path, "decohesion", "plates.final_displacement=0.014", "output.snapshot_displacements=[0.014]")
     s = json.loads((out / "summary.json").read_text())
-    assert s["decohesion_points"] > 0 and s["softening_ratio"] < 0.9
-    # no more than the plate's work is dissipated (the rest is stored, or kinetic, or friction)
-    assert 0.0 < s["discontinuity_dissipation_J_per_m"] < s["plate_work_J_per_m"]
+    assert 0.008 < s["displacement_at_peak_m"] < 0.012 and s["softening_ratio"] < 0.7
+    normal = math.radians(s["band_normal_angle_deg"])
+    direction = abs(math.tan(normal + 0.5 * math.pi))  # the band's slope
+    chord = min(0.5 * math.hypot(1.0, direction), 1.0 * math.hypot(1.0, 1.0 / direction))  # centre to the free side
+    assert s["discontinuity_dissipation_J_per_m"] == pytest.approx(4 * 20.0 * chord, rel=0.1)  # measured -3 %
+    assert s["discontinuity_dissipation_J_per_m"] < s["plate_work_J_per_m"]
     frame = meshio.read(sorted((out / "fields" / "spacing=0.05").glob("*.vtu"))[-1])
     jumps = frame.point_data["discontinuity_jump_m"]
-    assert np.count_nonzero(jumps > 0) <= s["decohesion_points"] and jumps.max() > 1e-3
+    slipping = frame.points[jumps > 1e-3, :2]
+    assert len(slipping) > 20 and jumps.max() > 5e-3
+    # they lie on one straight band through the panel's centre, three cells wide
+    offset = slipping @ np.array([math.cos(normal), math.sin(normal)])
+    assert np.ptp(offset) < 3 * 0.05 + 0.02
