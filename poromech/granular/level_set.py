@@ -26,9 +26,10 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
-from numba import njit, prange
 from scipy import ndimage
 from scipy.spatial import cKDTree
+
+from ..geometry.surfaces import read_surface, winding_number
 
 Implicit = Callable[[np.ndarray], np.ndarray]  # (M, dim) points -> (M,) values, negative inside
 
@@ -466,42 +467,9 @@ def shape_from_mesh_file(path, grid_spacing: float | None, node_spacing: float, 
     """A 3-D shape from a closed STL/OBJ/PLY surface, read by trimesh (``pip install
     'poromech[shapes]'``), its coordinates times ``unit`` [m per file unit]; ``grid_spacing``
     None: a twentieth of the mesh's smallest extent."""
-    try:
-        import trimesh
-    except ImportError as exc:  # an optional dependency
-        raise ImportError("reading surface meshes needs trimesh: pip install 'poromech[shapes]'") from exc
-    mesh = trimesh.load(Path(path), force="mesh")
-    if not mesh.is_watertight:
-        raise ValueError(f"{path}: the mesh is not closed (watertight); its inside is undefined")
-    vertices = np.asarray(mesh.vertices, dtype=float) * unit
+    surface = read_surface(path, unit)
+    vertices = surface.vertices
     h = grid_spacing or float(np.ptp(vertices, axis=0).min()) / 20
-    return shape_from_mesh(vertices, np.asarray(mesh.faces), h, node_spacing, Path(path).stem)
+    return shape_from_mesh(vertices, surface.faces, h, node_spacing, Path(path).stem)
 
 
-@njit(parallel=True, cache=True)
-def winding_number(points, triangles):
-    """Generalised winding number of each point with respect to a triangle soup (Jacobson et
-    al. 2013; the solid angle of each triangle by van Oosterom & Strackee 1983): 1 inside a
-    closed, outward-oriented surface, 0 outside."""
-    out = np.zeros(points.shape[0])
-    for m in prange(points.shape[0]):
-        total = 0.0
-        for t in range(triangles.shape[0]):
-            ax = triangles[t, 0, 0] - points[m, 0]
-            ay = triangles[t, 0, 1] - points[m, 1]
-            az = triangles[t, 0, 2] - points[m, 2]
-            bx = triangles[t, 1, 0] - points[m, 0]
-            by = triangles[t, 1, 1] - points[m, 1]
-            bz = triangles[t, 1, 2] - points[m, 2]
-            cx = triangles[t, 2, 0] - points[m, 0]
-            cy = triangles[t, 2, 1] - points[m, 1]
-            cz = triangles[t, 2, 2] - points[m, 2]
-            la = np.sqrt(ax * ax + ay * ay + az * az)
-            lb = np.sqrt(bx * bx + by * by + bz * bz)
-            lc = np.sqrt(cx * cx + cy * cy + cz * cz)
-            det = ax * (by * cz - bz * cy) - ay * (bx * cz - bz * cx) + az * (bx * cy - by * cx)
-            den = la * lb * lc + (ax * bx + ay * by + az * bz) * lc + (ax * cx + ay * cy + az * cz) * lb \
-                + (bx * cx + by * cy + bz * cz) * la
-            total += 2.0 * np.arctan2(det, den)
-        out[m] = abs(total) / (4.0 * np.pi)
-    return out
