@@ -95,7 +95,7 @@ class QuasiStaticLoading(Integrator[LoadingState]):
             return Trial(state, False, f"{where} did not converge in {res.iterations} iterations after {{cuts}} cuts "
                                        f"(residual {res.residual:.2e} of the reactions; worst point at x = {np.round(worst, 5)} m)")
         target = self.target(state)
-        reached = abs(trial - target) <= 1e-12 * self.final_load
+        reached = abs(trial - target) <= 1e-12 * abs(self.final_load)  # a load may be negative (a force along -axis)
         new = LoadingState(state.stop + 1 if reached else state.stop, target if reached else trial, res.u, state.u, res.state,
                            res.stress, res.force, res.deformation_gradient, res.iterations,
                            state.total_iterations + res.iterations)

@@ -95,6 +95,7 @@ class CorrespondenceModel:
             )
         weighted_volume = np.trace(self.shape_tensor, axis1=1, axis2=2)
         self.stabilization = stabilization
+        self.p_wave_modulus = p_wave_modulus
         self.stab = stabilization * p_wave_modulus * d / weighted_volume
         self._stress_kernel = kernels.stress_kernel(law.update)
         self._no_shift = np.zeros(cloud.size)

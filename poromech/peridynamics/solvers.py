@@ -182,10 +182,15 @@ class QuasiStaticSolver:
         self.fictitious_density = 0.25 * lam * self.density_safety
 
     def _force_scale(self, force: np.ndarray, vol: np.ndarray) -> float:
-        """Reference force [N]: the larger of the support reactions and the body forces."""
+        """Reference force [N]: the larger of the support reactions and the body forces, and at
+        least the force of a strain of 1e-8 across the body (far below any load, far above the
+        force evaluation's round-off), so that an unloaded body is in equilibrium at once
+        instead of chasing round-off."""
         prob = self.problem
         reactions = np.linalg.norm((force * vol)[prob.constrained])
-        return max(reactions, np.linalg.norm(prob.body_force * vol), 1e-30)
+        cloud = prob.model.cloud
+        floor = 1e-8 * prob.model.p_wave_modulus * float(cloud.volumes.sum()) / float(np.ptp(cloud.positions, axis=0).max())
+        return max(reactions, np.linalg.norm(prob.body_force * vol), floor)
 
     def solve(self, u_guess: np.ndarray, state: np.ndarray, load: float, where: str = "") -> StepResult:
         """Equilibrium at ``load`` from the committed material ``state`` (not modified)."""

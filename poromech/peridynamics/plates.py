@@ -1,0 +1,114 @@
+"""Load control of a rigid plate on a peridynamic body: the plate's points move together along
+one axis, by the displacement for which the force they exert on the body equals a target.
+
+The plate is part of the :class:`~poromech.peridynamics.solvers.Problem`: its points are
+constrained along ``axis`` with ``rate = 1`` there, so that the problem's load parameter is the
+plate's displacement ``d`` [m] (constrained in the other directions too for a rough plate, free
+for a frictionless one). :class:`ForceControl` finds ``d`` by secant iterations on the reaction
+``R(d)``, each an equilibrium solve of the displacement-controlled problem (adaptive dynamic
+relaxation from the previous iterate's displacements), so that every law and every guard of
+the quasi-static solver applies unchanged. A linear body needs one correction after the first
+solve; a yielding one a few more, with the secant stiffness carried to the next load step.
+Forces [N] (per the plane-strain thickness in 2-D), positive along ``+axis``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .solvers import QuasiStaticSolver, StepResult
+
+_LIMIT_STIFFNESS = 1e-3  # a secant stiffness below this fraction of the first one: the limit load
+
+
+@dataclass
+class ForceControl:
+    """A rigid plate under load control: ``plate`` (N,) bool marks its points in ``solver``'s
+    problem, which must constrain them along ``axis`` with unit rate. :meth:`solve` returns the
+    equilibrium whose plate reaction (the force the plate exerts on the body along ``axis``)
+    matches the target to ``tolerance`` of its magnitude."""
+
+    solver: QuasiStaticSolver
+    plate: np.ndarray
+    axis: int
+    tolerance: float = 1e-4
+    max_iterations: int = 25
+    stiffness: float | None = None  # secant dR/dd [N/m], kept between load steps
+    displacement: float = 0.0  # the plate's displacement at the last converged solve [m]
+    iterations: int = 0  # equilibrium solves of the last call
+    history: list[tuple[float, float]] = field(default_factory=list)  # (d, R) of the last call
+    _initial_stiffness: float = field(default=0.0, repr=False)
+
+    def __post_init__(self) -> None:
+        prob = self.solver.problem
+        plate = np.asarray(self.plate, dtype=bool)
+        if plate.shape != (prob.model.size,) or not plate.any():
+            raise ValueError("the plate needs a non-empty mask over the body's points")
+        if not (np.all(prob.constrained[plate, self.axis]) and np.allclose(prob.rate[plate, self.axis], 1.0)):
+            raise ValueError("the plate's points must be constrained along its axis with rate 1 (the load is its displacement)")
+        self.plate = plate
+
+    @property
+    def problem(self):
+        """The displacement-controlled problem the plate belongs to."""
+        return self.solver.problem
+
+    @property
+    def fictitious_density(self) -> float:
+        """The inner solver's ADR density (saved in checkpoints by the loading)."""
+        return self.solver.fictitious_density
+
+    @fictitious_density.setter
+    def fictitious_density(self, value: float) -> None:
+        self.solver.fictitious_density = value
+
+    def reaction(self, result: StepResult) -> float:
+        """The force the plate exerts on the body along its axis [N]."""
+        return float(self.solver.problem.reaction(result.force, self.plate)[self.axis])
+
+    def solve(self, u_guess: np.ndarray, state: np.ndarray, force: float, where: str = "") -> StepResult:
+        """Equilibrium with the plate's reaction at ``force`` [N] from the committed ``state``;
+        ``converged`` is False when the equilibrium solves or the secant iterations do not
+        converge (the caller cuts the step), e.g. beyond the body's limit load."""
+        self.history = []
+        d = float(np.mean(u_guess[self.plate, self.axis]))  # the guess's plate displacement (extrapolated by the loading)
+        result = self.solver.solve(u_guess, state, d, where)
+        reaction = self.reaction(result)
+        self.history.append((d, reaction))
+        scale = max(abs(force), 1e-30)
+        for k in range(1, self.max_iterations + 1):
+            self.iterations = k
+            if not result.converged:
+                return result
+            if abs(reaction - force) <= self.tolerance * scale:
+                self.displacement = d
+                return result
+            if self.stiffness is None or not np.isfinite(self.stiffness) or self.stiffness <= 0.0:
+                self.stiffness = self._probe_stiffness(result, state, d, reaction, where)
+                self._initial_stiffness = self._initial_stiffness or self.stiffness
+            if not self.stiffness > _LIMIT_STIFFNESS * self._initial_stiffness:
+                break  # the reaction no longer grows with the displacement: the body's limit load
+            step = (force - reaction) / self.stiffness
+            d_next = d + float(np.clip(step, -self._max_step(), self._max_step()))
+            next_result = self.solver.solve(result.u, state, d_next, where)
+            next_reaction = self.reaction(next_result)
+            self.history.append((d_next, next_reaction))
+            if d_next != d and next_reaction != reaction:
+                self.stiffness = (next_reaction - reaction) / (d_next - d)
+            d, result, reaction = d_next, next_result, next_reaction
+        result.converged = False
+        return result
+
+    def _max_step(self) -> float:
+        """The largest change of the plate's displacement in one secant iteration [m]: 1 % of the
+        body's extent along the axis, so that a near-limit secant cannot throw the plate off."""
+        return 0.01 * float(np.ptp(self.solver.problem.model.cloud.positions[:, self.axis]))
+
+    def _probe_stiffness(self, result: StepResult, state: np.ndarray, d: float, reaction: float, where: str) -> float:
+        """dR/dd from a small extra displacement of the plate (the first step only)."""
+        size = float(np.ptp(self.solver.problem.model.cloud.positions[:, self.axis]))
+        step = 1e-4 * size
+        probe = self.solver.solve(result.u, state, d - step, where)
+        return (self.reaction(probe) - reaction) / -step
