@@ -13,7 +13,11 @@ spirit of the tracking algorithms of embedded-discontinuity finite elements, e.g
 - **Seed.** A connected zone of bifurcated points (neighbours within 1.5 point sizes in the
   reference configuration) that holds no band yet starts one at its most strained point (the
   largest accumulated plastic strain, then the lowest index), at the normal its own
-  localisation analysis found.
+  localisation analysis found, once the band's strip of bifurcated points crosses the body:
+  both its ends reach the body's edge, one of them a free face or a plate (a strip between two
+  symmetry planes closes on its mirror images, a diamond that locks). Until then the zone's
+  points stay plastic in the bulk; embedding at the first bifurcation instead made the peak
+  depend on the mesh.
 - **Growth.** A bifurcated point next to a point of a band embeds that band's discontinuity
   when its centre lies in the band's strip, ``-w/2 <= (X - X_seed) . n < w/2`` with ``w = b
   max(|n_x|, |n_y|)`` and ``b`` the band's width, ``BAND_WIDTH_CELLS`` grid cells. Each of its
@@ -159,9 +163,10 @@ def _spans(members, count, reference, edge, seed, nx, ny, cell):
 def track_bands(reference, size, start, index, edge, cell, stress, state, state_new, band_angle, band_seed, slots,
                 friction, max_bands, queue, mark):
     """After a bifurcation check: grows the existing bands into the newly bifurcated points, then
-    seeds one band in each bifurcated zone without one while fewer than ``max_bands`` exist
-    (module docstring). ``slots`` are the
-    law's (accumulated plastic strain, bifurcation flag, -, first discontinuity slot);
+    starts one band in each bifurcated zone without one whose strip crosses the body, while
+    fewer than ``max_bands`` exist (module docstring). ``edge`` marks the edge points
+    (:func:`edge_points`), ``cell`` is the grid's cell [m]; ``slots`` are the law's
+    (accumulated plastic strain, bifurcation flag, -, first discontinuity slot);
     ``band_seed[p]`` is the seed point of ``p``'s band, or -1. Returns the points embedded."""
     i_strain, i_flag, first = slots[0], slots[1], slots[3]
     n = reference.shape[0]

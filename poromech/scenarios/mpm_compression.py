@@ -8,20 +8,27 @@ speed toward the other); ``model = "full"`` keeps the whole panel on a fixed rou
 top plate moving. The plates are rough, smooth or frictional (Coulomb) and impermeable or drained (two-phase).
 
 ``force_N`` is the force on the full plate per metre of thickness (twice the quarter's reaction
-in the quarter model); ``displacement_m`` is the travel of one plate. Decohesion: with a
-Drucker-Prager material whose ``softening_on_localization`` is true, softening starts where the
-bifurcation check first fires (seed 001's strong decohesion); the band normal's angle is
-recorded per point. An optional weak zone (``imperfection``) starts pre-softened.
+in the quarter model); ``displacement_m`` is the travel of one plate. Softening after
+bifurcation: with a Drucker-Prager material whose ``softening_on_localization`` is true, the
+bifurcation check flags the points and records their band normals; with
+``localization_softening = "strain"`` their cohesion softens with the plastic strain, with
+``"decohesion"`` (seed 001's strong decohesion) the points of one band across the panel embed
+softening discontinuities (:mod:`poromech.mpm.band_tracking`; one band in the quarter model,
+up to two in the full one). An optional weak zone (``imperfection``, strain softening only)
+starts pre-softened.
 
 Files: ``load_curve.csv`` (``case``, ``time_s``, ``displacement_m``, ``force_N``,
 ``mean_pore_pressure_Pa``); ``fields/CASE`` and ``fields/CASE_fluid`` VTU series (solid points:
 displacement, stresses, plastic shear strain, decohesion flag, pore pressure, porosity; fluid
 points: velocity); ``figures/load_displacement.png`` (all meshes in one figure, seed Fig. 2b),
-``figures/plastic_shear_strain.png`` and ``figures/pore_pressure_Pa.png`` (contours at the
-snapshot displacements). Key figures: ``peak_force_N``, ``displacement_at_peak_m``,
-``final_force_N``, ``softening_ratio`` (final / peak force), ``decohesion_points``,
-``band_normal_angle_deg`` (median over the decohesion points, from x), ``points``, ``steps``,
-``time_step_s``, ``case_wall_time_s`` (per case with a sweep).
+``figures/plastic_shear_strain.png``, ``figures/pore_pressure_Pa.png`` and, with decohesion,
+``figures/discontinuity_jump_m.png`` (contours at the snapshot displacements). Key figures:
+``peak_force_N``, ``displacement_at_peak_m``, ``final_force_N``, ``softening_ratio`` (final /
+peak force), ``decohesion_points`` (flagged by the check), ``band_points`` (carrying a
+discontinuity), ``plate_work_J_per_m``, ``discontinuity_dissipation_J_per_m``,
+``band_normal_angle_deg`` (the band's normal with decohesion, else the median over the flagged
+points, from x), ``points``, ``steps``, ``time_step_s``, ``case_wall_time_s`` (per case with a
+sweep).
 """
 
 from __future__ import annotations

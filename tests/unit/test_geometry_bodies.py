@@ -164,7 +164,7 @@ def test_closed_surface_volume_inside_and_distance(tmp_path):
     surface = read_surface(path)
     assert surface.volume() == pytest.approx(sphere.volume, rel=1e-6)  # STL stores float32
     grid = surface.grid_inside(0.025)
-    assert grid.volumes.sum() == pytest.approx(surface.volume(), rel=0.02)  # measured 0.3 %
+    assert grid.volumes.sum() == pytest.approx(surface.volume(), rel=0.02)  # measured 0.04 %
     probes = np.array([[0.0, 0.0, 0.0], [0.3, 0.0, 0.0], [0.7, 0.0, 0.0]])
     assert surface.contains(probes).tolist() == [True, True, False]
     assert surface.distance(probes) == pytest.approx([0.5, 0.2, 0.2], abs=0.01)  # the faceted sphere
