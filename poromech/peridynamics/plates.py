@@ -1,5 +1,7 @@
 """Load control of a rigid plate on a peridynamic body: the plate's points move together along
-one axis, by the displacement for which the force they exert on the body equals a target.
+one axis, by the displacement for which the force they exert on the body equals a target
+(:class:`ForceControl` around the quasi-static solver; :class:`CoupledForceControl` around a
+linear consolidation step).
 
 The plate is part of the :class:`~poromech.peridynamics.solvers.Problem`: its points are
 constrained along ``axis`` with ``rate = 1`` there, so that the problem's load parameter is the
@@ -18,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .poroelastic import CoupledStep, PoroelasticSolver
 from .solvers import QuasiStaticSolver, StepResult
 
 _LIMIT_STIFFNESS = 1e-3  # a secant stiffness below this fraction of the first one: the limit load
@@ -112,3 +115,33 @@ class ForceControl:
         step = 1e-4 * size
         probe = self.solver.solve(result.u, state, d - step, where)
         return (self.reaction(probe) - reaction) / -step
+
+
+@dataclass
+class CoupledForceControl:
+    """A rigid plate under load control in linear consolidation
+    (:class:`~poromech.peridynamics.poroelastic.PoroelasticSolver`, monolithic): its step is
+    affine in the load factor (the plate's prescribed displacement scales with it), so two steps
+    from the same state, at the last factor and one more, give the factor whose plate reaction
+    (along ``axis``, total: skeleton and pore pressure) is the target, and the step at it is
+    their linear combination; ``load`` is that factor after each step."""
+
+    solver: PoroelasticSolver
+    plate: np.ndarray
+    axis: int
+    load: float = 0.0
+
+    def reaction(self, step: CoupledStep) -> float:
+        """The force the plate exerts on the body along its axis [N]."""
+        return float(self.solver.reaction(step, self.plate)[self.axis])
+
+    def step(self, u: np.ndarray, p: np.ndarray, dt: float, force: float) -> CoupledStep:
+        """(u, p) at t + dt (dt = 0: undrained) with the plate's reaction at ``force`` [N]."""
+        a, b = self.load, self.load + 1.0
+        at_a, at_b = self.solver.step(u, p, dt, a), self.solver.step(u, p, dt, b)
+        r_a, r_b = self.reaction(at_a), self.reaction(at_b)
+        if not abs(r_b - r_a) > 0:
+            raise ValueError("the plate's reaction does not change with its displacement: is it constrained along its axis?")
+        theta = (force - r_a) / (r_b - r_a)
+        self.load = a + theta * (b - a)
+        return CoupledStep(at_a.u + theta * (at_b.u - at_a.u), at_a.p + theta * (at_b.p - at_a.p), 2)

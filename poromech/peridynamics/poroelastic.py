@@ -323,6 +323,14 @@ class PoroelasticSolver:
         return CoupledStep(u_k.reshape(self.n, self.d), p_k, iterations)
 
     # -- diagnostics ----------------------------------------------------------------------------
+    def reaction(self, step: CoupledStep, mask: np.ndarray) -> np.ndarray:
+        """The total force [N] the supports exert on the points of ``mask`` in ``step``: minus
+        their force density of the linearised system the step solved (the skeleton's and the
+        pore shift's), times their volumes."""
+        shift = self._pore_shift(self.flow.complete(step.p)) - self.reference_shift
+        force = -(self.stiffness @ step.u.ravel()) + self.coupling @ shift
+        return self.problem.reaction(force.reshape(self.n, self.d), mask)
+
     def volumetric_strain(self, u: np.ndarray) -> np.ndarray:
         """The nonlocal volumetric strain tr(F) - d [-] of the displacement ``u`` [m] at the flow's points."""
         return self.volumetric @ u.ravel()

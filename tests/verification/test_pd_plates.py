@@ -1,6 +1,7 @@
 """A load-controlled rigid plate on a peridynamic body (poromech.peridynamics.plates): an
 elastic block's settlement under a frictionless plate against the closed form, the same
-equilibrium as displacement control, and a load beyond the limit reported unconverged."""
+equilibrium as displacement control, a load beyond the limit reported unconverged, and
+Mandel's consolidation problem under a constant force against its closed form."""
 
 import numpy as np
 import pytest
@@ -101,3 +102,52 @@ def test_load_control_drives_the_quasi_static_loading_with_step_cuts():
     plate_u = np.mean(run.state.u[control.plate, 1])
     one_step, _, _, _, _ = settle(NY)
     assert plate_u == pytest.approx(one_step.displacement, rel=1e-3)
+
+
+@pytest.mark.slow
+def test_mandel_problem_under_a_load_controlled_plate_shows_the_mandel_cryer_effect():
+    """Mandel's problem (plane strain, 40 cm wide, smooth impermeable plates under a constant
+    force, free drained sides; water): the load-controlled plate holds its force every step, the
+    undrained pressure is p0 = F B (1 + nu_u) / (3 a), the centre's pressure rises above p0
+    before it decays (Mandel-Cryer), and the profiles follow the closed form."""
+    from poromech.peridynamics.column import plate_block
+    from poromech.peridynamics.plates import CoupledForceControl
+    from poromech.peridynamics.poroelastic import PoroelasticSolver
+    from poromech.reference.mandel import Mandel
+    from test_pd_coupled import centre_line
+
+    half_width, conductivity, storage, thickness = 0.2, 1e-9, 0.4 / 2.2e9, 0.01
+    law = elastic_law(young_modulus=10e6, poisson_ratio=0.3)
+    bulk, shear = moduli_from_young(10e6, 0.3)
+    block = plate_block(half_width=half_width, height=0.03, spacing=0.005, law=law, strain=1e-3,
+                        conductivity=conductivity, storage=storage, thickness=thickness)
+    solver = PoroelasticSolver(block.problem, block.flow, np.zeros((block.problem.model.size, 0)))
+    control = CoupledForceControl(solver, block.plate, axis=1)
+    load = 1000.0  # [N/m] on the full width, compression
+    closed = Mandel(bulk, shear, 1.0, 1.0 / storage, conductivity, half_width, load)
+    force = -load * thickness
+    positions = block.flow.model.cloud.positions
+    inside = block.flow_inside
+    line = centre_line(positions, inside, axis=0)
+    centre = line[np.argmin(np.abs(positions[line, 0]))]
+    step = control.step(np.zeros((block.problem.model.size, 2)), np.zeros(block.flow.model.size), 0.0, force)
+    assert control.reaction(step) == pytest.approx(force, rel=1e-6)
+    assert np.mean(step.p[inside]) == pytest.approx(closed.initial_pressure, rel=1e-5)  # measured 2e-8
+    t_c = half_width**2 / closed.consolidation_coefficient
+    u, p, t, dt = step.u, step.p, 0.0, 1e-4 * t_c
+    peak = 0.0
+    errors = {}
+    for factor in (0.01, 0.05, 0.1, 0.3):
+        while t < factor * t_c * (1 - 1e-12):
+            size = min(dt, factor * t_c - t)
+            step = control.step(u, p, size, force)
+            u, p, t, dt = step.u, step.p, t + size, min(1.05 * dt, 0.002 * t_c)
+            peak = max(peak, p[centre])
+        assert control.reaction(step) == pytest.approx(force, rel=1e-6)
+        exact = closed.pore_pressure(positions[inside, 0], t)
+        errors[factor] = np.linalg.norm(p[inside] - exact) / np.linalg.norm(exact)
+    # Mandel-Cryer: the centre peaks at 1.073 p0 near T = 0.06 (the closed form's peak 1.073 p0)
+    closed_peak = max(closed.pore_pressure([positions[centre, 0]], T * t_c)[0] for T in np.linspace(0.02, 0.1, 41))
+    assert peak == pytest.approx(closed_peak, rel=0.01) and closed_peak / closed.initial_pressure > 1.05
+    # measured 1.22 / 0.51 / 0.36 / 0.23 % at T = 0.01 / 0.05 / 0.1 / 0.3 (7.5 / 1.6 / 1.0 / 0.65 % at 1 cm)
+    assert max(errors.values()) < 0.02, errors
