@@ -90,7 +90,7 @@ class Mandel:
         return np.array(out)
 
     def pore_pressure(self, x, t: float) -> np.ndarray:
-        """p(x, t) [Pa] at positions ``x`` [m] (|x| <= a) and time ``t`` > 0 [s]."""
+        """p(x, t) [Pa] at positions ``x`` [m] (``|x| <= a``) and time ``t`` > 0 [s]."""
         if not t > 0:
             return np.full(np.shape(x), self.initial_pressure)
         a = self.half_width
