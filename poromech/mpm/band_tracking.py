@@ -27,16 +27,17 @@ spirit of the tracking algorithms of embedded-discontinuity finite elements, e.g
   normal; each point's strengths come from its own traction on that plane
   (:func:`poromech.materials.decohesion.onset`).
 - **Width.** The grid's velocity field cannot concentrate a jump in fewer than about three
-  cells (GIMP spreads each point over a cell and a point's width): on the seed panel, bands of
-  one point, one cell and two cells locked (the load rose again once they had softened), while
-  three cells released the wedge; four gave a slightly lower residual load and curves less
-  alike across meshes (docs/theory_seed001.md has the figures).
+  cells (GIMP spreads each point over a cell and a point's width). On the seed panel (5 cm
+  mesh, bands started at the first bifurcation), a band one point or one cell wide never
+  brought the force down, one two cells wide let it fall by 11 % and rise again, three cells
+  gave the same post-peak forces on the 5 and 2.5 cm meshes to about 2 %, four cells a lower residual
+  and curves less alike (docs/theory_seed001.md).
 - Bifurcated points off the bands keep the bulk cone at the cohesion of bifurcation (perfectly
   plastic) and unload once a band softens. At most ``max_bands`` bands start (one for the
   quarter panel, whose symmetry planes mirror it into the full panel's pair).
 
-The rule runs after every bifurcation check, serially over the points (a few per cent of a
-step's cost).
+The rule runs after every bifurcation check, serially over the points: 0.4 ms a check on the
+panel's 12,800 points, under 1 % of the steps between checks.
 """
 
 from __future__ import annotations
