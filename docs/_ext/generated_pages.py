@@ -158,8 +158,9 @@ def example_page(name: str, path: Path, figures_dir: Path) -> str:
 API_PACKAGES = {
     "materials": "Constitutive laws as pure kernels: elasticity, Drucker-Prager, Cam-Clay, localisation.",
     "porous_media": "Effective stress, retention, storage, pore air and consolidation closed forms.",
-    "reference": "Independent references: Terzaghi, Hilf, a 1-D finite-volume Richards/Biot column.",
-    "geometry": "Point clouds and peridynamic families.",
+    "reference": "Independent references: Terzaghi, Mandel, Hilf, a 1-D finite-volume Richards/Biot column.",
+    "geometry": "Point clouds, bodies from meshes and surfaces, regions, peridynamic families.",
+    "conditions": "Conditions on a body's regions: time functions.",
     "peridynamics": "Correspondence peridynamics (seed 000): model, solvers, flow, coupling, specimens.",
     "mpm": "The explicit two-phase (u-U) material point method (seed 001).",
     "granular": "Contact stress (seed 002), DEM, level-set DEM, DEM-fluid coupling and GEM.",
