@@ -45,7 +45,7 @@ class ForceControl:
     _initial_stiffness: float = field(default=0.0, repr=False)
 
     def __post_init__(self) -> None:
-        prob = self.solver.problem
+        prob = self.problem
         plate = np.asarray(self.plate, dtype=bool)
         if plate.shape != (prob.model.size,) or not plate.any():
             raise ValueError("the plate needs a non-empty mask over the body's points")
@@ -69,7 +69,7 @@ class ForceControl:
 
     def reaction(self, result: StepResult) -> float:
         """The force the plate exerts on the body along its axis [N]."""
-        return float(self.solver.problem.reaction(result.force, self.plate)[self.axis])
+        return float(self.problem.reaction(result.force, self.plate)[self.axis])
 
     def solve(self, u_guess: np.ndarray, state: np.ndarray, force: float, where: str = "") -> StepResult:
         """Equilibrium with the plate's reaction at ``force`` [N] from the committed ``state``;
@@ -93,8 +93,9 @@ class ForceControl:
                 self._initial_stiffness = self._initial_stiffness or self.stiffness
             if not self.stiffness > _LIMIT_STIFFNESS * self._initial_stiffness:
                 break  # the reaction no longer grows with the displacement: the body's limit load
-            step = (force - reaction) / self.stiffness
-            d_next = d + float(np.clip(step, -self._max_step(), self._max_step()))
+            # at most 1 % of the body's extent per iteration, so that a near-limit secant cannot throw the plate off
+            largest = 0.01 * self._extent()
+            d_next = d + float(np.clip((force - reaction) / self.stiffness, -largest, largest))
             next_result = self.solver.solve(result.u, state, d_next, where)
             next_reaction = self.reaction(next_result)
             self.history.append((d_next, next_reaction))
@@ -104,15 +105,13 @@ class ForceControl:
         result.converged = False
         return result
 
-    def _max_step(self) -> float:
-        """The largest change of the plate's displacement in one secant iteration [m]: 1 % of the
-        body's extent along the axis, so that a near-limit secant cannot throw the plate off."""
-        return 0.01 * float(np.ptp(self.solver.problem.model.cloud.positions[:, self.axis]))
+    def _extent(self) -> float:
+        """The body's extent along the plate's axis [m]."""
+        return float(np.ptp(self.problem.model.cloud.positions[:, self.axis]))
 
     def _probe_stiffness(self, result: StepResult, state: np.ndarray, d: float, reaction: float, where: str) -> float:
         """dR/dd from a small extra displacement of the plate (the first step only)."""
-        size = float(np.ptp(self.solver.problem.model.cloud.positions[:, self.axis]))
-        step = 1e-4 * size
+        step = 1e-4 * self._extent()
         probe = self.solver.solve(result.u, state, d - step, where)
         return (self.reaction(probe) - reaction) / -step
 

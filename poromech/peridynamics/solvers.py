@@ -174,6 +174,7 @@ class QuasiStaticSolver:
     max_iterations: int = 20_000
     density_safety: float = 1.5
     fictitious_density: float = field(default=0.0)
+    _force_floor: float | None = field(default=None, init=False, repr=False)
 
     def prepare(self, state: np.ndarray, u0: np.ndarray) -> None:
         """Sets the fictitious density of ADR from the largest eigenvalue of the stiffness at ``u0``
@@ -188,9 +189,11 @@ class QuasiStaticSolver:
         instead of chasing round-off."""
         prob = self.problem
         reactions = np.linalg.norm((force * vol)[prob.constrained])
-        cloud = prob.model.cloud
-        floor = 1e-8 * prob.model.p_wave_modulus * float(cloud.volumes.sum()) / float(np.ptp(cloud.positions, axis=0).max())
-        return max(reactions, np.linalg.norm(prob.body_force * vol), floor)
+        if self._force_floor is None:  # the body's, fixed: computed once
+            cloud = prob.model.cloud
+            self._force_floor = (1e-8 * prob.model.p_wave_modulus * float(cloud.volumes.sum())
+                                 / float(np.ptp(cloud.positions, axis=0).max()))
+        return max(reactions, np.linalg.norm(prob.body_force * vol), self._force_floor)
 
     def solve(self, u_guess: np.ndarray, state: np.ndarray, load: float, where: str = "") -> StepResult:
         """Equilibrium at ``load`` from the committed material ``state`` (not modified)."""

@@ -42,6 +42,7 @@ from pydantic import Field, model_validator
 
 from ..io.results import ResultWriter, merge_case_curves
 from ..materials.decohesion import max_length
+from ..materials.elastic import moduli_from_young
 from ..mpm.band_tracking import BAND_WIDTH_CELLS
 from ..mpm import Grid, MPMModel, block_points
 from ..mpm.output import point_fields, write_frame
@@ -137,14 +138,15 @@ class MPMCompressionScenario(StrictModel):
             if self.imperfection is not None:
                 raise ValueError("imperfection pre-softens the cohesion by strain softening; it does not apply to decohesion")
             # the slip mode's limit with the cohesion as the strength: wider bands snap back
-            shear = mat.young_modulus / (2.0 * (1.0 + mat.poisson_ratio))
+            _, shear = moduli_from_young(mat.young_modulus, mat.poisson_ratio)
             spacings = self.sweep.values if self.sweep is not None and self.sweep.key == "grid.spacing" else [self.grid.spacing]
-            widest = max(float(v) for v in spacings) * BAND_WIDTH_CELLS
+            coarsest = max(float(v) for v in spacings)
+            widest = coarsest * BAND_WIDTH_CELLS
             limit = max_length(shear, mat.fracture_energy, max(mat.cohesion, 1e-9))
             if widest > limit:
                 raise ValueError(f"material.fracture_energy = {mat.fracture_energy:g} J/m^2 allows decohesion bands up to "
-                                 f"2 G G_f / c^2 = {limit:.3g} m wide, but the grid's are {widest:.3g} m "
-                                 f"({BAND_WIDTH_CELLS} cells): raise it or refine")
+                                 f"2 G G_f / c^2 = {limit:.3g} m wide, but the bands of the {coarsest:g} m grid are "
+                                 f"{widest:.3g} m wide ({BAND_WIDTH_CELLS} cells): raise fracture_energy or refine the grid")
         return self
 
     def end_time(self) -> float:
