@@ -160,7 +160,7 @@ API_PACKAGES = {
     "porous_media": "Effective stress, retention, storage, pore air and consolidation closed forms.",
     "reference": "Independent references: Terzaghi, Mandel, Hilf, a 1-D finite-volume Richards/Biot column.",
     "geometry": "Point clouds, bodies from meshes and surfaces, regions, peridynamic families.",
-    "conditions": "Conditions on a body's regions: time functions.",
+    "conditions": "Conditions on a body's regions: time functions, and method-neutral boundary-value problems.",
     "peridynamics": "Correspondence peridynamics (seed 000): model, solvers, flow, coupling, specimens.",
     "mpm": "The explicit two-phase (u-U) material point method (seed 001).",
     "granular": "Contact stress (seed 002), DEM, level-set DEM, DEM-fluid coupling and GEM.",

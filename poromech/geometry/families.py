@@ -35,6 +35,18 @@ class Families:
         """The number of bonds of each point."""
         return np.diff(self.offsets)
 
+    def owners(self) -> np.ndarray:
+        """The point each bond belongs to (B,)."""
+        return np.repeat(np.arange(self.offsets.size - 1), self.counts())
+
+    def without(self, cut: np.ndarray) -> "Families":
+        """The families without the bonds of ``cut`` (B,) bool."""
+        keep = ~np.asarray(cut, dtype=bool)
+        offsets = np.zeros_like(self.offsets)
+        offsets[1:] = np.cumsum(np.bincount(self.owners()[keep], minlength=self.offsets.size - 1))
+        return Families(offsets, self.neighbors[keep], self.bonds[keep], self.lengths[keep], self.volume_fraction[keep],
+                        self.horizon)
+
 
 def bonds_per_lattice_point(horizon_over_spacing: float, dimension: int, exact_horizon: bool = False) -> int:
     """Neighbours of an interior point of a regular grid (spacing 1) within the reach that

@@ -342,7 +342,8 @@ def read_mesh(path, unit: float = 1.0, dim: int | None = None) -> VolumeMesh:
     if not path.is_file():
         raise FileNotFoundError(f"mesh file {path} not found")
     try:
-        mesh = meshio.read(path)
+        # .msh is also ANSYS's extension: meshio would try that reader first and print its failure
+        mesh = meshio.read(path, file_format="gmsh" if path.suffix.lower() == ".msh" else None)
     except (Exception, SystemExit) as exc:  # meshio raises ReadError, others, or exits on a malformed Gmsh file
         raise ValueError(f"{path}: meshio could not read it ({exc or type(exc).__name__})") from None
     return mesh_from_meshio(mesh, unit=unit, dim=dim, source=str(path))

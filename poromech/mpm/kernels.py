@@ -46,7 +46,8 @@ NODE_FIELDS = 15
 
 # plate table columns
 PL_AXIS, PL_SIDE, PL_POSITION, PL_VELOCITY, PL_FRICTION, PL_IMPERMEABLE, PL_BAND, PL_TARGET_VELOCITY = range(8)
-PLATE_FIELDS = 8
+PL_LOWER, PL_UPPER = 8, 11  # the plate's extent across its axis: 3 lower, then 3 upper bounds [m] (+-inf: unbounded)
+PLATE_FIELDS = 14
 
 # error codes returned by the stepping loop
 ERR_NONE, ERR_OFF_GRID_SOLID, ERR_OFF_GRID_FLUID, ERR_RETURN_MAP, ERR_NOT_FINITE, ERR_TIME_STEP, ERR_POINT_TOO_LARGE = range(7)
@@ -124,14 +125,20 @@ def scatter_to_grid(n_chunks, s_node, s_weight, s_grad, s_mass, s_vel, s_vol, s_
 @njit(inline="always")
 def _plate_of(plates, coord, mass_s):
     """Index of the first plate in contact with a node, or -1: a node with solid mass within one
-    band (normally one cell) on the material side of the plate, or beyond it."""
+    band (normally one cell) on the material side of the plate, or beyond it, and inside the
+    plate's extent across its axis."""
     if mass_s <= _SMALL_MASS:
         return -1
     for q in range(plates.shape[0]):
         axis = int(plates[q, PL_AXIS])
         depth = plates[q, PL_SIDE] * (coord[axis] - plates[q, PL_POSITION])
         if depth < plates[q, PL_BAND] * (1.0 - 1e-9):
-            return q
+            inside = True
+            for a in range(3):
+                if a != axis and (coord[a] < plates[q, PL_LOWER + a] or coord[a] > plates[q, PL_UPPER + a]):
+                    inside = False
+            if inside:
+                return q
     return -1
 
 
@@ -358,6 +365,32 @@ def update_pressure(n_chunks, node, weight, rate, volume, porosity, biot, inv_gr
         n = porosity[p]
         inv_q = (biot - n) * inv_grain_modulus + n * inv_fluid_modulus
         pressure[p] -= r * dt / inv_q
+
+
+@njit(parallel=True, cache=True)
+def projected_volumetric_rate(n_chunks, node, weight, grad, v_grid, volume, n_nodes, out):
+    """The solid's volumetric strain rate ``div v`` at each point projected onto the nodes
+    (volume-weighted) and interpolated back: a nodal mixed approximation that frees nearly
+    incompressible (plastic) flow of the volumetric locking of one rate per point."""
+    weighted = np.empty((volume.shape[0], 2))
+    for p in prange(volume.shape[0]):
+        div = 0.0
+        for k in range(node.shape[1]):
+            i = node[p, k]
+            div += v_grid[i, 0] * grad[p, k, 0] + v_grid[i, 1] * grad[p, k, 1] + v_grid[i, 2] * grad[p, k, 2]
+        weighted[p, 0] = volume[p] * div
+        weighted[p, 1] = volume[p]
+    sums = scatter_values(n_chunks, node, weight, weighted, n_nodes)
+    nodal = np.zeros(n_nodes)
+    for i in prange(n_nodes):
+        nodal[i] = sums[i, 0] / sums[i, 1] if sums[i, 1] > 0.0 else 0.0
+    for p in prange(volume.shape[0]):
+        r = 0.0
+        for k in range(node.shape[1]):
+            w = weight[p, k]
+            if w != 0.0:
+                r += w * nodal[node[p, k]]
+        out[p] = r
 
 
 @njit(parallel=True, cache=True)

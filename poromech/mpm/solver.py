@@ -149,7 +149,8 @@ def _solid_kernel(update):
     @njit(parallel=True)
     def solid_update(params, node, grad, vs_grid, vf_grid, dt, two_phase, biot, strain, stress, state, state_new,
                      tangent, status, deformation, volume0, volume, porosity0, porosity, rate,
-                     check_localization, plane_strain, angles, decohesion_slots, time, band_angle, decohesion_time):
+                     check_localization, plane_strain, angles, decohesion_slots, time, band_angle, decohesion_time,
+                     smooth_volume, div_bar):
         # the law's state slots of (accumulated plastic strain, bifurcation flag, strain at bifurcation); the
         # discontinuities are embedded after the check, along bands (band_tracking)
         i_strain, i_flag, i_onset = decohesion_slots[0], decohesion_slots[1], decohesion_slots[2]
@@ -172,6 +173,12 @@ def _solid_kernel(update):
                 l22 += v2 * g2
                 if two_phase:
                     div_f += vf_grid[i, 0] * g0 + vf_grid[i, 1] * g1 + vf_grid[i, 2] * g2
+            if smooth_volume:  # the volumetric rate from the nodal projection, the deviatoric from the point
+                correction = (div_bar[p] - (l00 + l11 + l22)) / (2.0 if plane_strain else 3.0)
+                l00 += correction
+                l11 += correction
+                if not plane_strain:
+                    l22 += correction
             e = strain[p]
             e[0] += l00 * dt
             e[1] += l11 * dt
@@ -227,7 +234,7 @@ def _stepper(update):
                 biot, inv_ks, inv_kf, rho_s, rho_f, drained_modulus,
                 check_localization, localization_interval, plane_strain, angles, decohesion_slots,
                 discontinuity_friction, reference, band_width, neighbour_start, neighbour_index, edge, band_seed,
-                max_bands, queue, mark, reaction_sum, report):
+                max_bands, queue, mark, smooth_volume, div_bar, reaction_sum, report):
         n_nodes = nodes.shape[0]
         report[0] = K.ERR_NONE
         report[1] = -1
@@ -274,9 +281,12 @@ def _stepper(update):
                 K.update_points_and_remap(n_chunks, f_node, f_weight, mf, vf, xf, vf_new, vf_old, flip, dt,
                                           nodes, K.M_F, coords, fix, fix_value, plates, 1, vf_remap)
             check = check_localization and (step % localization_interval == 0)
+            if smooth_volume:
+                K.projected_volumetric_rate(n_chunks, s_node, s_weight, s_grad, vs_remap, vol, n_nodes, div_bar)
             solid_update(params, s_node, s_grad, vs_remap, vf_remap, dt, two_phase, biot, strain, stress, state,
                          state_new, tangent, status, F, vol0, vol, n0, porosity, rate,
-                         check, plane_strain, angles, decohesion_slots, time, band_angle, decohesion_time)
+                         check, plane_strain, angles, decohesion_slots, time, band_angle, decohesion_time,
+                         smooth_volume, div_bar)
             if check and decohesion_slots[3] >= 0:
                 track_bands(reference, band_width, neighbour_start, neighbour_index, edge, spacing.max(), stress, state,
                             state_new, band_angle, band_seed, decohesion_slots, discontinuity_friction, max_bands, queue,
@@ -323,6 +333,7 @@ class MPMModel:
     points_per_cell: int = 2
     flip: float = 0.99
     pressure_projection: bool = True
+    volumetric_smoothing: bool = False  # project the solid's volumetric strain rate (anti-locking of plastic flow)
     explicit_drag: bool = False
     damping: float = 0.0  # Cundall local damping of the mixture, for quasi-static problems [-]
     damping_end: float = math.inf  # time after which the damping is switched off [s]
@@ -392,6 +403,7 @@ class MPMModel:
         self._tangent = np.zeros((n_pts, 6, 6))
         self._status = np.zeros(n_pts, np.int64)
         self._rate = np.zeros(n_pts)
+        self._div_bar = np.zeros(n_pts)
         self.drained_modulus = _p_wave_modulus(self.law)
         # tangent of the initial state: the stable-step check reads the stiffness from it
         # and its stress at zero strain is the initial stress (non-zero for pressure-dependent laws)
@@ -453,7 +465,7 @@ class MPMModel:
                 self.fix(mask, a, [p for p in phases if p == "solid" or a == axis])
 
     def add_plate(self, axis: int, position: float, velocity: float, side: int = -1, friction: float = np.inf,
-                  impermeable: bool = True, band: float | None = None) -> int:
+                  impermeable: bool = True, band: float | None = None, lower=None, upper=None) -> int:
         """A rigid plate normal to ``axis`` at ``position`` moving at ``velocity`` [m/s] along the
         axis, with the material on side ``side`` of it (-1: the material lies below). Nodes with
         solid mass within ``band`` (default half a cell) of the plate, or beyond it, move with
@@ -463,8 +475,10 @@ class MPMModel:
         their internal and external forces. Half a cell keeps at least one node row under the
         points next to the plate at every position; the material within the band moves rigidly
         with the plate, so a specimen of height L compresses as if it were about band / 2 shorter
-        (0.25 % of the seed panel's quarter height at dx = 2.5 cm). Returns the plate's index
-        into the reaction forces."""
+        (0.25 % of the seed panel's quarter height at dx = 2.5 cm). ``lower`` and ``upper`` (3
+        coordinates [m], +-inf by default) bound the plate across its axis: a footing of finite
+        width touches only the nodes within them. Returns the plate's index into the reaction
+        forces."""
         if not friction >= 0:
             raise ValueError(f"friction must be non-negative (inf for a rough plate), got {friction!r}")
         row = np.zeros(K.PLATE_FIELDS)
@@ -475,6 +489,12 @@ class MPMModel:
         row[K.PL_FRICTION] = friction
         row[K.PL_IMPERMEABLE] = 1.0 if (impermeable and self.two_phase) else 0.0
         row[K.PL_BAND] = 0.5 * self.grid.spacing[axis] if band is None else band
+        tol = 1e-9 * float(np.max(self.grid.spacing))  # nodes on the plate's edge belong to it
+        for column, bound, unbounded, slack in ((K.PL_LOWER, lower, -np.inf, -tol), (K.PL_UPPER, upper, np.inf, tol)):
+            values = np.full(3, unbounded)
+            if bound is not None:
+                values[: len(bound)] = np.asarray(bound, float) + slack
+            row[column: column + 3] = values
         self.plates = np.vstack([self.plates, row])
         return self.plates.shape[0] - 1
 
@@ -555,7 +575,8 @@ class MPMModel:
             fl.fluid_density if fl else 1.0, self.drained_modulus,
             self._decohesion, max(1, self.localization_interval), self.grid.dim == 2, self.localization_angles,
             self._decohesion_slots, self._discontinuity_friction, s.reference_position, self._band_width,
-            *self._neighbours, self._edge, s.band_seed, self.decohesion_bands, self._queue, self._mark, reaction_sum, report,
+            *self._neighbours, self._edge, s.band_seed, self.decohesion_bands, self._queue, self._mark,
+            self.volumetric_smoothing, self._div_bar, reaction_sum, report,
         )
 
     def _failure_message(self, code: int, point: int, done: int, start: float, dt: float, limit: float) -> str:

@@ -19,6 +19,14 @@ dimensionless and independent of spacing, horizon and influence function. Foldin
 
     f_i = sum_b w_b [ (B_i + B_j) xi + (c_i + c_j) Y ],   B = A - c F
 
+With ``stabilization_scaling = "secant"`` (:class:`~poromech.peridynamics.model.CorrespondenceModel`)
+``c_i`` is scaled by the square of the smallest secant shear stiffness over the elastic one in
+the point's family at the last committed step (:func:`secant_ratio`, :func:`secant_penalty`;
+``CorrespondenceModel.commit_secant_ratio``), so that the penalty does not stiffen
+plastic flow: a linear penalty resists the non-affine part of a band's deformation elastically
+however far the material has yielded, and adds a hardening the law does not have (a strip
+footing's limit load rises with G_s without it).
+
 Stress positive in tension. Every kernel loops over points with ``prange``; a CUDA variant maps
 that loop onto threads unchanged.
 """
@@ -183,7 +191,8 @@ def stress_kernel(update):
     B = P K^-1 - c F for the force assembly."""
 
     @njit(parallel=True, error_model="numpy")
-    def kernel(params, f_grad, kinv, stab, initial_strain, state_old, pore_shift, stress_out, state_new, tangent, status, b_out):
+    def kernel(params, f_grad, kinv, stab, secant_shear, initial_strain, state_old, pore_shift, stress_out, state_new, tangent,
+               status, b_out, ratio_out):
         n = f_grad.shape[0]
         d = f_grad.shape[1]
         for i in prange(n):
@@ -192,6 +201,11 @@ def stress_kernel(update):
             for k in range(6):
                 strain[k] += initial_strain[i, k]
             status[i] = update(params, strain, state_old[i], stress_out[i], state_new[i], tangent[i])
+            # secant scaling: B = P K^-1 here, the penalty follows once every point's ratio is known
+            penalty = stab[i]
+            if secant_shear > 0.0:
+                ratio_out[i] = secant_ratio(strain, stress_out[i], secant_shear)
+                penalty = 0.0
             finv = np.empty((d, d))
             jac = invert_small(f_grad[i], finv)
             p_mat = np.empty((d, d))
@@ -209,6 +223,47 @@ def stress_kernel(update):
                     s = 0.0
                     for e in range(d):
                         s += p_mat[a, e] * kinv[i, e, c]
-                    b_out[i, a, c] = s - stab[i] * f_grad[i, a, c]
+                    b_out[i, a, c] = s - penalty * f_grad[i, a, c]
 
     return kernel
+
+
+@njit(cache=True, error_model="numpy")
+def secant_ratio(strain, stress, shear):
+    """The secant shear stiffness over the elastic one, min(1, ``|dev sigma| / (2 G |dev eps|)``):
+    1 while a point is elastic, falling as it flows plastically (Mandel vectors, so the norms
+    are the tensors')."""
+    e_mean = (strain[0] + strain[1] + strain[2]) / 3.0
+    s_mean = (stress[0] + stress[1] + stress[2]) / 3.0
+    e2 = 0.0
+    s2 = 0.0
+    for k in range(6):
+        de = strain[k] - (e_mean if k < 3 else 0.0)
+        ds = stress[k] - (s_mean if k < 3 else 0.0)
+        e2 += de * de
+        s2 += ds * ds
+    if e2 <= 0.0:
+        return 1.0
+    ratio = np.sqrt(s2) / (2.0 * shear * np.sqrt(e2))
+    return ratio if ratio < 1.0 else 1.0
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def secant_penalty(offsets, neighbors, stab, ratio, f_grad, b_mat, stab_out):
+    """The secant-scaled penalty ``c_i = stab_i r_i^2``, ``r_i`` the smallest ratio in i's family
+    (itself included: a bond next to a yielding point is not held elastically by the other
+    end's penalty), and ``B_i -= c_i F_i``. Squared, so that the penalty's stress on a flowing
+    point, about ``c z ~ G_s M r^2 |eps|``, falls as its strain grows; with ``r`` itself it would
+    stay near ``G_s M / (2 G)`` times the yield stress."""
+    n = offsets.shape[0] - 1
+    d = f_grad.shape[1]
+    for i in prange(n):
+        r = ratio[i]
+        for b in range(offsets[i], offsets[i + 1]):
+            if ratio[neighbors[b]] < r:
+                r = ratio[neighbors[b]]
+        c = stab[i] * r * r
+        stab_out[i] = c
+        for a in range(d):
+            for e in range(d):
+                b_mat[i, a, e] -= c * f_grad[i, a, e]

@@ -45,7 +45,22 @@ class LoadingState:
 _TRANSIENT = ("stress", "force", "deformation_gradient")  # recomputed by the next solve, not checkpointed
 
 
-class QuasiStaticLoading(Integrator[LoadingState]):
+class EqualSteps:
+    """Stops at whole multiples of ``increment`` of a :class:`LoadingState`'s ``load`` (a load
+    or a time): the part of the stepping protocol the quasi-static integrators share."""
+
+    increment: float
+
+    def target(self, state: LoadingState) -> float:
+        """The load (or time) at the end of the step after ``state``."""
+        return (state.stop + 1) * self.increment
+
+    def remaining(self, state: LoadingState) -> float:
+        """What is left to the next stop."""
+        return self.target(state) - state.load
+
+
+class QuasiStaticLoading(EqualSteps, Integrator[LoadingState]):
     """``steps`` load steps to ``final_load`` of ``problem`` from ``initial_state`` (material
     state per point); ``split`` (with ``initial_pressure`` and ``load_rate`` [load units per
     s]) couples the flow. With the specimen's ``length`` [m] messages name a step by its axial
@@ -71,13 +86,6 @@ class QuasiStaticLoading(Integrator[LoadingState]):
         return LoadingState(0, 0.0, u, u.copy(), material, ev.stress, ev.force, ev.deformation_gradient,
                             pressure=self.initial_pressure if coupled else None,
                             volumetric_strain=np.zeros(prob.model.size) if coupled else None)
-
-    def target(self, state: LoadingState) -> float:
-        """The load at the end of the load step after ``state`` [m]."""
-        return (state.stop + 1) * self.increment
-
-    def remaining(self, state: LoadingState) -> float:
-        return self.target(state) - state.load
 
     def attempt(self, state: LoadingState, size: float) -> Trial[LoadingState]:
         trial = state.load + size

@@ -66,12 +66,19 @@ class CorrespondenceModel:
         stabilization: float = 0.1,
         influence: Influence = "constant",
         initial_strain: np.ndarray | None = None,
+        stabilization_scaling: Literal["elastic", "secant"] = "elastic",
     ) -> None:
         """``initial_strain`` (N, 6) Mandel [-] is added to sym(F) - I before the law is called,
         so that the reference configuration can carry an initial stress (e.g. the confining
-        pressure) without a displacement."""
+        pressure) without a displacement. ``stabilization_scaling = "secant"`` scales the
+        zero-energy penalty by each point's secant shear stiffness over the elastic one (a law
+        with constant elasticity; see :mod:`poromech.peridynamics.kernels`)."""
         if stabilization < 0:
             raise ValueError("stabilization must be non-negative")
+        if stabilization_scaling not in ("elastic", "secant"):
+            raise ValueError(f"stabilization_scaling must be 'elastic' or 'secant', got {stabilization_scaling!r}")
+        if stabilization_scaling == "secant" and law.shear_modulus is None:
+            raise ValueError(f"a secant-scaled stabilisation needs a law with a constant shear modulus ({law.name!r} has none)")
         self.cloud = cloud
         self.families = families
         self.law = law
@@ -97,6 +104,9 @@ class CorrespondenceModel:
         self.stabilization = stabilization
         self.p_wave_modulus = p_wave_modulus
         self.stab = stabilization * p_wave_modulus * d / weighted_volume
+        self.stabilization_scaling = stabilization_scaling
+        self._secant_shear = float(law.shear_modulus) if stabilization_scaling == "secant" else 0.0
+        self.secant_ratio = np.ones(cloud.size)  # the ratios the penalty uses: those of the last committed step
         self._stress_kernel = kernels.stress_kernel(law.update)
         self._no_shift = np.zeros(cloud.size)
         self.initial_strain = np.zeros((n, 6)) if initial_strain is None else np.ascontiguousarray(initial_strain, dtype=float)
@@ -106,7 +116,7 @@ class CorrespondenceModel:
         self._buffers = dict(
             f_grad=np.zeros((n, d, d)), stress=np.zeros((n, 6)), state=np.zeros((n, n_state)),
             tangent=np.zeros((n, 6, 6)), status=np.zeros(n, dtype=np.int64), b_mat=np.zeros((n, d, d)),
-            force=np.zeros((n, d)),
+            force=np.zeros((n, d)), stab=np.zeros(n), ratio=np.ones(n),
         )
 
     @property
@@ -131,10 +141,23 @@ class CorrespondenceModel:
         u = np.ascontiguousarray(u, dtype=float)
         kernels.deformation_gradients(fam.offsets, self._neighbors, self._x, self.weights, self.shape_tensor_inverse, u, buf["f_grad"])
         shift = self._no_shift if pore_shift is None else np.ascontiguousarray(np.broadcast_to(pore_shift, (self.size,)), dtype=float)
-        self._stress_kernel(self.law.params, buf["f_grad"], self.shape_tensor_inverse, self.stab, self.initial_strain, state_old, shift,
-                            buf["stress"], buf["state"], buf["tangent"], buf["status"], buf["b_mat"])
-        kernels.force_density(fam.offsets, self._neighbors, self._x, self.weights, buf["b_mat"], self.stab, u, buf["force"])
+        self._stress_kernel(self.law.params, buf["f_grad"], self.shape_tensor_inverse, self.stab, self._secant_shear,
+                            self.initial_strain, state_old, shift, buf["stress"], buf["state"], buf["tangent"], buf["status"],
+                            buf["b_mat"], buf["ratio"])
+        stab = self.stab
+        if self._secant_shear > 0.0:
+            kernels.secant_penalty(fam.offsets, self._neighbors, self.stab, self.secant_ratio, buf["f_grad"], buf["b_mat"],
+                                   buf["stab"])
+            stab = buf["stab"]
+        kernels.force_density(fam.offsets, self._neighbors, self._x, self.weights, buf["b_mat"], stab, u, buf["force"])
         return Evaluation(buf["force"], buf["f_grad"], buf["stress"], buf["state"], buf["status"])
+
+    def commit_secant_ratio(self) -> None:
+        """Freeze the secant ratios of the last evaluation (a converged step) for the next steps'
+        penalty: within a step the penalty is then linear in the displacement, as dynamic
+        relaxation needs (a penalty that followed each iterate would be no force of an energy)."""
+        if self._secant_shear > 0.0:
+            self.secant_ratio[...] = self._buffers["ratio"]
 
     def force_of_uniform_stress(self, total_stress: np.ndarray) -> np.ndarray:
         """Internal force density of a uniform total stress (Mandel 6-vector) in the undeformed

@@ -42,6 +42,7 @@ class ForceControl:
     displacement: float = 0.0  # the plate's displacement at the last converged solve [m]
     iterations: int = 0  # equilibrium solves of the last call
     history: list[tuple[float, float]] = field(default_factory=list)  # (d, R) of the last call
+    at_limit: bool = False  # the last call stopped because the reaction no longer grew: the limit load
     _initial_stiffness: float = field(default=0.0, repr=False)
 
     def __post_init__(self) -> None:
@@ -76,6 +77,7 @@ class ForceControl:
         ``converged`` is False when the equilibrium solves or the secant iterations do not
         converge (the caller cuts the step), e.g. beyond the body's limit load."""
         self.history = []
+        self.at_limit = False
         d = float(np.mean(u_guess[self.plate, self.axis]))  # the guess's plate displacement (extrapolated by the loading)
         result = self.solver.solve(u_guess, state, d, where)
         reaction = self.reaction(result)
@@ -92,7 +94,8 @@ class ForceControl:
                 self.stiffness = self._probe_stiffness(result, state, d, reaction, where)
                 self._initial_stiffness = self._initial_stiffness or self.stiffness
             if not self.stiffness > _LIMIT_STIFFNESS * self._initial_stiffness:
-                break  # the reaction no longer grows with the displacement: the body's limit load
+                self.at_limit = True  # the reaction no longer grows with the displacement: the body's limit load
+                break
             # at most 1 % of the body's extent per iteration, so that a near-limit secant cannot throw the plate off
             largest = 0.01 * self._extent()
             d_next = d + float(np.clip((force - reaction) / self.stiffness, -largest, largest))

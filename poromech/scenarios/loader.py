@@ -38,6 +38,7 @@ KINDS: dict[str, tuple[str, str]] = {
     "mpm-consolidation": ("poromech.scenarios.mpm_consolidation", "MPMConsolidationScenario"),
     "mpm-compression": ("poromech.scenarios.mpm_compression", "MPMCompressionScenario"),
     "mpm-wave": ("poromech.scenarios.mpm_wave", "MPMWaveScenario"),
+    "problem": ("poromech.scenarios.problem", "ProblemScenario"),
 }
 
 
@@ -168,10 +169,11 @@ def _walk(model: type[BaseModel], loc: tuple) -> tuple[list[str], list[type[Base
             parts.append(f"[{part}]")
             continue
         owners = [c for c in candidates if part in c.model_fields]
-        if not owners:
-            # a discriminated-union tag such as 'cam-clay': keep the member it names
-            tagged = [c for c in candidates if any(part in get_args(f.annotation) for f in c.model_fields.values()
-                                                   if get_origin(f.annotation) is Literal)]
+        # a discriminated-union tag such as 'cam-clay' (or 'displacement', also a field of one member):
+        # keep the member it names
+        tagged = [c for c in candidates if any(part in get_args(f.annotation) for f in c.model_fields.values()
+                                               if get_origin(f.annotation) is Literal)] if len(candidates) > 1 else []
+        if tagged or not owners:
             candidates = tagged or candidates
             continue
         parts.append(part)
@@ -262,6 +264,13 @@ def _fill_table(table: Any, model: BaseModel) -> None:
             if info.description:
                 sub.comment(info.description)
             _fill_table(sub, value)
+            table.add(name, sub)
+        elif isinstance(value, dict) and value and all(isinstance(v, BaseModel) for v in value.values()):
+            sub = tomlkit.table()  # named tables, e.g. [materials.clay]
+            for key, entry in value.items():
+                inner = tomlkit.table()
+                _fill_table(inner, entry)
+                sub.add(key, inner)
             table.add(name, sub)
         elif isinstance(value, list) and value and isinstance(value[0], BaseModel):
             array = tomlkit.aot()

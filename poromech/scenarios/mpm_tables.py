@@ -60,6 +60,8 @@ class MPMNumericsSpec(StrictModel):
     courant: float = Field(0.5, gt=0, le=1, description="fraction of the stable step used when time_step is absent [-]")
     flip: float = Field(0.99, ge=0, le=1, description="FLIP fraction of the particle velocity update (1 = pure FLIP, 0 = PIC) [-]")
     pressure_projection: bool = Field(True, description="project the volumetric rate on the nodes (anti-locking, no checkerboard p)")
+    volumetric_smoothing: bool = Field(False, description="project the solid's volumetric strain rate on the nodes too "
+                                                          "(anti-locking of nearly incompressible plastic flow)")
     drag: Literal["implicit", "explicit"] = Field("implicit", description="time integration of the fluid-solid drag")
     damping: float = Field(0.0, ge=0, lt=1, description="Cundall local damping of the mixture (quasi-static runs) [-]")
     damping_end: float | None = Field(None, gt=0, description="time after which the damping is off [s]; absent = never")
@@ -70,6 +72,7 @@ class MPMNumericsSpec(StrictModel):
         """Copy the settings into ``model``; returns the time step [s] (checked every step)."""
         model.flip = self.flip
         model.pressure_projection = self.pressure_projection
+        model.volumetric_smoothing = self.volumetric_smoothing
         model.explicit_drag = self.drag == "explicit"
         model.damping = self.damping
         model.damping_end = math.inf if self.damping_end is None else self.damping_end

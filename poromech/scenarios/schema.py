@@ -34,6 +34,8 @@ ADMISSIBLE_MAGNITUDE: dict[str, tuple[float, float]] = {
     "m^2": (1e-30, 1e6),
     "m^3": (1e-27, 1e15),
     "m/s": (1e-15, 1e6),
+    "m/s^2": (1e-9, 1e6),
+    "N": (1e-9, 1e15),
     "m^2/s": (1e-20, 1e6),
     "s": (1e-12, 1e12),
     "kg/m^3": (1e-3, 1e5),

@@ -4,10 +4,19 @@ below within the stated relative tolerance. The values are those the examples ga
 stepping loop replaced the runners' own loops (unchanged to the last digit by that change);
 tolerances allow round-off of another machine's BLAS and Numba (1e-9 for closed forms, 1e-6
 for direct linear solves and explicit steps, 1e-4 for iterative ADR). A change that moves one
-of them must say why in its commit and update the value here."""
+of them must say why in its commit and update the value here.
 
+Their CSV files too are pinned, column by column, to ``reference_csv/NAME/FILE.csv.gz``: the
+files these examples wrote before the general problem kind and the conditions on regions
+(issue 18) entered the kernels they share, at the same tolerance relative to each column's
+largest magnitude."""
+
+import csv
+import gzip
 import json
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from poromech.cli import main
@@ -38,3 +47,24 @@ def test_example_reproduces_its_pinned_figures(tmp_path, name):
     tolerance, expected = PINNED[name]
     for key, value in expected.items():
         assert summary[key] == pytest.approx(value, rel=tolerance), key
+    references = sorted((REFERENCE_CSV / name).glob("*.csv.gz"))
+    assert references, f"no reference CSV for {name}"
+    for reference in references:
+        with gzip.open(reference, "rt") as handle:
+            pinned = list(csv.reader(handle))
+        with (out / reference.name.removesuffix(".gz")).open() as handle:
+            written = list(csv.reader(handle))
+        assert written[0] == pinned[0], f"{reference.name}: columns changed"
+        assert len(written) == len(pinned), f"{reference.name}: {len(written) - 1} rows, pinned {len(pinned) - 1}"
+        for k, column in enumerate(pinned[0]):
+            try:
+                old = np.array([float(row[k]) for row in pinned[1:]])
+            except ValueError:  # a text column (a case label)
+                assert [row[k] for row in written[1:]] == [row[k] for row in pinned[1:]], f"{reference.name}: {column}"
+                continue
+            new = np.array([float(row[k]) for row in written[1:]])
+            scale = float(np.max(np.abs(old))) if old.size else 0.0
+            assert new == pytest.approx(old, rel=tolerance, abs=tolerance * scale), f"{reference.name}: {column}"
+
+
+REFERENCE_CSV = Path(__file__).resolve().parent / "reference_csv"

@@ -80,6 +80,16 @@ RUN_CASES = [
     ("van Genuchten n = 1", ["run", "pd-unsaturated-drainage", "--set", "soil.n=1.0"], "soil.n = 1.0"),
     ("flow grid too fine", ["run", "pd-unsaturated-drainage", "--set", "column.spacing=1e-5"], "column.spacing: the run would need"),
     # mpm
+    # problem
+    ("negative horizon factor", ["run", "strip-footing", "--set", "discretization.horizon_factor=-3"], "horizon_factor"),
+    ("unknown region in a condition", ["run", "strip-footing", "--set",
+                                       'conditions=[{type = "displacement", region = "top", y = 0.0}]'], "region 'top'"),
+    ("unsafe expression", ["run", "strip-footing", "--set",
+                           'conditions=[{type = "displacement", region = "base", y = "__import__(1)"}]'], "conditions[0].y"),
+    ("missing mesh", ["run", "strip-footing", "--set", 'bodies=[{name = "g", mesh = "nowhere.msh", material = "clay"}]'],
+     "mesh file not found"),
+    ("load control by MPM", ["run", "strip-footing", "--set",
+                             'conditions=[{type = "plate", body = "footing", axis = "y", force = -1.0}]'], "method = 'pd' only"),
     ("MPM grid too fine", ["run", "mpm-wave", "--set", "grid.spacing=1e-5"], "grid.spacing"),
     ("MPM run too long", ["run", "mpm-consolidation", "--set", "fluid.permeability=1e-20"], "point updates"),
     ("unstable time step", ["run", "mpm-wave", "--set", "numerics.time_step=1.0"], "exceeds the stable step"),

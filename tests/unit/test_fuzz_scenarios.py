@@ -24,6 +24,7 @@ import os
 import signal
 from pathlib import Path
 
+import meshio  # noqa: F401  imported here: importing it draws from `random`, which Hypothesis flags inside a strategy
 import pytest
 import tomlkit
 from hypothesis import HealthCheck, event, given, settings
@@ -59,6 +60,7 @@ SMALL_CASES = {
     "mpm-consolidation": ("mpm-consolidation", ["grid.spacing=0.1", "output.time_factors=[0.1]", "output.records=10"], []),
     "mpm-compression": ("mpm-compression", ["grid.spacing=0.1", "plates.final_displacement=0.004", "output.records=5",
                                             "output.frames=1", "output.snapshot_displacements=[0.004]"], ["sweep"]),
+    "problem": ("strip-footing", ["discretization.spacing=0.125", "loading.steps=4", "loading.duration=0.05"], ["sweep"]),
     "mpm-wave": ("mpm-wave", ["grid.spacing=0.1", "column.height=2.0", "column.probe_depths=[0.5, 1.0]", "records=10"], []),
 }
 

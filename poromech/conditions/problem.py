@@ -1,0 +1,228 @@
+"""A boundary-value problem independent of the discretisation: bodies, named regions, and the
+conditions on them, with their time functions. The peridynamic and the material point solvers
+each turn it into their own problem (:func:`poromech.peridynamics.setup.assemble`,
+:func:`poromech.mpm.setup.assemble`).
+
+Units SI; stress and traction positive in tension; forces [N] per the plane-strain thickness in
+2-D. Components are indexed by axis (0 = x, 1 = y, 2 = z).
+
+The conditions:
+
+* :class:`Displacement`: prescribed displacement components of a region's points [m] against
+  time (a fixed support is a displacement of zero).
+* :class:`Traction`: a traction vector [Pa] on a face (its outward ``normal``) against time;
+  :func:`pressure` is the traction ``-p n``.
+* :class:`Gravity`: a body force ``rho g`` on every deformable body [m/s^2].
+* :class:`Symmetry`: a mirror plane ``x[axis] = coordinate``, the material on side ``side``.
+* :class:`RigidPlate`: a rigid body (a footing, a platen) moved along ``axis`` under displacement
+  control (``displacement(t)`` [m]) or load control (``force(t)`` [N], the force it exerts on
+  the ground along ``+axis``), rough (no slip) or smooth (free to slip).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal, Sequence
+
+import numpy as np
+
+from ..geometry.regions import Body, Region
+from ..materials.law import Law
+from .time_functions import TimeFunction, time_function
+
+
+@dataclass(frozen=True)
+class ProblemBody:
+    """A body of the problem: its points, its law and density [kg/m^3]; a ``rigid`` body moves
+    as a whole (a plate or a footing) and needs no law."""
+
+    body: Body
+    law: Law | None = None
+    density: float = 0.0
+    rigid: bool = False
+
+    def __post_init__(self) -> None:
+        if not self.rigid and self.law is None:
+            raise ValueError(f"body {self.body.name!r} is deformable and needs a law")
+        if not self.density >= 0:
+            raise ValueError(f"body {self.body.name!r}: density must be non-negative, got {self.density!r}")
+
+    @property
+    def name(self) -> str:
+        """The body's name."""
+        return self.body.name
+
+
+@dataclass(frozen=True)
+class Displacement:
+    """Prescribed displacement components [m] of the region's points: ``components`` maps an axis
+    to its time function."""
+
+    region: str
+    components: dict[int, TimeFunction]
+
+    def __post_init__(self) -> None:
+        if not self.components:
+            raise ValueError(f"the displacement on {self.region!r} prescribes no component")
+        object.__setattr__(self, "components", {int(a): time_function(f) for a, f in self.components.items()})
+
+
+@dataclass(frozen=True)
+class Traction:
+    """A traction [Pa] (``components`` per axis, tension-positive frame) on the face of the region
+    whose outward normal is ``normal``."""
+
+    region: str
+    normal: tuple[float, ...]
+    components: dict[int, TimeFunction]
+
+    def __post_init__(self) -> None:
+        n = np.asarray(self.normal, dtype=float)
+        if not (n.ndim == 1 and n.size in (2, 3) and np.linalg.norm(n) > 0):
+            raise ValueError(f"the traction on {self.region!r} needs a non-zero normal with 2 or 3 components")
+        object.__setattr__(self, "normal", tuple(n / np.linalg.norm(n)))
+        object.__setattr__(self, "components", {int(a): time_function(f) for a, f in self.components.items()})
+
+    def at(self, t: float, dim: int) -> np.ndarray:
+        """The traction vector at time ``t`` [Pa]."""
+        out = np.zeros(dim)
+        for axis, f in self.components.items():
+            out[axis] = float(f(t))
+        return out
+
+
+def pressure(region: str, normal, value) -> Traction:
+    """A pressure ``value`` [Pa, compression positive] (a number or a time function) on a face:
+    the traction ``-p n``."""
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    p = time_function(value)
+    return Traction(region, tuple(n), {a: _Scaled(p, -float(n[a])) for a in range(n.size) if n[a] != 0.0})
+
+
+@dataclass(frozen=True)
+class _Scaled(TimeFunction):
+    """``factor * f(t)``."""
+
+    function: TimeFunction
+    factor: float
+
+    def __call__(self, t):
+        return self.factor * self.function(t)
+
+
+@dataclass(frozen=True)
+class Gravity:
+    """The gravitational acceleration [m/s^2] acting on every deformable body (``rho g``)."""
+
+    acceleration: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Symmetry:
+    """A mirror plane ``x[axis] = coordinate`` [m], the material on side ``side`` (+1 above it)."""
+
+    axis: int
+    coordinate: float
+    side: int = +1
+
+    def __post_init__(self) -> None:
+        if self.side not in (-1, 1):
+            raise ValueError(f"a symmetry plane's side is +1 or -1, got {self.side!r}")
+
+
+@dataclass(frozen=True)
+class RigidPlate:
+    """The rigid body ``body`` moved along ``axis`` by ``displacement(t)`` [m] or, under load
+    control, so that the force it exerts on the rest along ``+axis`` is ``force(t)`` [N]."""
+
+    body: str
+    axis: int
+    displacement: TimeFunction | None = None
+    force: TimeFunction | None = None
+    friction: Literal["rough", "smooth"] = "rough"
+
+    def __post_init__(self) -> None:
+        if (self.displacement is None) == (self.force is None):
+            raise ValueError(f"the plate {self.body!r} takes a displacement or a force history, exactly one")
+        if self.friction not in ("rough", "smooth"):
+            raise ValueError(f"a plate is 'rough' or 'smooth', got {self.friction!r}")
+        for name in ("displacement", "force"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, time_function(getattr(self, name)))
+
+    @property
+    def load_controlled(self) -> bool:
+        """Whether the plate follows a force history."""
+        return self.force is not None
+
+
+Condition = Displacement | Traction | Gravity | Symmetry | RigidPlate
+
+
+@dataclass(frozen=True)
+class ProblemDefinition:
+    """Bodies, named regions and conditions; :meth:`masks` evaluates every region on every body."""
+
+    bodies: Sequence[ProblemBody]
+    regions: dict[str, Region]
+    conditions: Sequence[Condition]
+    reactions: Sequence[str] = field(default_factory=tuple)  # regions whose support reactions are recorded
+
+    def __post_init__(self) -> None:
+        names = [b.name for b in self.bodies]
+        if not names:
+            raise ValueError("a problem needs at least one body")
+        if len(set(names)) != len(names):
+            raise ValueError(f"body names must be unique, got {names}")
+        if all(b.rigid for b in self.bodies):
+            raise ValueError("a problem needs a deformable body")
+        dims = {b.body.cloud.dim for b in self.bodies}
+        if len(dims) != 1:
+            raise ValueError("every body of a problem has the same dimension")
+        rigid = {b.name for b in self.bodies if b.rigid}
+        for c in self.conditions:
+            if isinstance(c, (Displacement, Traction)) and c.region not in self.regions:
+                raise ValueError(f"a {type(c).__name__.lower()} refers to region {c.region!r}, which is not defined "
+                                 f"(regions: {', '.join(sorted(self.regions)) or 'none'})")
+            if isinstance(c, RigidPlate) and c.body not in rigid:
+                raise ValueError(f"the plate refers to body {c.body!r}, which is not a rigid body "
+                                 f"(rigid bodies: {', '.join(sorted(rigid)) or 'none'})")
+            for axis in _axes_of(c):
+                if not 0 <= axis < self.dim:
+                    raise ValueError(f"axis {axis} is outside a {self.dim}-D problem")
+        for name in self.reactions:
+            if name not in self.regions:
+                raise ValueError(f"reactions are asked on region {name!r}, which is not defined")
+        if sum(isinstance(c, RigidPlate) and c.load_controlled for c in self.conditions) > 1:
+            raise ValueError("at most one plate may be load-controlled")
+
+    @property
+    def dim(self) -> int:
+        """The problem's dimension (2: plane strain, 3)."""
+        return self.bodies[0].body.cloud.dim
+
+    def of_type(self, kind) -> list:
+        """The conditions of one type."""
+        return [c for c in self.conditions if isinstance(c, kind)]
+
+    def masks(self, name: str) -> np.ndarray:
+        """The region ``name`` over the points of all bodies, in body order (an empty region is an
+        error naming it)."""
+        region = self.regions[name]
+        mask = np.concatenate([region.mask(b.body) for b in self.bodies])
+        if not mask.any():
+            raise ValueError(f"region {name!r} holds no point of any body")
+        return mask
+
+    def body_mask(self, name: str) -> np.ndarray:
+        """The points of the body ``name`` over all bodies' points."""
+        return np.concatenate([np.full(b.body.cloud.size, b.name == name) for b in self.bodies])
+
+
+def _axes_of(condition) -> list[int]:
+    if isinstance(condition, (Displacement, Traction)):
+        return list(condition.components)
+    if isinstance(condition, (Symmetry, RigidPlate)):
+        return [condition.axis]
+    return []

@@ -1,0 +1,335 @@
+"""A :class:`~poromech.conditions.problem.ProblemDefinition` as a correspondence peridynamic
+problem, stepped in time by :class:`ProblemLoading`.
+
+How each condition becomes peridynamics:
+
+* the bodies' clouds join one cloud, bonded across their interfaces; the deformable bodies
+  share one law (the correspondence kernel is compiled for it). A **rigid** body (a plate, a
+  footing) is a fictitious layer, as seed 000's platens: its points carry the law of the
+  ground so that the bonds across the interface see a continuous body, and all their
+  displacements are prescribed (rough; smooth: only along the plate's axis, one point pinned
+  across it). Give it at least one horizon of thickness, so that the ground's points under it
+  have complete families.
+* :class:`~poromech.conditions.problem.Displacement`: the region's points are constrained in
+  those components and follow the time functions.
+* :class:`~poromech.conditions.problem.Traction`: the peridynamic force of the uniform stress
+  ``sigma = t (x) n + n (x) t - (t . n) n (x) n`` (so that ``sigma n = t``), with its sign
+  reversed, acts as a body force on the points within two horizons of the region (that force is
+  non-zero that far from a surface: a point's force gathers its neighbours' P K^-1, whose shape
+  tensors are cut within one horizon) — the treatment of the confining pressure of
+  :mod:`poromech.peridynamics.specimen`. A bar loaded so carries the uniform stress exactly,
+  and the layer's forces add up to the traction times the face's area.
+* :class:`~poromech.conditions.problem.Gravity`: the body force ``rho g`` [N/m^3].
+* :class:`~poromech.conditions.problem.Symmetry`: the points within two horizons of the plane
+  are mirrored into ghosts that follow their partners (``Problem.add_symmetry_plane``).
+* :class:`~poromech.conditions.problem.RigidPlate` under load control: the plate's displacement
+  is found by :class:`~poromech.peridynamics.plates.ForceControl` in each step.
+
+Stress positive in tension; forces [N] per the plane-strain thickness in 2-D.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..conditions.problem import Displacement, Gravity, ProblemDefinition, RigidPlate, Symmetry, Traction
+from ..errors import SolverError
+from ..geometry.cloud import PointCloud
+from ..geometry.families import build_families
+from ..materials.tensors import mean_stress_and_q, to_mandel
+from ..stepping.loop import Integrator, Trial
+from .loading import EqualSteps, LoadingState
+from .model import CorrespondenceModel, Influence
+from .plates import ForceControl
+from .solvers import Problem, QuasiStaticSolver
+
+
+@dataclass(frozen=True)
+class InitialStress:
+    """A uniform initial state: the effective stress carried by the elastic ``strain`` (Mandel,
+    6) with the law's ``state``, the total stress ``total_stress`` [Pa, Mandel, tension
+    positive] that a surcharge on every free face holds in equilibrium, and the pore shift
+    B (psi_w p_w + psi_a p_a) [Pa] (passive air at a suction s: -B S_r s)."""
+
+    strain: np.ndarray
+    state: np.ndarray
+    total_stress: np.ndarray
+    pore_shift: float = 0.0
+
+
+@dataclass
+class PDSetup:
+    """The assembled problem: the model and its :class:`Problem` over the bodies' points and
+    the mirror ghosts (``real`` marks the bodies' own points, first and in body order);
+    :meth:`at` sets the prescribed displacements and body forces of a time."""
+
+    definition: ProblemDefinition
+    model: CorrespondenceModel
+    problem: Problem
+    real: np.ndarray
+    deformable: np.ndarray
+    plates: list[tuple[RigidPlate, np.ndarray]]
+    initial_state: np.ndarray | None = None  # the law's state per point at the start
+    _displacements: list[tuple[np.ndarray, int, object]] = field(default_factory=list, repr=False)
+    _forces: list[tuple[object, np.ndarray]] = field(default_factory=list, repr=False)
+    _constant_force: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def size(self) -> int:
+        """The bodies' points (without the ghosts)."""
+        return int(self.real.sum())
+
+    def mask(self, region: str) -> np.ndarray:
+        """A region over all points of the model (ghosts excluded)."""
+        return _pad(self.definition.masks(region), self.model.size)
+
+    def at(self, t: float) -> None:
+        """The prescribed displacements and the body forces at time ``t`` [s] (in place)."""
+        prob = self.problem
+        for mask, axis, f in self._displacements:
+            prob.base[mask, axis] = float(f(t))
+        prob.body_force[...] = self._constant_force
+        for f, pattern in self._forces:
+            prob.body_force += float(f(t)) * pattern
+
+    def force_control(self, solver: QuasiStaticSolver, tolerance: float = 1e-4) -> ForceControl | None:
+        """The load control of the load-controlled plate, or None."""
+        for plate, mask in self.plates:
+            if plate.load_controlled:
+                return ForceControl(solver, mask, plate.axis, tolerance)
+        return None
+
+    def plate_force(self, force: np.ndarray, plate: RigidPlate, mask: np.ndarray) -> float:
+        """The force the plate exerts on the rest along its axis [N], from a solve's force density."""
+        return float(self.problem.reaction(force, mask)[plate.axis])
+
+    def fields(self, u: np.ndarray, stress: np.ndarray, state: np.ndarray) -> dict[str, np.ndarray]:
+        """The bodies' point fields (ghosts dropped): displacement, stress components, mean
+        effective stress p' (compression positive), q and the plastic shear strain."""
+        real, d = self.real, self.model.dim
+        s = stress[real]
+        p, q = mean_stress_and_q(s)
+        disp = u[real]
+        out = {"displacement_m": np.column_stack([disp, np.zeros(len(disp))]) if d == 2 else disp,
+               "p_eff_Pa": -p, "q_Pa": q, "stress_xx_Pa": s[:, 0], "stress_yy_Pa": s[:, 1],
+               "stress_xy_Pa": s[:, 5] / np.sqrt(2.0),
+               "plastic_shear_strain": self.model.law.report(state[real], "plastic_shear_strain"),
+               "body": np.concatenate([np.full(b.body.cloud.size, float(k)) for k, b in enumerate(self.definition.bodies)])}
+        return out
+
+
+def _pad(values: np.ndarray, size: int) -> np.ndarray:
+    """``values`` over the bodies' points extended to all ``size`` points (the ghosts: zero or False)."""
+    out = np.zeros(size, dtype=values.dtype)
+    out[: values.size] = values
+    return out
+
+
+def _joined_cloud(definition: ProblemDefinition) -> PointCloud:
+    clouds = [b.body.cloud for b in definition.bodies]
+    thickness = {c.thickness for c in clouds}
+    if len(thickness) != 1:
+        raise ValueError("the bodies of a plane-strain problem need the same thickness")
+    return PointCloud(np.concatenate([c.positions for c in clouds]), np.concatenate([c.volumes for c in clouds]),
+                      max(c.spacing for c in clouds), clouds[0].thickness)
+
+
+def _with_ghosts(cloud: PointCloud, planes: list[Symmetry], horizon: float) -> tuple[PointCloud, np.ndarray]:
+    """The cloud with the mirror images of its points within two horizons of each plane, and
+    the body point each point stands for."""
+    pos, vol, source = cloud.positions, cloud.volumes, np.arange(cloud.size)
+    for plane in planes:
+        signed = plane.side * (pos[:, plane.axis] - plane.coordinate)
+        if np.any(signed < -1e-9 * cloud.spacing):
+            raise ValueError(f"points lie beyond the symmetry plane x[{plane.axis}] = {plane.coordinate:g} m "
+                             f"on the side {-plane.side:+d}: the body must lie on its side {plane.side:+d}")
+        near = signed < 2.0 * horizon + 0.5 * cloud.spacing
+        mirrored = pos[near].copy()
+        mirrored[:, plane.axis] = 2.0 * plane.coordinate - mirrored[:, plane.axis]
+        pos, vol, source = np.concatenate([pos, mirrored]), np.concatenate([vol, vol[near]]), np.concatenate([source, source[near]])
+    return PointCloud(pos, vol, cloud.spacing, cloud.thickness), source
+
+
+def _one_law(definition: ProblemDefinition):
+    laws = [b.law for b in definition.bodies if not b.rigid]
+    first = laws[0]
+    for law in laws[1:]:
+        if law.name != first.name or not np.array_equal(law.params, first.params):
+            raise ValueError("the peridynamic solver takes one material for all deformable bodies of a problem "
+                             f"(found {first.name!r} and {law.name!r} with different parameters)")
+    return first
+
+
+def _footprint_bonds(definition: ProblemDefinition, cloud: PointCloud, source: np.ndarray, families):
+    """The families without the bonds from a plate's points to points outside its footprint
+    (beyond its extent across its axis, and its mirror images'): a plate of finite width, a
+    footing, pushes the ground under it only; bonded to the ground beside it, it would drag
+    that ground along and act about a horizon wider than it is."""
+    owner, neighbour = families.owners(), families.neighbors
+    cut = np.zeros(families.size, bool)
+    for plate in definition.of_type(RigidPlate):
+        on_plate = definition.body_mask(plate.body)[source]  # mirror ghosts of the plate belong to it
+        body = next(b.body.cloud for b in definition.bodies if b.name == plate.body)
+        low = body.positions.min(axis=0) - 0.5 * body.spacing
+        high = body.positions.max(axis=0) + 0.5 * body.spacing
+        for plane in definition.of_type(Symmetry):
+            a, c = plane.axis, plane.coordinate
+            low[a], high[a] = min(low[a], 2.0 * c - high[a]), max(high[a], 2.0 * c - low[a])
+        outside = np.zeros(cloud.size, bool)
+        for a in range(cloud.dim):
+            if a != plate.axis:
+                outside |= (cloud.positions[:, a] < low[a] - 1e-9 * cloud.spacing) | (cloud.positions[:, a] > high[a] + 1e-9 * cloud.spacing)
+        cut |= (on_plate[owner] & outside[neighbour]) | (on_plate[neighbour] & outside[owner])
+    return families.without(cut) if cut.any() else families
+
+
+def _traction_patterns(model: CorrespondenceModel, layer: np.ndarray, traction: Traction) -> list[tuple[object, np.ndarray]]:
+    """Per traction component: its time function and the body force of a unit component."""
+    d = model.dim
+    n = np.zeros(3)
+    n[: len(traction.normal)] = traction.normal
+    out = []
+    for axis, f in traction.components.items():
+        t = np.zeros(3)
+        t[axis] = 1.0
+        sigma = np.outer(t, n) + np.outer(n, t) - n[axis] * np.outer(n, n)
+        pattern = -model.force_of_uniform_stress(to_mandel(sigma))
+        pattern[~layer] = 0.0
+        out.append((f, pattern[:, :d].copy()))
+    return out
+
+
+def assemble(definition: ProblemDefinition, horizon: float, stabilization: float = 0.1,
+             influence: Influence = "constant", stabilization_scaling: str = "secant",
+             initial: InitialStress | None = None) -> PDSetup:
+    """The peridynamic problem of ``definition`` with the ``horizon`` [m]; the zero-energy
+    penalty scaled by the points' secant stiffness by default (see
+    :mod:`poromech.peridynamics.kernels`). With ``initial`` the bodies start in a uniform
+    stress, in equilibrium with a surcharge on every free face: the peridynamic force of the
+    uniform total stress, reversed, acts on every point (as the compression specimen's
+    confining pressure)."""
+    joined = _joined_cloud(definition)
+    if not horizon > joined.spacing:
+        raise ValueError(f"the horizon ({horizon:g} m) must exceed the spacing ({joined.spacing:g} m); usually 3 spacings")
+    n_real = joined.size
+    cloud, source = _with_ghosts(joined, definition.of_type(Symmetry), horizon)
+    law = _one_law(definition)
+    families = _footprint_bonds(definition, cloud, source, build_families(cloud, horizon))
+    n, d = cloud.size, cloud.dim
+    model = CorrespondenceModel(cloud, families, law, law.p_wave_modulus, stabilization, influence,
+                                None if initial is None else np.tile(initial.strain, (n, 1)),
+                                stabilization_scaling=stabilization_scaling)
+    problem = Problem(model, np.zeros((n, d), bool), np.zeros((n, d)), np.zeros((n, d)), np.zeros((n, d)),
+                      None if initial is None else np.full(n, initial.pore_shift))
+    real = _pad(np.ones(n_real, bool), n)
+    deformable = _pad(np.concatenate([np.full(b.body.cloud.size, not b.rigid) for b in definition.bodies]), n)
+    state0 = law.initial_state if initial is None else initial.state
+    setup = PDSetup(definition, model, problem, real, deformable, [], np.tile(state0, (n, 1)))
+    for b in definition.bodies:
+        if b.rigid:  # fixed unless a plate moves it
+            problem.constrained[setup_body(setup, b.name)] = True
+    for plate in definition.of_type(RigidPlate):
+        mask = setup_body(setup, plate.body)
+        if plate.friction == "smooth":
+            problem.constrained[mask] = False
+            problem.constrained[mask, plate.axis] = True
+            first = np.flatnonzero(mask)[0]
+            problem.constrained[first] = True
+        if plate.load_controlled:
+            problem.rate[mask, plate.axis] = 1.0
+        else:
+            setup._displacements.append((mask, plate.axis, plate.displacement))
+        setup.plates.append((plate, mask))
+    for cond in definition.of_type(Displacement):
+        mask = setup.mask(cond.region)
+        for axis, f in cond.components.items():
+            problem.constrained[mask, axis] = True
+            setup._displacements.append((mask, axis, f))
+    constant = np.zeros((n, d)) if initial is None else -model.force_of_uniform_stress(initial.total_stress)
+    for gravity in definition.of_type(Gravity):
+        g = np.zeros(d)
+        g[: min(d, len(gravity.acceleration))] = gravity.acceleration[:d]
+        density = _pad(np.concatenate([np.full(b.body.cloud.size, 0.0 if b.rigid else b.density) for b in definition.bodies]), n)
+        constant += density[:, None] * g[None, :]
+    setup._constant_force = constant
+    tree = cKDTree(cloud.positions)
+    for traction in definition.of_type(Traction):
+        face = setup.mask(traction.region)
+        layer = np.zeros(n, bool)
+        for found in tree.query_ball_point(cloud.positions[face], 2.0 * horizon + 0.5 * cloud.spacing):
+            layer[found] = True
+        setup._forces += _traction_patterns(model, layer & deformable, traction)
+    for plane in definition.of_type(Symmetry):
+        problem.add_symmetry_plane(plane.axis, plane.coordinate, side=-plane.side)
+    setup.at(0.0)
+    return setup
+
+
+def setup_body(setup: PDSetup, name: str) -> np.ndarray:
+    """The points of body ``name`` over all points of the model."""
+    return _pad(setup.definition.body_mask(name), setup.model.size)
+
+
+class ProblemLoading(EqualSteps, Integrator[LoadingState]):
+    """``steps`` equal time steps to ``duration`` [s] of an assembled problem, each solved by
+    adaptive dynamic relaxation (under load control, by the plate's force control around it);
+    ``load`` in the state is the time. A step that does not converge is reported to the control
+    (:class:`poromech.stepping.CutOnFailure` halves it)."""
+
+    def __init__(self, setup: PDSetup, solver: QuasiStaticSolver, duration: float, steps: int) -> None:
+        self.setup, self.solver = setup, solver
+        self.duration, self.stops = duration, steps
+        self.increment = duration / steps
+        self.initial_state = setup.initial_state
+        self.control = setup.force_control(solver)
+
+    def init(self) -> LoadingState:
+        model = self.setup.model
+        u = np.zeros((model.size, model.dim))
+        self.setup.at(0.0)
+        ev = model.evaluate(u, self.initial_state, self.setup.problem.pore_shift)
+        return LoadingState(0, 0.0, u, u.copy(), self.initial_state.copy(), ev.stress.copy(), ev.force.copy(),
+                            ev.deformation_gradient.copy())
+
+    def attempt(self, state: LoadingState, size: float) -> Trial[LoadingState]:
+        t = state.load + size
+        self.setup.at(t)
+        guess = state.u + (state.u - state.u_prev) * (size / self.increment if state.stop > 0 else 0.0)
+        where = f"step {state.stop + 1} of {self.stops} (t = {t:.6g} s)"
+        if self.control is not None:
+            plate = next(p for p, _ in self.setup.plates if p.load_controlled)
+            try:
+                res = self.control.solve(guess, state.material, float(plate.force(t)), where)
+            except SolverError as exc:  # the plate pushed on past what the body carries: it runs away
+                self.control.at_limit = True
+                return Trial(state, False, f"{exc} (after {{cuts}} cuts of the load step)")
+        else:
+            res = self.solver.solve(guess, state.material, 0.0, where)
+        if not res.converged:
+            worst = self.setup.model.cloud.positions[res.worst_point]
+            return Trial(state, False, f"{where} did not converge in {res.iterations} iterations after {{cuts}} cuts "
+                                       f"(residual {res.residual:.2e}; worst point at x = {np.round(worst, 5)} m)")
+        self.setup.model.commit_secant_ratio()  # the last evaluation was the converged one
+        target = self.target(state)
+        reached = abs(t - target) <= 1e-12 * self.duration
+        return Trial(LoadingState(state.stop + 1 if reached else state.stop, target if reached else t, res.u, state.u,
+                                  res.state, res.stress, res.force, res.deformation_gradient, res.iterations,
+                                  state.total_iterations + res.iterations))
+
+    def arrays(self, state: LoadingState) -> dict:
+        return {"stop": state.stop, "load": state.load, "u": state.u, "u_prev": state.u_prev, "material": state.material,
+                "iterations": state.iterations, "total_iterations": state.total_iterations,
+                "fictitious_density": self.solver.fictitious_density, "secant_ratio": self.setup.model.secant_ratio}
+
+    def restore(self, arrays) -> LoadingState:
+        self.solver.fictitious_density = float(arrays["fictitious_density"])
+        self.setup.model.secant_ratio[...] = arrays["secant_ratio"]
+        state = LoadingState(int(arrays["stop"]), float(arrays["load"]), arrays["u"], arrays["u_prev"], arrays["material"],
+                             iterations=int(arrays["iterations"]), total_iterations=int(arrays["total_iterations"]))
+        self.setup.at(state.load)
+        ev = self.setup.problem.residual(state.u, state.material)[1]
+        state.stress, state.force = ev.stress.copy(), ev.force.copy()
+        return state

@@ -1,0 +1,633 @@
+"""``kind = "problem"``: a user's own boundary-value problem — bodies, named regions, materials
+and conditions on the regions — solved by correspondence peridynamics (``method = "pd"``,
+quasi-static load stepping) or by the explicit material point method (``method = "mpm"``).
+
+The same file runs by either method: the bodies and regions are geometry, and each method turns
+the conditions into its own (:mod:`poromech.peridynamics.setup`, :mod:`poromech.mpm.setup`; see
+there how a traction, a rigid plate or a symmetry plane is applied). A body is a box, a volume
+mesh (Gmsh ``.msh``, Abaqus ``.inp``, Exodus, VTU; its physical groups become regions with
+``group``) or a closed surface (STL/OBJ/PLY); a rigid body is a plate or a footing. Values that
+follow time (a displacement, a traction, a plate's force) take a number, an expression in ``t``
+or a table of ``[t, value]`` pairs (:mod:`poromech.conditions.time_functions`).
+
+Units SI; stress and traction positive in tension, pressure positive in compression; forces
+[N] per the plane-strain thickness in 2-D.
+
+Files: ``curves.csv`` (``case``, ``step``, ``time_s``; per plate ``PLATE_displacement_m``
+along its axis and ``PLATE_force_N``, the force it exerts on the ground along its axis; per
+region in ``output.reactions`` ``REGION_reaction_x_N``...), ``fields/CASE/*.vtu`` with
+``series.pvd`` (displacement, stresses, p', q, plastic shear strain), figures
+``load_displacement.png`` and ``plastic_shear_strain.png``. Key figures in summary.json per
+case: ``peak_PLATE_force_N`` and ``peak_PLATE_pressure_Pa`` (the force over the plate's contact
+length or area), ``late_mean_PLATE_pressure_Pa`` (its mean over the last quarter of the run:
+the limit pressure of a push into a perfectly plastic body, which an explicit method's
+oscillating force overstates at its peak), ``PLATE_pressure_at_capacity_displacement_Pa`` (with
+``output.capacity_displacement``), ``points``, ``wall_time_s``. Under load control the run ends
+when the next load cannot be carried — the limit load of a perfectly plastic body, or, for a
+hardening soil, where the discretisation no longer follows the footing's edge (about two
+spacings of displacement jump): ``load_control_stopped`` and ``stop_note`` say so, and the
+curve's last row is the last load carried.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated, Literal, Union
+
+import numpy as np
+from pydantic import AfterValidator, Field, ValidationInfo, field_validator, model_validator
+
+from ..conditions import problem as cp
+from ..errors import SolverError
+from ..geometry import regions as rg
+from ..io.results import ResultWriter, merge_case_curves
+from ..progress import Progress
+from ..resources import MemoryEstimate, sized
+from ..stepping import Checkpoint, CutOnFailure, RecordCurve, ShowProgress, WholeSteps, WriteFrames, every_stop
+from ..stepping import integrate, remove_checkpoints
+from ..stepping.loop import Callback
+from .material_point import InitialSpec, RetentionSpec, initial_material
+from .material_tables import CamClaySpec, DruckerPragerSpec, ElasticSpec, build_law
+from .mpm_tables import MPMNumericsSpec
+from .pd_compression import NumericsSpec
+from .schema import StrictModel, SweepSpec, input_file
+from .sweep import expand_sweep, pretty_label
+
+AXES = {"x": 0, "y": 1, "z": 2}
+Axis = Literal["x", "y", "z"]
+
+
+def _time_value(value):
+    """A value that follows time, checked where it is written (its key in the message)."""
+    from ..conditions.time_functions import time_function
+
+    time_function(value)
+    return value
+
+
+TimeValue = Annotated[Union[float, str, list[list[float]]], AfterValidator(_time_value)]  # a number, an expression, [[t, v], ...]
+_TIME_VALUE = "a number, an expression in t, or a table [[t, value], ...]"
+
+
+class BoxSpec(StrictModel):
+    """An axis-aligned box [m]."""
+
+    lower: list[float] = Field(min_length=2, max_length=3, description="lowest corner [m]")
+    upper: list[float] = Field(min_length=2, max_length=3, description="highest corner [m]")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "BoxSpec":
+        if len(self.lower) != len(self.upper) or any(u <= lo for lo, u in zip(self.lower, self.upper)):
+            raise ValueError("upper must exceed lower in every coordinate, with as many coordinates")
+        return self
+
+
+class BodySpec(StrictModel):
+    """A body: its geometry (one of box, mesh, surface), its material or ``rigid``, its density."""
+
+    name: str = Field(min_length=1, description="the body's name, for plates and outputs")
+    box: BoxSpec | None = None
+    mesh: Path | None = Field(None, strict=False, description="a volume mesh read by meshio (relative to the scenario file)")
+    surface: Path | None = Field(None, strict=False, description="a closed surface (STL, OBJ, PLY) read by trimesh")
+    unit: float = Field(1.0, gt=0, description="length of one file unit [m]")
+    group: str | None = Field(None, description="mesh: only the elements of this physical group / element set")
+    points: Literal["grid", "elements"] = Field("grid", description="a regular grid clipped to the mesh (PD: the spacing; MPM: "
+                                                "spacing / points_per_cell), or from the elements (PD: one point per element; "
+                                                "MPM: points_per_cell^d per element)")
+    material: str | None = Field(None, description="name of a [materials] table; none for a rigid body")
+    rigid: bool = Field(False, description="a rigid body (a plate, a footing): moved by a plate condition, else fixed")
+    density: float = Field(0.0, ge=0, description="mass density rho [kg/m^3] (gravity; the MPM's inertia)")
+
+    @field_validator("mesh", "surface", mode="after")
+    @classmethod
+    def _exists(cls, value, info: ValidationInfo):
+        return None if value is None else input_file(value, info, f"{info.field_name} file")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "BodySpec":
+        if sum(g is not None for g in (self.box, self.mesh, self.surface)) != 1:
+            raise ValueError(f"body {self.name!r}: give exactly one of box, mesh, surface")
+        if self.group is not None and self.mesh is None:
+            raise ValueError(f"body {self.name!r}: group selects elements of a mesh; give mesh")
+        if self.rigid == (self.material is not None):
+            raise ValueError(f"body {self.name!r}: a deformable body names its material; a rigid one has none")
+        return self
+
+
+class PlaneSpec(StrictModel):
+    """The points within ``tolerance`` of a plane."""
+
+    point: list[float] = Field(min_length=2, max_length=3, description="a point of the plane [m]")
+    normal: list[float] = Field(min_length=2, max_length=3, description="its normal [-]")
+    tolerance: float = Field(ge=0, description="half-thickness of the selected layer [m]")
+
+
+class HalfSpaceSpec(StrictModel):
+    """The points with (x - point) . normal <= 0."""
+
+    point: list[float] = Field(min_length=2, max_length=3, description="a point of the bounding plane [m]")
+    normal: list[float] = Field(min_length=2, max_length=3, description="the outward normal [-]")
+
+
+class NearSurfaceSpec(StrictModel):
+    """The points within ``distance`` of a closed surface."""
+
+    surface: Path = Field(strict=False, description="a closed surface (STL, OBJ, PLY)")
+    distance: float = Field(gt=0, description="distance [m]")
+    unit: float = Field(1.0, gt=0, description="length of one file unit [m]")
+
+    @field_validator("surface", mode="after")
+    @classmethod
+    def _exists(cls, value, info: ValidationInfo):
+        return input_file(value, info, "surface file")
+
+
+class RegionSpec(StrictModel):
+    """A named region: exactly one of box, plane, half_space, near_surface, group (a mesh's
+    physical group or element/node set), union (other regions' names), everything."""
+
+    box: BoxSpec | None = None
+    plane: PlaneSpec | None = None
+    half_space: HalfSpaceSpec | None = None
+    near_surface: NearSurfaceSpec | None = None
+    group: str | None = Field(None, description="a physical group / element set / node set of a body's mesh")
+    union: list[str] | None = Field(None, min_length=1, description="the names of other regions")
+    everything: bool = Field(False, description="every point of every body")
+
+    @model_validator(mode="after")
+    def _one(self) -> "RegionSpec":
+        given = [k for k in ("box", "plane", "half_space", "near_surface", "group", "union") if getattr(self, k) is not None]
+        if len(given) + self.everything != 1:
+            raise ValueError("give exactly one of box, plane, half_space, near_surface, group, union, everything")
+        return self
+
+
+class DisplacementSpec(StrictModel):
+    """Prescribed displacement components [m] of a region (absent components stay free)."""
+
+    type: Literal["displacement"]
+    region: str
+    x: TimeValue | None = Field(None, description=f"u_x [m]: {_TIME_VALUE}")
+    y: TimeValue | None = Field(None, description=f"u_y [m]: {_TIME_VALUE}")
+    z: TimeValue | None = Field(None, description=f"u_z [m]: {_TIME_VALUE}")
+
+    def build(self) -> cp.Displacement:
+        """The condition."""
+        parts = {AXES[a]: getattr(self, a) for a in AXES if getattr(self, a) is not None}
+        if not parts:
+            raise ValueError(f"the displacement on {self.region!r} prescribes no component (x, y or z)")
+        return cp.Displacement(self.region, parts)
+
+
+class TractionSpec(StrictModel):
+    """A traction [Pa] on a face with outward ``normal``."""
+
+    type: Literal["traction"]
+    region: str
+    normal: list[float] = Field(min_length=2, max_length=3, description="the face's outward normal [-]")
+    x: TimeValue = Field(0.0, description=f"t_x [Pa]: {_TIME_VALUE}")
+    y: TimeValue = Field(0.0, description=f"t_y [Pa]: {_TIME_VALUE}")
+    z: TimeValue = Field(0.0, description=f"t_z [Pa]: {_TIME_VALUE}")
+
+    def build(self) -> cp.Traction:
+        """The condition."""
+        return cp.Traction(self.region, tuple(self.normal), {AXES[a]: getattr(self, a) for a in "xyz"[: len(self.normal)]})
+
+
+class PressureSpec(StrictModel):
+    """A pressure [Pa, compression positive] on a face with outward ``normal``."""
+
+    type: Literal["pressure"]
+    region: str
+    normal: list[float] = Field(min_length=2, max_length=3, description="the face's outward normal [-]")
+    value: TimeValue = Field(description=f"p [Pa]: {_TIME_VALUE}")
+
+    def build(self) -> cp.Traction:
+        """The condition (a traction -p n)."""
+        return cp.pressure(self.region, self.normal, self.value)
+
+
+class GravitySpec(StrictModel):
+    """Gravity on every deformable body (with its density)."""
+
+    type: Literal["gravity"]
+    acceleration: list[float] = Field(min_length=2, max_length=3, description="g [m/s^2], e.g. [0, -9.81]")
+
+    def build(self) -> cp.Gravity:
+        """The condition."""
+        return cp.Gravity(tuple(self.acceleration))
+
+
+class SymmetrySpec(StrictModel):
+    """A mirror plane x[axis] = coordinate, the bodies on its side ``side``."""
+
+    type: Literal["symmetry"]
+    axis: Axis
+    coordinate: float = Field(description="the plane's coordinate [m]")
+    side: Literal[1, -1] = Field(1, description="+1: the bodies lie on the side of larger coordinates")
+
+    def build(self) -> cp.Symmetry:
+        """The condition."""
+        return cp.Symmetry(AXES[self.axis], self.coordinate, self.side)
+
+
+class PlateSpec(StrictModel):
+    """A rigid body moved along ``axis`` by a displacement history [m] or, under load control,
+    by a force history [N] (the force it exerts on the ground along +axis)."""
+
+    type: Literal["plate"]
+    body: str
+    axis: Axis
+    displacement: TimeValue | None = Field(None, description=f"displacement along the axis [m]: {_TIME_VALUE}")
+    force: TimeValue | None = Field(None, description=f"force on the ground along the axis (pd only) [N]: {_TIME_VALUE}")
+    friction: Literal["rough", "smooth"] = Field("rough", description="rough: no slip; smooth: free to slip")
+
+    def build(self) -> cp.RigidPlate:
+        """The condition."""
+        return cp.RigidPlate(self.body, AXES[self.axis], self.displacement, self.force, self.friction)
+
+
+ConditionSpec = Annotated[Union[DisplacementSpec, TractionSpec, PressureSpec, GravitySpec, SymmetrySpec, PlateSpec],
+                          Field(discriminator="type")]
+
+
+class DiscretizationSpec(StrictModel):
+    """The resolution: grid spacing (PD points, MPM cells), plane-strain thickness, horizon,
+    material points per cell."""
+
+    spacing: float = Field(gt=0, description="PD point spacing / MPM cell size [m]")
+    dimension: Literal[2, 3] = Field(2, description="2: plane strain; 3")
+    thickness: float = Field(1.0, gt=0, description="plane-strain thickness [m]")
+    horizon_factor: float = Field(3.0, gt=1, le=6, description="pd: horizon over spacing [-]")
+    points_per_cell: int = Field(2, ge=1, le=4, description="mpm: material points per cell and direction [-]")
+    padding: int = Field(2, ge=1, le=8, description="mpm: grid cells beyond the bodies [-]")
+
+
+class LoadingSpec(StrictModel):
+    """The time axis: duration and steps (PD load steps; MPM records)."""
+
+    duration: float = Field(gt=0, description="end time [s] (the time functions' t)")
+    steps: int = Field(ge=1, description="pd: load steps; mpm: records of the curves [-]")
+
+
+class ProblemOutputSpec(StrictModel):
+    """What a problem writes."""
+
+    reactions: list[str] = Field([], description="regions whose support reactions are recorded")
+    frames: int = Field(10, ge=1, description="VTU frames over the run [-]")
+    checkpoint_every: int = Field(10, ge=1, description="pd: checkpoint every N load steps [-]")
+    capacity_displacement: float | None = Field(None, gt=0, description="report each plate's pressure when it has moved "
+                                                "this far (a capacity by settlement, e.g. 10 % of a footing's width) [m]")
+
+
+class ProblemNumericsSpec(NumericsSpec):
+    """The PD numerics of a problem, with the scaling of the zero-energy penalty."""
+
+    stabilization_scaling: Literal["elastic", "secant"] = Field(
+        "secant", description="the penalty's stiffness: elastic throughout, or scaled down where points flow plastically")
+
+
+class ProblemScenario(StrictModel):
+    """A boundary-value problem of bodies, regions and conditions, by PD or MPM."""
+
+    kind: Literal["problem"]
+    title: str = Field("Boundary-value problem", description="free text shown in figures")
+    method: Literal["pd", "mpm"] = Field(description="correspondence peridynamics or the material point method")
+    discretization: DiscretizationSpec
+    materials: dict[str, Annotated[Union[ElasticSpec, DruckerPragerSpec, CamClaySpec], Field(discriminator="model")]]
+    initial: InitialSpec | None = Field(None, description="pd: a uniform initial stress (a surcharge on every free face) "
+                                                          "and suction; Cam-Clay needs it")
+    hydraulics: RetentionSpec | None = Field(None, description="the retention curve of an unsaturated initial state")
+    bodies: list[BodySpec] = Field(min_length=1)
+    regions: dict[str, RegionSpec] = {}
+    conditions: list[ConditionSpec] = []
+    loading: LoadingSpec
+    numerics: ProblemNumericsSpec = ProblemNumericsSpec()
+    mpm: MPMNumericsSpec = MPMNumericsSpec()
+    output: ProblemOutputSpec = ProblemOutputSpec()
+    sweep: SweepSpec | None = None
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "ProblemScenario":
+        bodies = {b.name for b in self.bodies}
+        if len(bodies) != len(self.bodies):
+            raise ValueError("body names must be unique")
+        for b in self.bodies:
+            if b.material is not None and b.material not in self.materials:
+                raise ValueError(f"body {b.name!r}: material {b.material!r} is not in [materials] "
+                                 f"(it has {', '.join(self.materials) or 'none'})")
+            if self.method == "mpm" and not b.rigid and not b.density > 0:
+                raise ValueError(f"body {b.name!r}: the material point method needs a positive density")
+        for name, m in self.materials.items():
+            if isinstance(m, CamClaySpec):
+                if self.initial is None:
+                    raise ValueError(f"materials.{name}: cam-clay needs an [initial] state (its stress and preconsolidation)")
+                if m.elasticity != "linear":
+                    raise ValueError(f"materials.{name}: the problem kind needs linear elasticity (its P-wave modulus sets "
+                                     "the stabilisation)")
+                if self.initial.preconsolidation_pressure is None and self.initial.overconsolidation_ratio is None:
+                    raise ValueError("cam-clay needs initial.preconsolidation_pressure or initial.overconsolidation_ratio")
+        if self.initial is not None:
+            if self.method != "pd":
+                raise ValueError("[initial]: an initial stress state is available with method = 'pd' only")
+            if self.initial.suction > 0 and self.hydraulics is None:
+                raise ValueError("a non-zero initial.suction needs a [hydraulics] retention curve")
+        for name, region in self.regions.items():
+            for part in region.union or []:
+                if part not in self.regions or part == name:
+                    raise ValueError(f"region {name!r}: union part {part!r} is not another region")
+        for c in self.conditions:
+            if isinstance(c, PlateSpec):
+                if (c.displacement is None) == (c.force is None):
+                    raise ValueError(f"plate on {c.body!r}: give displacement or force, exactly one")
+                if c.force is not None and self.method == "mpm":
+                    raise ValueError(f"plate on {c.body!r}: load control (force) is available with method = 'pd' only")
+        for name in self.output.reactions:
+            if name not in self.regions:
+                raise ValueError(f"output.reactions: region {name!r} is not defined")
+        if self.output.reactions and self.method == "mpm":
+            raise ValueError("output.reactions: region reactions are recorded with method = 'pd' (MPM records its plates' forces)")
+        definition(self)  # every region, time function and condition, checked before any work
+        if self.sweep is not None:
+            expand_sweep(self)
+        return self
+
+
+# -- wiring ------------------------------------------------------------------------------------
+def _region(spec: RegionSpec, specs: dict[str, RegionSpec], made: dict[str, rg.Region]) -> rg.Region:
+    if spec.everything:
+        return rg.Everything()
+    if spec.box is not None:
+        return rg.Box(tuple(spec.box.lower), tuple(spec.box.upper))
+    if spec.plane is not None:
+        return rg.Plane(tuple(spec.plane.point), tuple(spec.plane.normal), spec.plane.tolerance)
+    if spec.half_space is not None:
+        return rg.HalfSpace(tuple(spec.half_space.point), tuple(spec.half_space.normal))
+    if spec.near_surface is not None:
+        from ..geometry.surfaces import read_surface
+
+        return rg.NearSurface(read_surface(spec.near_surface.surface, spec.near_surface.unit), spec.near_surface.distance)
+    if spec.group is not None:
+        return rg.MeshGroup(spec.group)
+    return rg.Union(tuple(made[p] if p in made else _region(specs[p], specs, made) for p in spec.union))
+
+
+def _cloud(spec: BodySpec, scn: ProblemScenario):
+    """The body's points: PD at the spacing, MPM at spacing / points_per_cell."""
+    from ..geometry.cloud import box_grid
+    from ..geometry.mesh import read_mesh
+
+    dis = scn.discretization
+    thickness = dis.thickness if dis.dimension == 2 else None
+    step = dis.spacing if scn.method == "pd" else dis.spacing / dis.points_per_cell
+    if spec.box is not None:
+        if len(spec.box.lower) != dis.dimension:
+            raise ValueError(f"body {spec.name!r}: the box has {len(spec.box.lower)} coordinates, the problem is {dis.dimension}-D")
+        return rg.Body(box_grid(spec.box.lower, spec.box.upper, step, thickness), spec.name)
+    if spec.mesh is not None:
+        mesh = read_mesh(spec.mesh, spec.unit, dis.dimension)
+        if spec.points == "grid":
+            made = mesh.grid_inside(step, thickness)
+        else:
+            made = mesh.cloud(thickness) if scn.method == "pd" else mesh.particles(dis.points_per_cell, thickness)
+        body = rg.Body.from_mesh(made, spec.name)
+        if spec.group is None:
+            return body
+        keep = rg.MeshGroup(spec.group).mask(body)
+        if not keep.any():
+            raise ValueError(f"body {spec.name!r}: the mesh group {spec.group!r} holds no point at this spacing")
+        return rg.Body(body.cloud.subset(keep), spec.name, body.element[keep], body.mesh)
+    from ..geometry.surfaces import read_surface
+
+    if dis.dimension != 3:
+        raise ValueError(f"body {spec.name!r}: a closed surface makes a 3-D body; set discretization.dimension = 3")
+    return rg.Body(read_surface(spec.surface, spec.unit).grid_inside(step), spec.name)
+
+
+def _initial_materials(scn: ProblemScenario) -> dict:
+    """Each material's law in the [initial] state (``initial_material``), or None without one."""
+    if scn.initial is None:
+        return {name: None for name in scn.materials}
+    return {name: initial_material(m, scn.initial, scn.hydraulics) for name, m in scn.materials.items()}
+
+
+def initial_stress(scn: ProblemScenario):
+    """The PD initial state of the scenario's [initial] table (the first deformable body's
+    material), or None: the effective stress -(p + B S_r s) 1 carried by the elastic strain, the
+    total (net) stress -p 1 held by a surcharge p on every free face, and the pore shift
+    -B S_r s of passive air at the suction s."""
+    if scn.initial is None:
+        return None
+    from ..materials.tensors import IDENTITY
+    from ..peridynamics.model import pore_shift
+    from ..peridynamics.setup import InitialStress
+
+    name = next(b.material for b in scn.bodies if not b.rigid)
+    made = _initial_materials(scn)[name]
+    init = scn.initial
+    return InitialStress(made.start.strain, made.start.state, -init.confining_pressure * IDENTITY,
+                         float(pore_shift(-init.suction, 0.0, made.saturation, made.biot)))
+
+
+def definition(scn: ProblemScenario) -> cp.ProblemDefinition:
+    """The method-neutral problem of the scenario (builds the bodies' points)."""
+    made = _initial_materials(scn)
+    laws = {name: build_law(m) if made[name] is None else made[name].law for name, m in scn.materials.items()}
+    bodies = [cp.ProblemBody(_cloud(b, scn), None if b.rigid else laws[b.material], b.density, b.rigid) for b in scn.bodies]
+    made: dict[str, rg.Region] = {}
+    for name, spec in scn.regions.items():
+        made[name] = _region(spec, scn.regions, made)
+    return cp.ProblemDefinition(bodies, made, [c.build() for c in scn.conditions], tuple(scn.output.reactions))
+
+
+def preflight(scn: ProblemScenario) -> MemoryEstimate:
+    """The memory of the largest case: its points and, for PD, their bonds."""
+    estimates = []
+    for _, case in expand_sweep(scn):
+        points = sum(b.body.cloud.size for b in definition(case).bodies)
+        if case.method == "pd":
+            from ..geometry.families import bonds_per_lattice_point
+
+            bonds = points * bonds_per_lattice_point(case.discretization.horizon_factor, case.discretization.dimension)
+            estimates.append(sized("discretization.spacing", pd_point=points, pd_bond=bonds))
+        else:
+            estimates.append(sized("discretization.spacing", mpm_point=points, mpm_node=points))
+    return max(estimates, key=lambda e: e.total)
+
+
+def _plate_length(problem: cp.ProblemDefinition, plate: cp.RigidPlate, thickness: float | None) -> float:
+    """The contact length (2-D, times the thickness: an area) or area of a plate [m^2]."""
+    cloud = next(b.body.cloud for b in problem.bodies if b.name == plate.body)
+    span = np.ptp(cloud.positions, axis=0) + cloud.spacing
+    across = [span[a] for a in range(cloud.dim) if a != plate.axis]
+    return float(np.prod(across)) * (thickness if cloud.dim == 2 else 1.0)
+
+
+def run_case(scn: ProblemScenario, writer: ResultWriter, progress: Progress, label: str = "", resume: bool = False) -> dict:
+    """One case: assembles the problem by its method, steps it, writes its curve and frames;
+    returns its curve, final fields and summary."""
+    problem = definition(scn)
+    run = _run_pd if scn.method == "pd" else _run_mpm
+    return run(scn, problem, writer, progress, label, resume)
+
+
+def _plate_names(problem: cp.ProblemDefinition) -> list[str]:
+    return [p.body for p in problem.of_type(cp.RigidPlate)]
+
+
+def _run_pd(scn, problem, writer, progress, label, resume) -> dict:
+    from ..peridynamics.setup import ProblemLoading, assemble
+    from ..peridynamics.solvers import QuasiStaticSolver
+
+    dis, num = scn.discretization, scn.numerics
+    started = time.perf_counter()
+    setup = assemble(problem, dis.horizon_factor * dis.spacing, num.stabilization, num.influence, num.stabilization_scaling,
+                     initial_stress(scn))
+    solver = QuasiStaticSolver(setup.problem, num.tolerance, num.max_iterations)
+    loading = ProblemLoading(setup, solver, scn.loading.duration, scn.loading.steps)
+    reactions = {name: setup.mask(name) for name in problem.reactions}
+    series = label or "single"
+    points = np.column_stack([setup.model.cloud.positions[setup.real], np.zeros(setup.size)])[:, :3]
+    cells = [("vertex", np.arange(setup.size)[:, None])]
+
+    def row(run) -> dict:
+        st = run.state
+        values = {"step": st.stop, "time_s": st.load}
+        for plate, mask in setup.plates:
+            values[f"{plate.body}_displacement_m"] = float(np.mean(st.u[mask, plate.axis]))
+            values[f"{plate.body}_force_N"] = setup.plate_force(st.force, plate, mask)
+        for name, mask in reactions.items():
+            for a, value in enumerate(setup.problem.reaction(st.force, mask)):
+                values[f"{name}_reaction_{'xyz'[a]}_N"] = float(value)
+        values["iterations"] = st.iterations
+        return values
+
+    def frame(run) -> None:
+        st = run.state
+        writer.field_frame(st.load, points, cells, setup.fields(st.u, st.stress, st.material), series=series)
+
+    curve = RecordCurve("curve", row, initial=row)
+    control = CutOnFailure(num.max_cuts)
+    frames = WriteFrames(writer, frame, every_stop(max(scn.loading.steps // scn.output.frames, 1), last=scn.loading.steps),
+                         series=[series])
+    last = _LastState()
+    callbacks = [curve, frames, last]
+    checkpoint = Checkpoint.for_case(writer, label, scn.output.checkpoint_every, control, callbacks, keep_final=True)
+    info = lambda run: "  ".join(f"{k.removesuffix('_N')} {v / 1e3:.2f} kN" for k, v in row(run).items() if k.endswith("force_N"))  # noqa: E731
+    callbacks += [checkpoint, ShowProgress(progress, f"PD problem {label}".strip(), info, every_step=True)]
+    limit = None
+    try:
+        st = integrate(loading, control, callbacks, resume_from=checkpoint if resume else None).state
+    except SolverError as exc:  # under load control, the step beyond the limit load: the run's answer
+        if loading.control is None or not loading.control.at_limit or last.run is None:
+            raise
+        st, limit = last.run.state, str(exc)
+        frame(last.run)
+    fields = setup.fields(st.u, st.stress, st.material)
+    ground = setup.deformable[setup.real]  # the contours leave out the rigid bodies' fictitious layers
+    xy = (setup.model.cloud.positions[setup.real] + st.u[setup.real])[ground, :2]
+    fields = {k: v[ground] for k, v in fields.items()}
+    case = _case(scn, problem, label, curve.table(), xy, fields, setup.size, time.perf_counter() - started)
+    if limit is not None:
+        case["summary"]["load_control_stopped"] = True
+        case["summary"]["stop_note"] = (f"the load-controlled plate carried no more than the load at t = {st.load:.6g} s "
+                                        f"(the curve's last row): {limit}")
+    return case
+
+
+class _LastState(Callback):
+    """Keeps the last accepted step's run (a load-controlled run that ends at the limit load
+    reports it)."""
+
+    def __init__(self) -> None:
+        self.run = None
+
+    def step(self, run) -> None:
+        self.run = run
+
+
+def _run_mpm(scn, problem, writer, progress, label, resume) -> dict:
+    from ..mpm.output import point_fields
+    from ..mpm.setup import assemble, problem_stepping
+
+    dis = scn.discretization
+    started = time.perf_counter()
+    setup = assemble(problem, dis.spacing, dis.points_per_cell, dis.padding, damping=scn.mpm.damping)
+    model = setup.model
+    dt = scn.mpm.apply(model)
+    stepping = problem_stepping(setup, dt, scn.loading.duration, scn.loading.steps)
+    series = label or "single"
+
+    def row(run) -> dict:
+        values = {"step": run.state.stop, "time_s": model.time}
+        report = run.state.report
+        for k, (plate, q, _) in enumerate(setup.plates):
+            values[f"{plate.body}_displacement_m"] = setup.plate_displacement(k)
+            values[f"{plate.body}_force_N"] = float(report.reaction[q, plate.axis]) if report is not None else 0.0
+        return values
+
+    def frame(run) -> None:
+        s = model.solid
+        writer.field_frame(model.time, s.position, [("vertex", np.arange(s.size)[:, None])], point_fields(model), series=series)
+
+    curve = RecordCurve("curve", row, initial=row)
+    control = WholeSteps()
+    frames = WriteFrames(writer, frame, every_stop(max(scn.loading.steps // scn.output.frames, 1), last=scn.loading.steps),
+                         series=[series])
+    callbacks = [curve, frames]
+    checkpoint = Checkpoint.for_case(writer, label, scn.output.checkpoint_every, control, callbacks)
+    info = lambda run: "  ".join(f"{k.removesuffix('_N')} {v / 1e3:.2f} kN" for k, v in row(run).items() if k.endswith("force_N"))  # noqa: E731
+    callbacks += [checkpoint, ShowProgress(progress, f"MPM problem {label}".strip(), info)]
+    integrate(stepping, control, callbacks, resume_from=checkpoint if resume else None)
+    fields = point_fields(model)
+    return _case(scn, problem, label, curve.table(), model.solid.position[:, :2].copy(), fields, model.solid.size,
+                 time.perf_counter() - started)
+
+
+def _case(scn, problem, label, table, xy, fields, points, wall) -> dict:
+    summary = {"case": label or "single", "points": int(points), "wall_time_s": wall}
+    for plate in problem.of_type(cp.RigidPlate):
+        force = table[f"{plate.body}_force_N"]
+        area = _plate_length(problem, plate, scn.discretization.thickness)
+        peak = int(np.argmax(np.abs(force)))
+        summary[f"peak_{plate.body}_force_N"] = float(force[peak])
+        summary[f"peak_{plate.body}_pressure_Pa"] = float(abs(force[peak]) / area)
+        summary[f"{plate.body}_displacement_at_peak_m"] = float(table[f"{plate.body}_displacement_m"][peak])
+        # pushed into a perfectly plastic body the force plateaus; an explicit method's oscillates about
+        # the plateau, so that its peak overstates the limit and the mean of the last quarter does not
+        late = table["time_s"] >= 0.75 * float(table["time_s"][-1])
+        summary[f"late_mean_{plate.body}_pressure_Pa"] = float(np.mean(np.abs(force[late])) / area)
+        reach = scn.output.capacity_displacement
+        if reach is not None:
+            moved = np.abs(table[f"{plate.body}_displacement_m"])
+            key = f"{plate.body}_pressure_at_capacity_displacement_Pa"
+            if moved[-1] >= reach and np.all(np.diff(moved) >= 0):
+                summary[key] = float(np.interp(reach, moved, np.abs(force)) / area)
+            else:
+                summary[key] = None
+                summary[f"{key}_note"] = (f"the plate moved {moved.max():.4g} m, not output.capacity_displacement = "
+                                          f"{reach:g} m, or not monotonically")
+    return {"label": label, "curve": table, "xy": xy, "plastic_shear_strain": fields["plastic_shear_strain"], "summary": summary}
+
+
+def run(scenario: ProblemScenario, writer: ResultWriter, progress: Progress, resume: bool = False) -> dict:
+    """Runs the cases, writes the merged curves and the figures; returns the summary."""
+    from ..plots import peridynamics as plots
+    from ..plots.problem import plate_curves
+
+    results = [run_case(variant, writer, progress, label, resume) for label, variant in expand_sweep(scenario)]
+    writer.csv("curves.csv", merge_case_curves([(r["label"], r["curve"]) for r in results]))
+    plates = _plate_names(definition(scenario)) if scenario.conditions else []
+    if plates:
+        writer.figure("figures/load_displacement.png",
+                      plate_curves([(pretty_label(r["label"]), r["curve"]) for r in results], plates, scenario.title))
+    panels = [(pretty_label(r["label"]) or scenario.title, r["xy"], r["plastic_shear_strain"]) for r in results]
+    dis = scenario.discretization
+    marker = dis.spacing if scenario.method == "pd" else dis.spacing / dis.points_per_cell
+    writer.figure("figures/plastic_shear_strain.png", plots.contour_panels(panels, "plastic_shear_strain", marker))
+    remove_checkpoints(writer)
+    cases = [r["summary"] for r in results]
+    if len(cases) == 1:
+        return {k: v for k, v in cases[0].items() if k != "case"}
+    return {"cases": cases}

@@ -1,0 +1,109 @@
+"""``kind = "problem"``: the README's complete example, the strip footing on a coarse mesh by
+both methods against Prandtl, and the schema's refusals (before any work)."""
+
+import csv
+import json
+import math
+import re
+from pathlib import Path
+
+import pytest
+
+from poromech.cli import main
+
+README = Path(__file__).resolve().parents[2] / "README.md"
+PRANDTL = (2.0 + math.pi) * 1.0e4  # (2 + pi) c_u [Pa] of the example's clay
+
+
+def _rows(path: Path) -> list[dict[str, float]]:
+    with path.open() as handle:
+        return [{k: float(v) if k != "case" else v for k, v in row.items()} for row in csv.DictReader(handle)]
+
+
+def test_the_readme_problem_runs_and_its_plate_follows_the_force_history(tmp_path):
+    """The TOML block of the README's "Your own problem", coarsened: the plate's force follows
+    the history to 2e-4 at every step (load control) and the footing settles."""
+    block = re.search(r"## Your own problem.*?```toml\n(.*?)```", README.read_text(), re.S).group(1)
+    scenario = tmp_path / "footing.toml"
+    scenario.write_text(block)
+    out = tmp_path / "out"
+    assert main(["run", str(scenario), "--out", str(out), "--quiet", "--set", "discretization.spacing=0.125",
+                 "--set", "loading.steps=4"]) == 0
+    rows = _rows(out / "curves.csv")
+    assert [r["time_s"] for r in rows] == pytest.approx([0.0, 0.25, 0.5, 0.75, 1.0])
+    for r in rows[1:]:
+        assert r["footing_force_N"] == pytest.approx(-2.0e4 * r["time_s"], rel=2e-4)
+    settlements = [r["footing_displacement_m"] for r in rows]
+    assert all(b < a for a, b in zip(settlements, settlements[1:]))
+    assert (out / "figures" / "load_displacement.png").is_file() and (out / "fields" / "single" / "series.pvd").is_file()
+
+
+@pytest.mark.parametrize("method, tolerance", [("pd", 0.04), ("mpm", 0.10)])
+def test_strip_footing_limit_pressure_on_the_coarse_mesh(tmp_path, method, tolerance):
+    """The example at its coarsest resolution (12.5 cm, four points or cells across the
+    half-width): the limit pressure, the mean over the last quarter of the push, near
+    (2 + pi) c_u. Measured: PD 4.99 c_u (-3.0 %), MPM 5.57 c_u (+8.3 %); docs/verification.md
+    has the finer resolutions of both methods."""
+    out = tmp_path / method
+    assert main(["run", "strip-footing", "--out", str(out), "--quiet", "--set", "sweep.values=[0.125]",
+                 "--set", f"method={method!r}".replace("'", '"')]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["late_mean_footing_pressure_Pa"] == pytest.approx(PRANDTL, rel=tolerance)
+    assert summary["peak_footing_pressure_Pa"] >= summary["late_mean_footing_pressure_Pa"]
+    assert summary["footing_displacement_at_peak_m"] < 0.0
+
+
+@pytest.mark.parametrize("override, message", [
+    ("bodies[0].material", None),
+    ("method=\"mpm\"", "load control (force) is available with method = 'pd' only"),
+    ("conditions=[{type = \"traction\", region = \"top\", normal = [0.0, 1.0], y = -1.0}]", "region 'top', which is not defined"),
+    ("materials={}", "material 'clay' is not in [materials]"),
+    ("discretization.horizon_factor=0.5", "discretization.horizon_factor"),
+    ("conditions=[{type = \"plate\", body = \"ground\", axis = \"y\", displacement = -0.01}]", "not a rigid body"),
+    ("conditions=[{type = \"displacement\", region = \"base\", y = \"sin(t\"}]", "expression"),
+])
+def test_bad_problems_are_refused_before_any_work(tmp_path, capsys, override, message):
+    block = re.search(r"## Your own problem.*?```toml\n(.*?)```", README.read_text(), re.S).group(1)
+    scenario = tmp_path / "footing.toml"
+    scenario.write_text(block)
+    if message is None:  # a body naming no material and not rigid
+        scenario.write_text(block.replace('material = "clay"\n', "", 1))
+        message = "a deformable body names its material"
+        args = []
+    else:
+        args = ["--set", override]
+    out = tmp_path / "out"
+    assert main(["run", str(scenario), "--out", str(out), *args]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_unsaturated_footing_carries_more_under_suction(tmp_path):
+    """`strip-footing-unsaturated` on the coarse mesh, 15 load steps, at 0 and 40 kPa: both runs
+    end where the next load cannot be carried (the step beyond fails after its cuts; the curve's
+    last row is the last load carried), and suction raises the capacity at 10 cm of settlement
+    (Eq. 78's S_r s and the apparent preconsolidation pressure). Measured on this mesh: the last
+    loads 1.34 and 1.65 MPa, the capacities at 10 cm printed in docs/verification.md."""
+    out = tmp_path / "unsaturated"
+    assert main(["run", "strip-footing-unsaturated", "--out", str(out), "--quiet", "--set", "discretization.spacing=0.125",
+                 "--set", "loading.steps=15", "--set", "sweep.values=[0.0, 40000.0]"]) == 0
+    saturated, unsaturated = json.loads((out / "summary.json").read_text())["cases"]
+    assert saturated["load_control_stopped"] and unsaturated["load_control_stopped"]
+    assert "carried no more than" in saturated["stop_note"]
+    capacity = "footing_pressure_at_capacity_displacement_Pa"
+    assert unsaturated[capacity] > 1.15 * saturated[capacity]
+    assert unsaturated["peak_footing_pressure_Pa"] > 1.15 * saturated["peak_footing_pressure_Pa"]
+    rows = [r for r in _rows(out / "curves.csv") if r["case"] == "suction=0"]
+    forces = [-r["footing_force_N"] for r in rows]
+    assert forces[-1] == pytest.approx(saturated["peak_footing_force_N"] * -1.0)  # the last row is the limit
+    assert all(b > a for a, b in zip(forces, forces[1:]))
+
+
+def test_the_shipped_footing_mesh_is_what_its_script_writes(tmp_path):
+    import runpy
+
+    script = runpy.run_path(str(README.parent / "examples" / "meshes" / "strip_footing_mesh.py"))
+    script["main"](tmp_path / "footing.msh")
+    shipped = README.parent / "poromech" / "examples" / "data" / "strip-footing.msh"
+    assert (tmp_path / "footing.msh").read_bytes() == shipped.read_bytes()

@@ -1,0 +1,123 @@
+"""Conditions on regions (``poromech.conditions.problem``) against closed forms, by both methods:
+a plane-strain bar under a traction, a column under gravity, a load-controlled plate on an
+elastic block; and the problem definition's refusals."""
+
+import numpy as np
+import pytest
+
+from poromech.conditions.problem import (Displacement, Gravity, ProblemBody, ProblemDefinition, RigidPlate, Symmetry,
+                                         Traction, pressure)
+from poromech.geometry.cloud import box_grid
+from poromech.geometry.regions import Body, Plane
+from poromech.materials import elastic
+from poromech.peridynamics.setup import ProblemLoading, assemble
+from poromech.peridynamics.solvers import QuasiStaticSolver
+from poromech.stepping import CutOnFailure, integrate
+
+E, NU, RHO, G = 1.0e7, 0.25, 2000.0, 9.81
+M = E * (1 - NU) / ((1 + NU) * (1 - 2 * NU))  # constrained (P-wave) modulus
+W, H, DX = 0.5, 1.0, 0.025
+
+
+def _block(density=RHO, name="block"):
+    return ProblemBody(Body(box_grid([0, 0], [W, H], DX, thickness=1.0), name), elastic.law(young_modulus=E, poisson_ratio=NU), density)
+
+
+def _solve_pd(definition, steps=1):
+    setup = assemble(definition, 3 * DX)
+    run = integrate(ProblemLoading(setup, QuasiStaticSolver(setup.problem, 1e-6, 50_000), 1.0, steps), CutOnFailure(2), [])
+    return setup, run.state
+
+
+def test_pd_traction_loads_a_bar_to_the_uniform_stress():
+    """Rollers on the base and the left side (symmetry planes), a compressive traction on the top:
+    uniaxial stress in plane strain, eps_yy = -sigma (1 - nu^2) / E, eps_xx = sigma nu (1 + nu) / E.
+    Measured: both strains and sigma_yy within 0.04 %; the layer's forces add up to sigma W."""
+    sigma = 1.0e4
+    definition = ProblemDefinition([_block()], {"top": Plane((0, H), (0, 1), 0.5 * DX)},
+                                   [Symmetry(1, 0.0), Symmetry(0, 0.0), Traction("top", (0, 1), {1: -sigma})])
+    setup, state = _solve_pd(definition)
+    load = setup.problem.body_force * setup.model.cloud.volumes[:, None]
+    assert load.sum(axis=0)[1] == pytest.approx(-sigma * W, rel=1e-9)
+    pos, u = setup.model.cloud.positions, state.u
+    core = setup.real & (np.abs(pos[:, 0] - W / 2) < W / 4) & (pos[:, 1] > 0.2 * H) & (pos[:, 1] < 0.8 * H)
+    eps_yy = np.polyfit(pos[core, 1], u[core, 1], 1)[0]
+    eps_xx = np.polyfit(pos[core, 0], u[core, 0], 1)[0]
+    assert eps_yy == pytest.approx(-sigma * (1 - NU**2) / E, rel=2e-3)
+    assert eps_xx == pytest.approx(sigma * NU * (1 + NU) / E, rel=2e-3)
+    assert np.mean(state.stress[core, 1]) == pytest.approx(-sigma, rel=2e-3)
+
+
+def test_pd_pressure_is_the_traction_against_the_normal():
+    p = pressure("top", (0, 2), 3.0e4)
+    assert p.at(1.0, 2) == pytest.approx([0.0, -3.0e4])
+    side = pressure("side", (-1, 0), "1e4 * t")
+    assert side.at(0.5, 2) == pytest.approx([5.0e3, 0.0])
+
+
+def test_pd_gravity_settles_a_column_as_the_closed_form():
+    """An oedometric column (rollers on both sides and the base) under its weight:
+    u_y = -rho g (H y - y^2 / 2) / M and sigma_yy = -rho g (H - y). Measured: the settlement
+    profile within 0.95 % of the top settlement, sigma_yy within 0.34 % of rho g H inside."""
+    definition = ProblemDefinition([_block()], {}, [Gravity((0, -G)), Symmetry(1, 0.0), Symmetry(0, 0.0), Symmetry(0, W, -1)])
+    setup, state = _solve_pd(definition)
+    y = setup.model.cloud.positions[setup.real, 1]
+    u_ref = -RHO * G * (H * y - 0.5 * y**2) / M
+    assert np.max(np.abs(state.u[setup.real, 1] - u_ref)) <= 0.015 * np.max(np.abs(u_ref))
+    inside = (y > 0.1 * H) & (y < 0.9 * H)
+    s_ref = -RHO * G * (H - y)
+    assert np.max(np.abs(state.stress[setup.real, 1][inside] - s_ref[inside])) <= 0.005 * RHO * G * H
+
+
+def test_pd_load_controlled_plate_settles_an_elastic_block():
+    """A smooth rigid plate on the block's top pushed by a force history (two steps to F):
+    the plate's force follows the history and the block's strain is that of sigma = F / W in
+    uniaxial plane strain. Measured: the force to 3e-6, the strain within 0.1 %."""
+    force = -5.0e3
+    plate = ProblemBody(Body(box_grid([0, H], [W, H + 3 * DX], DX, thickness=1.0), "plate"), rigid=True)
+    definition = ProblemDefinition([_block(), plate], {}, [Symmetry(1, 0.0), Symmetry(0, 0.0),
+                                                           RigidPlate("plate", 1, force=f"{force} * t", friction="smooth")])
+    setup, state = _solve_pd(definition, steps=2)
+    (cond, mask), = setup.plates
+    assert setup.plate_force(state.force, cond, mask) == pytest.approx(force, rel=2e-4)
+    pos = setup.model.cloud.positions
+    core = setup.real & ~mask & (pos[:, 1] > 0.2 * H) & (pos[:, 1] < 0.8 * H)
+    eps_yy = np.polyfit(pos[core, 1], state.u[core, 1], 1)[0]
+    assert eps_yy == pytest.approx(force / W * (1 - NU**2) / E, rel=3e-3)
+
+
+def test_mpm_gravity_settles_a_column_as_the_closed_form():
+    """The same column by the explicit MPM, damped to rest: the top settlement within 0.5 % of
+    rho g H^2 / (2 M) (measured 0.07 %)."""
+    from poromech.mpm.setup import assemble as assemble_mpm, problem_stepping
+    from poromech.stepping import WholeSteps
+
+    h = 0.05
+    body = ProblemBody(Body(box_grid([0, 0], [W, H], h / 2, thickness=1.0), "column"),
+                       elastic.law(young_modulus=E, poisson_ratio=NU), RHO)
+    definition = ProblemDefinition([body], {"base": Plane((0, 0), (0, 1), 0.25 * h)},
+                                   [Gravity((0, -G)), Displacement("base", {0: 0.0, 1: 0.0}), Symmetry(0, 0.0), Symmetry(0, W, -1)])
+    setup = assemble_mpm(definition, h, 2, damping=0.3)
+    model = setup.model
+    dt = 0.5 * model.critical_time_step()
+    integrate(problem_stepping(setup, dt, 0.5, 5), WholeSteps(), [])
+    s = model.solid
+    top = s.reference_position[:, 1] > H - 0.5 * h
+    settlement = -float(np.mean((s.position - s.reference_position)[top, 1]))
+    assert settlement == pytest.approx(RHO * G * H**2 / (2 * M), rel=5e-3)
+
+
+def test_problem_definition_refuses_what_it_cannot_mean():
+    block = _block()
+    with pytest.raises(ValueError, match="region 'top', which is not defined"):
+        ProblemDefinition([block], {}, [Traction("top", (0, 1), {1: -1.0})])
+    with pytest.raises(ValueError, match="not a rigid body"):
+        ProblemDefinition([block], {}, [RigidPlate("block", 1, displacement=-0.01)])
+    with pytest.raises(ValueError, match="exactly one"):
+        RigidPlate("plate", 1)
+    with pytest.raises(ValueError, match="needs a deformable body"):
+        ProblemDefinition([ProblemBody(block.body, rigid=True)], {}, [])
+    with pytest.raises(ValueError, match="axis 2 is outside a 2-D problem"):
+        ProblemDefinition([block], {"all": Plane((0, 0), (0, 1), 1.0)}, [Displacement("all", {2: 0.0})])
+    with pytest.raises(ValueError, match="must lie on its side"):
+        assemble(ProblemDefinition([block], {}, [Symmetry(0, 0.25)]), 3 * DX)
