@@ -13,6 +13,7 @@ The conditions:
 * :class:`Traction`: a traction vector [Pa] on a face (its outward ``normal``) against time;
   :func:`pressure` is the traction ``-p n``.
 * :class:`Gravity`: a body force ``rho g`` on every deformable body [m/s^2].
+* :class:`Geostatic`: gravity with the initial stress in equilibrium with it (K0).
 * :class:`Symmetry`: a mirror plane ``x[axis] = coordinate``, the material on side ``side``.
 * :class:`RigidPlate`: a rigid body (a footing, a platen) moved along ``axis`` under displacement
   control (``displacement(t)`` [m]) or load control (``force(t)`` [N], the force it exerts on
@@ -119,6 +120,41 @@ class Gravity:
 
 
 @dataclass(frozen=True)
+class Geostatic:
+    """Gravity ``acceleration`` [m/s^2] with the geostatic initial stress in equilibrium with it:
+    under the ground surface ``x[axis] = surface`` [m] the vertical stress
+    ``sigma_v = -rho |g| (surface - x[axis])`` and the horizontal ones ``K0 sigma_v`` (tension
+    positive; weightless rigid bodies). The ground's lateral faces need rollers or symmetry
+    planes, which hold its horizontal stress."""
+
+    acceleration: tuple[float, ...]
+    surface: float
+    k0: float
+
+    def __post_init__(self) -> None:
+        g = np.asarray(self.acceleration, dtype=float)
+        if np.count_nonzero(g) != 1 or not np.all(g <= 0):
+            raise ValueError(f"a geostatic state needs gravity along one axis, downwards (e.g. [0, -9.81]), got {list(g)}")
+        if not self.k0 > 0:
+            raise ValueError(f"K0 must be positive, got {self.k0!r}")
+
+    @property
+    def axis(self) -> int:
+        """The vertical axis (that of gravity)."""
+        return int(np.flatnonzero(np.asarray(self.acceleration))[0])
+
+    def stress(self, positions: np.ndarray, density: np.ndarray) -> np.ndarray:
+        """The geostatic stress (N, 6) Mandel [Pa] at ``positions`` of bodies of ``density`` (N,)."""
+        axis = self.axis
+        depth = np.maximum(self.surface - positions[:, axis], 0.0)
+        vertical = -density * abs(float(self.acceleration[axis])) * depth
+        out = np.zeros((positions.shape[0], 6))
+        out[:, :3] = (self.k0 * vertical)[:, None]
+        out[:, axis] = vertical
+        return out
+
+
+@dataclass(frozen=True)
 class Symmetry:
     """A mirror plane ``x[axis] = coordinate`` [m], the material on side ``side`` (+1 above it)."""
 
@@ -157,7 +193,7 @@ class RigidPlate:
         return self.force is not None
 
 
-Condition = Displacement | Traction | Gravity | Symmetry | RigidPlate
+Condition = Displacement | Traction | Gravity | Geostatic | Symmetry | RigidPlate
 
 
 @dataclass(frozen=True)
@@ -196,6 +232,8 @@ class ProblemDefinition:
                 raise ValueError(f"reactions are asked on region {name!r}, which is not defined")
         if sum(isinstance(c, RigidPlate) and c.load_controlled for c in self.conditions) > 1:
             raise ValueError("at most one plate may be load-controlled")
+        if sum(isinstance(c, (Gravity, Geostatic)) for c in self.conditions) > 1:
+            raise ValueError("give gravity once: a gravity or a geostatic condition (which includes gravity)")
 
     @property
     def dim(self) -> int:
@@ -218,6 +256,27 @@ class ProblemDefinition:
     def body_mask(self, name: str) -> np.ndarray:
         """The points of the body ``name`` over all bodies' points."""
         return np.concatenate([np.full(b.body.cloud.size, b.name == name) for b in self.bodies])
+
+
+def geostatic_strain(geostatic: Geostatic, law: Law, positions: np.ndarray, density: np.ndarray) -> np.ndarray:
+    """The elastic strain (N, 6) Mandel that carries the geostatic stress at ``positions`` in
+    ``law`` (constant elasticity); a stress beyond the yield surface is refused with its depth."""
+    from ..materials.batch import batch_update
+    from ..materials.tensors import isotropic_elastic_matrix
+
+    if not law.has_constant_elasticity:
+        raise ValueError(f"a geostatic state needs a law with constant elasticity ({law.name!r} has none)")
+    stress = geostatic.stress(positions, density)
+    strain = stress @ np.linalg.inv(isotropic_elastic_matrix(law.bulk_modulus, law.shear_modulus)).T
+    n = strain.shape[0]
+    out, status = np.zeros((n, 6)), np.zeros(n, np.int64)
+    state = np.tile(law.initial_state, (n, 1))
+    batch_update(law.update)(law.params, np.ascontiguousarray(strain), state, out, state.copy(), np.zeros((n, 6, 6)), status)
+    if np.any(status > 0):
+        deepest = float(np.max((geostatic.surface - positions[:, geostatic.axis])[status > 0]))
+        raise ValueError(f"the geostatic stress with K0 = {geostatic.k0:g} lies beyond the yield surface of {law.name!r} "
+                         f"(down to {deepest:.4g} m below the surface): choose K0 inside it")
+    return strain
 
 
 def _axes_of(condition) -> list[int]:

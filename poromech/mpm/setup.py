@@ -11,7 +11,8 @@ How each condition becomes MPM:
   (a fixed support holds them). Regions read from a mesh's groups do not apply to nodes.
 * :class:`~poromech.conditions.problem.Traction`: a point force ``t A`` on the region's points,
   ``A = V / (spacing / points_per_cell)`` the share of the face each stands for.
-* :class:`~poromech.conditions.problem.Gravity`: the model's gravity.
+* :class:`~poromech.conditions.problem.Gravity`: the model's gravity;
+  :class:`~poromech.conditions.problem.Geostatic` with the K0 stress as the points' initial strain.
 * :class:`~poromech.conditions.problem.Symmetry`: ``MPMModel.symmetry_plane``.
 * :class:`~poromech.conditions.problem.RigidPlate`: a rigid body is a plate
   (``MPMModel.add_plate``) at the face of the body's box that faces the ground, bounded across
@@ -27,7 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..conditions.problem import Displacement, Gravity, ProblemDefinition, RigidPlate, Symmetry, Traction
+from ..conditions.problem import (Displacement, Geostatic, Gravity, ProblemDefinition, RigidPlate, Symmetry, Traction,
+                                  geostatic_strain)
 from ..geometry.cloud import PointCloud
 from ..geometry.regions import Body, MeshGroup
 from . import kernels as K
@@ -116,10 +118,12 @@ def assemble(definition: ProblemDefinition, spacing: float, points_per_cell: int
         mask = definition.masks(traction.region)[deformable]
         setup._tractions.append((mask, points.volumes[mask] / (particle * (points.thickness or 1.0) if grid.dim == 2
                                                                  else particle), traction))
-    for gravity in definition.of_type(Gravity):
+    for gravity in definition.of_type(Gravity) + definition.of_type(Geostatic):
         g = np.zeros(3)
         g[: len(gravity.acceleration)] = gravity.acceleration
         model.gravity = tuple(g)
+    for geostatic in definition.of_type(Geostatic):
+        model.set_initial_strain(geostatic_strain(geostatic, law, points.positions, np.full(points.size, density)))
     for plane in definition.of_type(Symmetry):
         model.symmetry_plane(plane.axis, plane.coordinate, side=-plane.side)
     ground = np.mean(points.positions, axis=0)

@@ -407,8 +407,7 @@ class MPMModel:
         self.drained_modulus = _p_wave_modulus(self.law)
         # tangent of the initial state: the stable-step check reads the stiffness from it
         # and its stress at zero strain is the initial stress (non-zero for pressure-dependent laws)
-        batch_update(self.law.update)(self.law.params, self.solid.strain, self.solid.state, self.solid.stress,
-                                      self._state_new, self._tangent, self._status)
+        self._initial_update()
         # a law that softens only once the bifurcation check fires: by strain softening, or by seed 001's
         # strong decohesion on a discontinuity the kernel embeds at bifurcation
         law = self.law
@@ -430,6 +429,18 @@ class MPMModel:
         self._mark = np.zeros(n_pts, np.bool_)
 
     # -- set-up ------------------------------------------------------------------------------
+    def _initial_update(self) -> None:
+        batch_update(self.law.update)(self.law.params, self.solid.strain, self.solid.state, self.solid.stress,
+                                      self._state_new, self._tangent, self._status)
+
+    def set_initial_strain(self, strain: np.ndarray) -> np.ndarray:
+        """Start the solid points from ``strain`` (N, 6) Mandel: the law's stress there is their
+        initial stress (e.g. a geostatic state). Returns the law's status per point (> 0 where the
+        strain lies beyond the yield surface)."""
+        self.solid.strain[...] = strain
+        self._initial_update()
+        return self._status.copy()
+
     @property
     def two_phase(self) -> bool:
         """Whether the model carries a pore fluid (the u-U formulation) or is single-phase."""

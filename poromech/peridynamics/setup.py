@@ -20,10 +20,17 @@ How each condition becomes peridynamics:
   :mod:`poromech.peridynamics.specimen`. A bar loaded so carries the uniform stress exactly,
   and the layer's forces add up to the traction times the face's area.
 * :class:`~poromech.conditions.problem.Gravity`: the body force ``rho g`` [N/m^3].
+  :class:`~poromech.conditions.problem.Geostatic` adds the K0 stress in equilibrium with it as
+  the points' initial strain (mirror ghosts take their partners' depth).
 * :class:`~poromech.conditions.problem.Symmetry`: the points within two horizons of the plane
   are mirrored into ghosts that follow their partners (``Problem.add_symmetry_plane``).
-* :class:`~poromech.conditions.problem.RigidPlate` under load control: the plate's displacement
-  is found by :class:`~poromech.peridynamics.plates.ForceControl` in each step.
+* :class:`~poromech.conditions.problem.RigidPlate`: the plate's bonds reach only the ground
+  under its footprint (see :func:`_footprint_bonds`). Under load control its displacement is
+  found by :class:`~poromech.peridynamics.plates.ForceControl` in each step; a step the body
+  cannot carry (no secant stiffness left, or a solve that runs away) is reported as not
+  converged, so that the step control cuts it and the run ends at the last load carried.
+* :class:`InitialStress`: a uniform initial stress held by a surcharge on every free face (the
+  force of the uniform total stress, reversed, on every point) and a constant pore shift.
 
 Stress positive in tension; forces [N] per the plane-strain thickness in 2-D.
 """
@@ -35,7 +42,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..conditions.problem import Displacement, Gravity, ProblemDefinition, RigidPlate, Symmetry, Traction
+from ..conditions.problem import (Displacement, Geostatic, Gravity, ProblemDefinition, RigidPlate, Symmetry, Traction,
+                                  geostatic_strain)
 from ..errors import SolverError
 from ..geometry.cloud import PointCloud
 from ..geometry.families import build_families
@@ -173,16 +181,20 @@ def _footprint_bonds(definition: ProblemDefinition, cloud: PointCloud, source: n
     for plate in definition.of_type(RigidPlate):
         on_plate = definition.body_mask(plate.body)[source]  # mirror ghosts of the plate belong to it
         body = next(b.body.cloud for b in definition.bodies if b.name == plate.body)
-        low = body.positions.min(axis=0) - 0.5 * body.spacing
-        high = body.positions.max(axis=0) + 0.5 * body.spacing
-        for plane in definition.of_type(Symmetry):
+        boxes = [(body.positions.min(axis=0) - 0.5 * body.spacing, body.positions.max(axis=0) + 0.5 * body.spacing)]
+        for plane in definition.of_type(Symmetry):  # the mirror images' footprints
             a, c = plane.axis, plane.coordinate
-            low[a], high[a] = min(low[a], 2.0 * c - high[a]), max(high[a], 2.0 * c - low[a])
-        outside = np.zeros(cloud.size, bool)
-        for a in range(cloud.dim):
-            if a != plate.axis:
-                outside |= (cloud.positions[:, a] < low[a] - 1e-9 * cloud.spacing) | (cloud.positions[:, a] > high[a] + 1e-9 * cloud.spacing)
-        cut |= (on_plate[owner] & outside[neighbour]) | (on_plate[neighbour] & outside[owner])
+            for low, high in list(boxes):
+                low_m, high_m = low.copy(), high.copy()
+                low_m[a], high_m[a] = 2.0 * c - high[a], 2.0 * c - low[a]
+                boxes.append((low_m, high_m))
+        across = [a for a in range(cloud.dim) if a != plate.axis]
+        slack = 1e-9 * cloud.spacing
+        inside = np.zeros(cloud.size, bool)
+        for low, high in boxes:
+            x = cloud.positions[:, across]
+            inside |= np.all((x >= low[across] - slack) & (x <= high[across] + slack), axis=1)
+        cut |= (on_plate[owner] & ~inside[neighbour]) | (on_plate[neighbour] & ~inside[owner])
     return families.without(cut) if cut.any() else families
 
 
@@ -219,8 +231,14 @@ def assemble(definition: ProblemDefinition, horizon: float, stabilization: float
     law = _one_law(definition)
     families = _footprint_bonds(definition, cloud, source, build_families(cloud, horizon))
     n, d = cloud.size, cloud.dim
-    model = CorrespondenceModel(cloud, families, law, law.p_wave_modulus, stabilization, influence,
-                                None if initial is None else np.tile(initial.strain, (n, 1)),
+    density = np.concatenate([np.full(b.body.cloud.size, 0.0 if b.rigid else b.density) for b in definition.bodies])[source]
+    geostatic = definition.of_type(Geostatic)
+    if geostatic and initial is not None:
+        raise ValueError("give a geostatic condition or a uniform initial stress, not both")
+    strain0 = None if initial is None else np.tile(initial.strain, (n, 1))
+    if geostatic:  # ghosts take their partners' depth and density: a mirror plane is vertical
+        strain0 = geostatic_strain(geostatic[0], law, cloud.positions, density)
+    model = CorrespondenceModel(cloud, families, law, law.p_wave_modulus, stabilization, influence, strain0,
                                 stabilization_scaling=stabilization_scaling)
     problem = Problem(model, np.zeros((n, d), bool), np.zeros((n, d)), np.zeros((n, d)), np.zeros((n, d)),
                       None if initial is None else np.full(n, initial.pore_shift))
@@ -249,10 +267,9 @@ def assemble(definition: ProblemDefinition, horizon: float, stabilization: float
             problem.constrained[mask, axis] = True
             setup._displacements.append((mask, axis, f))
     constant = np.zeros((n, d)) if initial is None else -model.force_of_uniform_stress(initial.total_stress)
-    for gravity in definition.of_type(Gravity):
+    for gravity in definition.of_type(Gravity) + geostatic:
         g = np.zeros(d)
         g[: min(d, len(gravity.acceleration))] = gravity.acceleration[:d]
-        density = _pad(np.concatenate([np.full(b.body.cloud.size, 0.0 if b.rigid else b.density) for b in definition.bodies]), n)
         constant += density[:, None] * g[None, :]
     setup._constant_force = constant
     tree = cKDTree(cloud.positions)

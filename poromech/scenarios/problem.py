@@ -219,6 +219,19 @@ class GravitySpec(StrictModel):
         return cp.Gravity(tuple(self.acceleration))
 
 
+class GeostaticSpec(StrictModel):
+    """Gravity with the K0 initial stress in equilibrium with it."""
+
+    type: Literal["geostatic"]
+    acceleration: list[float] = Field(min_length=2, max_length=3, description="g [m/s^2], downwards along one axis")
+    surface: float = Field(description="the ground surface's coordinate along that axis [m]")
+    k0: float = Field(gt=0, description="horizontal over vertical effective stress K0 [-]")
+
+    def build(self) -> cp.Geostatic:
+        """The condition."""
+        return cp.Geostatic(tuple(self.acceleration), self.surface, self.k0)
+
+
 class SymmetrySpec(StrictModel):
     """A mirror plane x[axis] = coordinate, the bodies on its side ``side``."""
 
@@ -248,7 +261,7 @@ class PlateSpec(StrictModel):
         return cp.RigidPlate(self.body, AXES[self.axis], self.displacement, self.force, self.friction)
 
 
-ConditionSpec = Annotated[Union[DisplacementSpec, TractionSpec, PressureSpec, GravitySpec, SymmetrySpec, PlateSpec],
+ConditionSpec = Annotated[Union[DisplacementSpec, TractionSpec, PressureSpec, GravitySpec, GeostaticSpec, SymmetrySpec, PlateSpec],
                           Field(discriminator="type")]
 
 
@@ -348,14 +361,19 @@ class ProblemScenario(StrictModel):
                 raise ValueError(f"output.reactions: region {name!r} is not defined")
         if self.output.reactions and self.method == "mpm":
             raise ValueError("output.reactions: region reactions are recorded with method = 'pd' (MPM records its plates' forces)")
-        definition(self)  # every region, time function and condition, checked before any work
+        problem = definition(self)  # every region, time function and condition, checked before any work
+        for geostatic in problem.of_type(cp.Geostatic):  # a K0 beyond the yield surface
+            for b in problem.bodies:
+                if not b.rigid:
+                    cp.geostatic_strain(geostatic, b.law, b.body.cloud.positions, np.full(b.body.cloud.size, b.density))
         if self.sweep is not None:
             expand_sweep(self)
         return self
 
 
 # -- wiring ------------------------------------------------------------------------------------
-def _region(spec: RegionSpec, specs: dict[str, RegionSpec], made: dict[str, rg.Region]) -> rg.Region:
+def _region(spec: RegionSpec, specs: dict[str, RegionSpec], made: dict[str, rg.Region], within: tuple[str, ...] = ()) -> rg.Region:
+    """The region of a table; ``within``: the unions being built (a union that contains itself is refused)."""
     if spec.everything:
         return rg.Everything()
     if spec.box is not None:
@@ -370,7 +388,12 @@ def _region(spec: RegionSpec, specs: dict[str, RegionSpec], made: dict[str, rg.R
         return rg.NearSurface(read_surface(spec.near_surface.surface, spec.near_surface.unit), spec.near_surface.distance)
     if spec.group is not None:
         return rg.MeshGroup(spec.group)
-    return rg.Union(tuple(made[p] if p in made else _region(specs[p], specs, made) for p in spec.union))
+    parts = []
+    for name in spec.union:
+        if name in within:
+            raise ValueError(f"regions: the union {' -> '.join(within + (name,))} contains itself")
+        parts.append(made[name] if name in made else _region(specs[name], specs, made, within + (name,)))
+    return rg.Union(tuple(parts))
 
 
 def _cloud(spec: BodySpec, scn: ProblemScenario):
@@ -432,12 +455,12 @@ def initial_stress(scn: ProblemScenario):
 
 def definition(scn: ProblemScenario) -> cp.ProblemDefinition:
     """The method-neutral problem of the scenario (builds the bodies' points)."""
-    made = _initial_materials(scn)
-    laws = {name: build_law(m) if made[name] is None else made[name].law for name, m in scn.materials.items()}
+    initial = _initial_materials(scn)
+    laws = {name: build_law(m) if initial[name] is None else initial[name].law for name, m in scn.materials.items()}
     bodies = [cp.ProblemBody(_cloud(b, scn), None if b.rigid else laws[b.material], b.density, b.rigid) for b in scn.bodies]
     made: dict[str, rg.Region] = {}
     for name, spec in scn.regions.items():
-        made[name] = _region(spec, scn.regions, made)
+        made[name] = _region(spec, scn.regions, made, (name,))
     return cp.ProblemDefinition(bodies, made, [c.build() for c in scn.conditions], tuple(scn.output.reactions))
 
 

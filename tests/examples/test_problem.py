@@ -42,7 +42,7 @@ def test_the_readme_problem_runs_and_its_plate_follows_the_force_history(tmp_pat
 def test_strip_footing_limit_pressure_on_the_coarse_mesh(tmp_path, method, tolerance):
     """The example at its coarsest resolution (12.5 cm, four points or cells across the
     half-width): the limit pressure, the mean over the last quarter of the push, near
-    (2 + pi) c_u. Measured: PD 4.99 c_u (-3.0 %), MPM 5.57 c_u (+8.3 %); docs/verification.md
+    (2 + pi) c_u. Measured: PD 5.00 c_u (-2.8 %), MPM 5.57 c_u (+8.3 %); docs/verification.md
     has the finer resolutions of both methods."""
     out = tmp_path / method
     assert main(["run", "strip-footing", "--out", str(out), "--quiet", "--set", "sweep.values=[0.125]",
@@ -80,14 +80,14 @@ def test_bad_problems_are_refused_before_any_work(tmp_path, capsys, override, me
 
 @pytest.mark.slow
 def test_unsaturated_footing_carries_more_under_suction(tmp_path):
-    """`strip-footing-unsaturated` on the coarse mesh, 15 load steps, at 0 and 40 kPa: both runs
-    end where the next load cannot be carried (the step beyond fails after its cuts; the curve's
-    last row is the last load carried), and suction raises the capacity at 10 cm of settlement
-    (Eq. 78's S_r s and the apparent preconsolidation pressure). Measured on this mesh: the last
-    loads 1.34 and 1.65 MPa, the capacities at 10 cm printed in docs/verification.md."""
+    """`strip-footing-unsaturated` on the coarse mesh, 8 load steps and 2 cuts, at 0 and 40 kPa:
+    both runs end where the next load cannot be carried (the step beyond fails after its cuts;
+    the curve's last row is the last load carried), and suction raises the capacity at 10 cm of
+    settlement (Eq. 78's S_r s and the apparent preconsolidation pressure). Measured: the last
+    loads 1.37 and 1.64 MPa, the capacities 1.14 and 1.38 MPa (+21 %)."""
     out = tmp_path / "unsaturated"
     assert main(["run", "strip-footing-unsaturated", "--out", str(out), "--quiet", "--set", "discretization.spacing=0.125",
-                 "--set", "loading.steps=15", "--set", "sweep.values=[0.0, 40000.0]"]) == 0
+                 "--set", "loading.steps=8", "--set", "numerics.max_cuts=2", "--set", "sweep.values=[0.0, 40000.0]"]) == 0
     saturated, unsaturated = json.loads((out / "summary.json").read_text())["cases"]
     assert saturated["load_control_stopped"] and unsaturated["load_control_stopped"]
     assert "carried no more than" in saturated["stop_note"]

@@ -121,3 +121,41 @@ def test_problem_definition_refuses_what_it_cannot_mean():
         ProblemDefinition([block], {"all": Plane((0, 0), (0, 1), 1.0)}, [Displacement("all", {2: 0.0})])
     with pytest.raises(ValueError, match="must lie on its side"):
         assemble(ProblemDefinition([block], {}, [Symmetry(0, 0.25)]), 3 * DX)
+
+
+def test_geostatic_state_starts_in_equilibrium_by_both_methods():
+    """A Drucker-Prager column (rollers at the sides, fixed base) under its weight with the K0
+    stress of an elastic oedometer, nu / (1 - nu): the initial state is the equilibrium, so a
+    step barely moves it, and inside the column the stress stays sigma_v = -rho g (H - y),
+    sigma_h = K0 sigma_v. Measured: PD moves 1.8e-3 of the settlement that switching gravity on
+    gives (the surface layers), its stresses within 0.16 % and 0.05 % of rho g H; MPM holds it to
+    round-off. A K0 beyond the yield surface is refused with its depth."""
+    from poromech.conditions.problem import Geostatic
+    from poromech.materials import drucker_prager
+    from poromech.mpm.setup import assemble as assemble_mpm, problem_stepping
+    from poromech.stepping import WholeSteps
+
+    k0 = NU / (1 - NU)
+    law = drucker_prager.law(young_modulus=E, poisson_ratio=NU, friction_angle=30.0, cohesion=5e3)
+    body = ProblemBody(Body(box_grid([0, 0], [W, H], DX, thickness=1.0), "column"), law, RHO)
+    geo = Geostatic((0.0, -G), H, k0)
+    definition = ProblemDefinition([body], {}, [geo, Symmetry(1, 0.0), Symmetry(0, 0.0), Symmetry(0, W, -1)])
+    setup, state = _solve_pd(definition)
+    switched_on = RHO * G * H**2 / (2 * M)  # the top settlement were the column to start unstressed
+    assert np.max(np.abs(state.u[setup.real])) < 5e-3 * switched_on
+    y = setup.model.cloud.positions[setup.real, 1]
+    inside = (y > 0.1 * H) & (y < 0.9 * H)
+    sigma_v = -RHO * G * (H - y)
+    assert np.max(np.abs(state.stress[setup.real, 1] - sigma_v)[inside]) < 3e-3 * RHO * G * H
+    assert np.max(np.abs(state.stress[setup.real, 0] - k0 * sigma_v)[inside]) < 1e-3 * RHO * G * H
+
+    h = 0.05
+    grains = ProblemBody(Body(box_grid([0, 0], [W, H], h / 2, thickness=1.0), "column"), law, RHO)
+    mpm = assemble_mpm(ProblemDefinition([grains], {"base": Plane((0, 0), (0, 1), 0.25 * h)},
+                                         [geo, Displacement("base", {0: 0.0, 1: 0.0}), Symmetry(0, 0.0), Symmetry(0, W, -1)]),
+                       h, 2, damping=0.3)
+    integrate(problem_stepping(mpm, 0.5 * mpm.model.critical_time_step(), 0.2, 2), WholeSteps(), [])
+    s = mpm.model.solid
+    assert np.max(np.abs(s.position - s.reference_position)[:, 1]) < 1e-6 * switched_on
+    with pytest.raises(ValueError, match="beyond the yield surface"):
+        assemble(ProblemDefinition([body], {}, [Geostatic((0.0, -G), H, 0.05), Symmetry(1, 0.0)]), 3 * DX)
