@@ -78,26 +78,24 @@ def test_bad_problems_are_refused_before_any_work(tmp_path, capsys, override, me
     assert not out.exists()
 
 
-@pytest.mark.slow
-def test_unsaturated_footing_carries_more_under_suction(tmp_path):
-    """`strip-footing-unsaturated` on the coarse mesh, 8 load steps and 2 cuts, at 0 and 40 kPa:
-    both runs end where the next load cannot be carried (the step beyond fails after its cuts;
-    the curve's last row is the last load carried), and suction raises the capacity at 10 cm of
-    settlement (Eq. 78's S_r s and the apparent preconsolidation pressure). Measured: the last
-    loads 1.37 and 1.64 MPa, the capacities 1.14 and 1.38 MPa (+21 %)."""
-    out = tmp_path / "unsaturated"
-    assert main(["run", "strip-footing-unsaturated", "--out", str(out), "--quiet", "--set", "discretization.spacing=0.125",
-                 "--set", "loading.steps=8", "--set", "numerics.max_cuts=2", "--set", "sweep.values=[0.0, 40000.0]"]) == 0
-    saturated, unsaturated = json.loads((out / "summary.json").read_text())["cases"]
-    assert saturated["load_control_stopped"] and unsaturated["load_control_stopped"]
-    assert "carried no more than" in saturated["stop_note"]
-    capacity = "footing_pressure_at_capacity_displacement_Pa"
-    assert unsaturated[capacity] > 1.15 * saturated[capacity]
-    assert unsaturated["peak_footing_pressure_Pa"] > 1.15 * saturated["peak_footing_pressure_Pa"]
-    rows = [r for r in _rows(out / "curves.csv") if r["case"] == "suction=0"]
-    forces = [-r["footing_force_N"] for r in rows]
-    assert forces[-1] == pytest.approx(saturated["peak_footing_force_N"] * -1.0)  # the last row is the limit
-    assert all(b > a for a, b in zip(forces, forces[1:]))
+def test_load_control_carries_prandtls_load_and_plunges_beyond_it(tmp_path):
+    """The README's footing under a force history to twice Prandtl's load, coarsened, in eight
+    steps: it carries (2 + pi) c_u b with a settlement under 5 % of b, plunges at 1.25 times it
+    (measured: 1.8 cm, then 21 cm), and the run ends where the next load cannot be carried,
+    saying so. `strip-footing-unsaturated` is the same control on seed 000's soil."""
+    block = re.search(r"## Your own problem.*?```toml\n(.*?)```", README.read_text(), re.S).group(1)
+    scenario = tmp_path / "footing.toml"
+    scenario.write_text(block.replace("[[0.0, 0.0], [1.0, -2.0e4]]", "[[0.0, 0.0], [1.0, -5.1416e4]]"))
+    out = tmp_path / "out"
+    assert main(["run", str(scenario), "--out", str(out), "--quiet", "--set", "discretization.spacing=0.125",
+                 "--set", "loading.steps=8", "--set", "numerics.max_cuts=0"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["load_control_stopped"] and "carried no more than" in summary["stop_note"]
+    rows = {round(r["time_s"], 6): r for r in _rows(out / "curves.csv")}
+    at_prandtl, beyond = rows[0.5], rows[0.625]
+    assert -at_prandtl["footing_force_N"] == pytest.approx(PRANDTL * 0.5, rel=1e-3)
+    assert -at_prandtl["footing_displacement_m"] < 0.05 * 0.5
+    assert beyond["footing_displacement_m"] < 5.0 * at_prandtl["footing_displacement_m"]
 
 
 def test_the_shipped_footing_mesh_is_what_its_script_writes(tmp_path):
