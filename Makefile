@@ -15,13 +15,8 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(BIN)/poromech run --out results/default --overwrite
 
-# the suite in two processes, one per core of a 2-core machine: the verification tests in one,
-# the unit and example tests in the other (the first's report follows the second's)
 test: $(STAMP)
-	@$(BIN)/python -m pytest -q -p no:cacheprovider tests/verification > .test-verification.log 2>&1 & pid=$$!; \
-	$(BIN)/python -m pytest -q -p no:cacheprovider tests/unit tests/examples; other=$$?; \
-	wait $$pid; verification=$$?; cat .test-verification.log; rm -f .test-verification.log; \
-	test $$other -eq 0 && test $$verification -eq 0
+	$(BIN)/python -m pytest -q
 
 docs: $(STAMP)  # the documentation site, warnings (broken links and references) as errors
 	$(BIN)/sphinx-build -W --keep-going -q -b html docs docs/_build/html
