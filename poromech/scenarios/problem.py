@@ -249,6 +249,16 @@ def run_case(scn: ProblemScenario, writer: ResultWriter, progress: Progress, lab
     return run(scn, problem, writer, progress, label, resume)
 
 
+def _frame_stops(scn: ProblemScenario):
+    """When a case writes its VTU frames: ``output.frames`` over the run, and the last stop."""
+    return every_stop(max(scn.loading.steps // scn.output.frames, 1), last=scn.loading.steps)
+
+
+def _forces_line(row):
+    """The progress bar's line: every plate force of the curve's ``row(run)``, in kN."""
+    return lambda run: "  ".join(f"{k.removesuffix('_N')} {v / 1e3:.2f} kN" for k, v in row(run).items() if k.endswith("force_N"))
+
+
 def _plate_names(problem: cp.ProblemDefinition) -> list[str]:
     return [p.body for p in problem.of_type(cp.RigidPlate)]
 
@@ -286,12 +296,11 @@ def _run_pd(scn, problem, writer, progress, label, resume) -> dict:
 
     curve = RecordCurve("curve", row, initial=row)
     control = CutOnFailure(num.max_cuts)
-    frames = WriteFrames(writer, frame, every_stop(max(scn.loading.steps // scn.output.frames, 1), last=scn.loading.steps),
-                         series=[series])
+    frames = WriteFrames(writer, frame, _frame_stops(scn), series=[series])
     last = _LastState()
     callbacks = [curve, frames, last]
     checkpoint = Checkpoint.for_case(writer, label, scn.output.checkpoint_every, control, callbacks, keep_final=True)
-    info = lambda run: "  ".join(f"{k.removesuffix('_N')} {v / 1e3:.2f} kN" for k, v in row(run).items() if k.endswith("force_N"))  # noqa: E731
+    info = _forces_line(row)
     callbacks += [checkpoint, ShowProgress(progress, f"PD problem {label}".strip(), info, every_step=True)]
     limit = None
     try:
@@ -350,11 +359,10 @@ def _run_mpm(scn, problem, writer, progress, label, resume) -> dict:
 
     curve = RecordCurve("curve", row, initial=row)
     control = WholeSteps()
-    frames = WriteFrames(writer, frame, every_stop(max(scn.loading.steps // scn.output.frames, 1), last=scn.loading.steps),
-                         series=[series])
+    frames = WriteFrames(writer, frame, _frame_stops(scn), series=[series])
     callbacks = [curve, frames]
     checkpoint = Checkpoint.for_case(writer, label, scn.output.checkpoint_every, control, callbacks)
-    info = lambda run: "  ".join(f"{k.removesuffix('_N')} {v / 1e3:.2f} kN" for k, v in row(run).items() if k.endswith("force_N"))  # noqa: E731
+    info = _forces_line(row)
     callbacks += [checkpoint, ShowProgress(progress, f"MPM problem {label}".strip(), info)]
     integrate(stepping, control, callbacks, resume_from=checkpoint if resume else None)
     fields = point_fields(model)
