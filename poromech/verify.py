@@ -233,7 +233,7 @@ def convergence_figure(results: list[Result]):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(5.5, 4))
+    fig, ax = plt.subplots(figsize=(5.5, 4), constrained_layout=True)
     for r in results:
         if r.outcome is not None and len(r.outcome.convergence) > 1:
             h, e = np.array(r.outcome.convergence).T

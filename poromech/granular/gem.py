@@ -15,11 +15,12 @@ satisfies f_n >= 0 and the Coulomb cone ``|f_t| <= mu f_n``, so the constrained 
 
     min || W (A z - r) ||^2 + lambda^2 || z ||^2,   z = (a, b) >= 0
 
-is a bounded linear least-squares problem (SciPy ``lsq_linear``). The equations are scaled
-(forces by a reference force, the stress rows by the particle volume) so that lambda is
-dimensionless; it is chosen automatically at the corner of the L-curve (largest curvature of
-(log residual, log solution norm)). The uncertainty estimate is the spread of the forces over
-re-solutions with the strains perturbed by the stated strain noise (parametric bootstrap).
+is a non-negative least-squares problem (Lawson-Hanson, SciPy ``nnls``), whose solution is unique
+for lambda > 0. The equations are scaled (forces by a reference force, the stress rows by the
+particle volume) so that lambda is dimensionless; it is chosen automatically at the corner of the
+L-curve (largest curvature of (log residual, log solution norm)). The uncertainty estimate is the
+spread of the forces over re-solutions with the strains perturbed by the stated strain noise
+(parametric bootstrap).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import lsq_linear
+from scipy.optimize import nnls
 
 from .contact_stress import Contacts
 
@@ -124,8 +125,7 @@ def _solve(a_mat, rhs, weights, lam, f_ref):
     m = a_mat.shape[1]
     stacked = np.vstack([a_w, lam * np.eye(m)])
     target = np.concatenate([r_w, np.zeros(m)])
-    sol = lsq_linear(stacked, target, bounds=(0.0, np.inf), method="bvls", lsmr_tol="auto")
-    z = sol.x
+    z, _ = nnls(stacked, target, maxiter=50 * m)
     res = np.linalg.norm(a_w @ z - r_w)
     return z * f_ref, res, np.linalg.norm(z)
 

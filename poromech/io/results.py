@@ -144,11 +144,13 @@ class ResultWriter:
         return self.text(relative, "\n".join(lines) + "\n")
 
     def figure(self, relative: str, fig: Any, dpi: int = 150) -> Path:
-        """Save a matplotlib figure as PNG and close it."""
+        """Save a matplotlib figure as PNG and close it. The figures are laid out by matplotlib's
+        constrained layout (``poromech.plots.style.new_figure``), so no tight bounding box is
+        computed: that is a second drawing of the figure, a third of the time a figure takes."""
         import matplotlib.pyplot as plt
 
         try:
-            return write_with(self.path(relative), lambda tmp: fig.savefig(tmp, dpi=dpi, bbox_inches="tight"))
+            return write_with(self.path(relative), lambda tmp: fig.savefig(tmp, dpi=dpi))
         finally:
             plt.close(fig)
 

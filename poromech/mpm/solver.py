@@ -26,15 +26,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 import numba
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 from ..errors import SolverError
 from ..materials import decohesion
 from ..materials.batch import batch_update
+from ..materials.compiled import law_kernel, law_update, placeholder
 from ..materials.law import Law
 from ..porous_media.storage import biot_modulus
 from ..materials.localization import localization_direction
@@ -144,170 +144,168 @@ def block_points(lower, upper, spacing: float, points_per_cell: int) -> tuple[np
     return pos, np.full(pos.shape[0], d**dim)
 
 
-@lru_cache(maxsize=None)
-def _solid_kernel(update):
-    @njit(parallel=True)
-    def solid_update(params, node, grad, vs_grid, vf_grid, dt, two_phase, biot, strain, stress, state, state_new,
-                     tangent, status, deformation, volume0, volume, porosity0, porosity, rate,
-                     check_localization, plane_strain, angles, decohesion_slots, time, band_angle, decohesion_time,
-                     smooth_volume, div_bar):
-        # the law's state slots of (accumulated plastic strain, bifurcation flag, strain at bifurcation); the
-        # discontinuities are embedded after the check, along bands (band_tracking)
-        i_strain, i_flag, i_onset = decohesion_slots[0], decohesion_slots[1], decohesion_slots[2]
-        for p in prange(strain.shape[0]):
-            # velocity gradient L = sum v_I (x) grad N_I, kept in scalars (no allocation per point)
-            l00 = l01 = l02 = l10 = l11 = l12 = l20 = l21 = l22 = 0.0
-            div_f = 0.0
-            for k in range(node.shape[1]):
-                i = node[p, k]
-                g0, g1, g2 = grad[p, k, 0], grad[p, k, 1], grad[p, k, 2]
-                v0, v1, v2 = vs_grid[i, 0], vs_grid[i, 1], vs_grid[i, 2]
-                l00 += v0 * g0
-                l01 += v0 * g1
-                l02 += v0 * g2
-                l10 += v1 * g0
-                l11 += v1 * g1
-                l12 += v1 * g2
-                l20 += v2 * g0
-                l21 += v2 * g1
-                l22 += v2 * g2
-                if two_phase:
-                    div_f += vf_grid[i, 0] * g0 + vf_grid[i, 1] * g1 + vf_grid[i, 2] * g2
-            if smooth_volume:  # the volumetric rate from the nodal projection, the deviatoric from the point
-                correction = (div_bar[p] - (l00 + l11 + l22)) / (2.0 if plane_strain else 3.0)
-                l00 += correction
-                l11 += correction
-                if not plane_strain:
-                    l22 += correction
-            e = strain[p]
-            e[0] += l00 * dt
-            e[1] += l11 * dt
-            e[2] += l22 * dt
-            e[3] += 0.5 * SQRT2 * (l12 + l21) * dt
-            e[4] += 0.5 * SQRT2 * (l02 + l20) * dt
-            e[5] += 0.5 * SQRT2 * (l01 + l10) * dt
-            st = update(params, e, state[p], stress[p], state_new[p], tangent[p])
-            for j in range(6):
-                if not math.isfinite(stress[p, j]):
-                    st = -99
-            status[p] = st
-            if check_localization and st > 0 and state_new[p, i_flag] == 0.0:
-                indicator, theta, _ = localization_direction(tangent[p], plane_strain, angles)
-                if indicator <= 0.0:
-                    state_new[p, i_flag] = 1.0
-                    state_new[p, i_onset] = state_new[p, i_strain]
-                    band_angle[p] = theta
-                    decohesion_time[p] = time
-            if st < 0:
-                continue  # keeps the committed state and the strain it failed at, for the message
-            for j in range(state.shape[1]):
-                state[p, j] = state_new[p, j]
-            # F <- (I + L dt) F, column by column
-            f = deformation[p]
-            for b in range(3):
-                f0, f1, f2 = f[0, b], f[1, b], f[2, b]
-                f[0, b] = f0 + dt * (l00 * f0 + l01 * f1 + l02 * f2)
-                f[1, b] = f1 + dt * (l10 * f0 + l11 * f1 + l12 * f2)
-                f[2, b] = f2 + dt * (l20 * f0 + l21 * f1 + l22 * f2)
-            jac = (f[0, 0] * (f[1, 1] * f[2, 2] - f[1, 2] * f[2, 1]) - f[0, 1] * (f[1, 0] * f[2, 2] - f[1, 2] * f[2, 0])
-                   + f[0, 2] * (f[1, 0] * f[2, 1] - f[1, 1] * f[2, 0]))
-            volume[p] = volume0[p] * jac
+def _solid_update(params, node, grad, vs_grid, vf_grid, dt, two_phase, biot, strain, stress, state, state_new,
+                  tangent, status, deformation, volume0, volume, porosity0, porosity, rate,
+                  check_localization, plane_strain, angles, decohesion_slots, time, band_angle, decohesion_time,
+                  smooth_volume, div_bar):
+    # the law's state slots of (accumulated plastic strain, bifurcation flag, strain at bifurcation); the
+    # discontinuities are embedded after the check, along bands (band_tracking)
+    i_strain, i_flag, i_onset = decohesion_slots[0], decohesion_slots[1], decohesion_slots[2]
+    for p in prange(strain.shape[0]):
+        # velocity gradient L = sum v_I (x) grad N_I, kept in scalars (no allocation per point)
+        l00 = l01 = l02 = l10 = l11 = l12 = l20 = l21 = l22 = 0.0
+        div_f = 0.0
+        for k in range(node.shape[1]):
+            i = node[p, k]
+            g0, g1, g2 = grad[p, k, 0], grad[p, k, 1], grad[p, k, 2]
+            v0, v1, v2 = vs_grid[i, 0], vs_grid[i, 1], vs_grid[i, 2]
+            l00 += v0 * g0
+            l01 += v0 * g1
+            l02 += v0 * g2
+            l10 += v1 * g0
+            l11 += v1 * g1
+            l12 += v1 * g2
+            l20 += v2 * g0
+            l21 += v2 * g1
+            l22 += v2 * g2
             if two_phase:
-                n = 1.0 - (1.0 - porosity0[p]) / jac
-                porosity[p] = n
-                rate[p] = (biot - n) * (l00 + l11 + l22) + n * div_f
+                div_f += vf_grid[i, 0] * g0 + vf_grid[i, 1] * g1 + vf_grid[i, 2] * g2
+        if smooth_volume:  # the volumetric rate from the nodal projection, the deviatoric from the point
+            correction = (div_bar[p] - (l00 + l11 + l22)) / (2.0 if plane_strain else 3.0)
+            l00 += correction
+            l11 += correction
+            if not plane_strain:
+                l22 += correction
+        e = strain[p]
+        e[0] += l00 * dt
+        e[1] += l11 * dt
+        e[2] += l22 * dt
+        e[3] += 0.5 * SQRT2 * (l12 + l21) * dt
+        e[4] += 0.5 * SQRT2 * (l02 + l20) * dt
+        e[5] += 0.5 * SQRT2 * (l01 + l10) * dt
+        st = law_update(params, e, state[p], stress[p], state_new[p], tangent[p])
+        for j in range(6):
+            if not math.isfinite(stress[p, j]):
+                st = -99
+        status[p] = st
+        if check_localization and st > 0 and state_new[p, i_flag] == 0.0:
+            indicator, theta, _ = localization_direction(tangent[p], plane_strain, angles)
+            if indicator <= 0.0:
+                state_new[p, i_flag] = 1.0
+                state_new[p, i_onset] = state_new[p, i_strain]
+                band_angle[p] = theta
+                decohesion_time[p] = time
+        if st < 0:
+            continue  # keeps the committed state and the strain it failed at, for the message
+        for j in range(state.shape[1]):
+            state[p, j] = state_new[p, j]
+        # F <- (I + L dt) F, column by column
+        f = deformation[p]
+        for b in range(3):
+            f0, f1, f2 = f[0, b], f[1, b], f[2, b]
+            f[0, b] = f0 + dt * (l00 * f0 + l01 * f1 + l02 * f2)
+            f[1, b] = f1 + dt * (l10 * f0 + l11 * f1 + l12 * f2)
+            f[2, b] = f2 + dt * (l20 * f0 + l21 * f1 + l22 * f2)
+        jac = (f[0, 0] * (f[1, 1] * f[2, 2] - f[1, 2] * f[2, 1]) - f[0, 1] * (f[1, 0] * f[2, 2] - f[1, 2] * f[2, 0])
+               + f[0, 2] * (f[1, 0] * f[2, 1] - f[1, 1] * f[2, 0]))
+        volume[p] = volume0[p] * jac
+        if two_phase:
+            n = 1.0 - (1.0 - porosity0[p]) / jac
+            porosity[p] = n
+            rate[p] = (biot - n) * (l00 + l11 + l22) + n * div_f
 
-    return solid_update
 
-
-@lru_cache(maxsize=None)
-def _stepper(update):
-    solid_update = _solid_kernel(update)
-
-    @njit
-    def advance(n_steps, time, dt, n_chunks, origin, spacing, shape, dim, kind, half_width, coords,
-                xs, vs, ms, vol0, vol, F, strain, stress, state, state_new, tangent, status, n0, porosity, pressure,
-                s_force, mobility_inv, band_angle, decohesion_time, rate,
-                xf, vf, mf, s_node, s_weight, s_grad, f_node, f_weight, f_grad,
-                nodes, fix, fix_value, plates, vs_old, vs_new, vf_old, vf_new, vs_remap, vf_remap,
-                node_reaction, node_plate, params, flip, explicit_drag, two_phase, damping, damping_end, project, ramp_time, gravity,
-                biot, inv_ks, inv_kf, rho_s, rho_f, drained_modulus,
-                check_localization, localization_interval, plane_strain, angles, decohesion_slots,
-                discontinuity_friction, reference, band_width, neighbour_start, neighbour_index, edge, band_seed,
-                max_bands, queue, mark, smooth_volume, div_bar, reaction_sum, report):
-        n_nodes = nodes.shape[0]
-        report[0] = K.ERR_NONE
-        report[1] = -1
-        report[2] = 0
-        for step in range(n_steps):
-            out = shape_functions(xs, origin, spacing, shape, dim, kind, half_width, s_node, s_weight, s_grad)
+def _advance(n_steps, time, dt, n_chunks, origin, spacing, shape, dim, kind, half_width, coords,
+             xs, vs, ms, vol0, vol, F, strain, stress, state, state_new, tangent, status, n0, porosity, pressure,
+             s_force, mobility_inv, band_angle, decohesion_time, rate,
+             xf, vf, mf, s_node, s_weight, s_grad, f_node, f_weight, f_grad,
+             nodes, fix, fix_value, plates, vs_old, vs_new, vf_old, vf_new, vs_remap, vf_remap,
+             node_reaction, node_plate, params, flip, explicit_drag, two_phase, damping, damping_end, project, ramp_time, gravity,
+             biot, inv_ks, inv_kf, rho_s, rho_f, drained_modulus,
+             check_localization, localization_interval, plane_strain, angles, decohesion_slots,
+             discontinuity_friction, reference, band_width, neighbour_start, neighbour_index, edge, band_seed,
+             max_bands, queue, mark, smooth_volume, div_bar, reaction_sum, report):
+    n_nodes = nodes.shape[0]
+    report[0] = K.ERR_NONE
+    report[1] = -1
+    report[2] = 0
+    for step in range(n_steps):
+        out = shape_functions(xs, origin, spacing, shape, dim, kind, half_width, s_node, s_weight, s_grad)
+        if out >= 0:
+            report[0] = K.ERR_OFF_GRID_SOLID
+            report[1] = out
+            report[2] = step
+            return time
+        if two_phase:
+            out = shape_functions(xf, origin, spacing, shape, dim, kind, half_width, f_node, f_weight, f_grad)
             if out >= 0:
-                report[0] = K.ERR_OFF_GRID_SOLID
+                report[0] = K.ERR_OFF_GRID_FLUID
                 report[1] = out
                 report[2] = step
                 return time
-            if two_phase:
-                out = shape_functions(xf, origin, spacing, shape, dim, kind, half_width, f_node, f_weight, f_grad)
-                if out >= 0:
-                    report[0] = K.ERR_OFF_GRID_FLUID
-                    report[1] = out
-                    report[2] = step
-                    return time
-            ramp = min(time / ramp_time, 1.0) if ramp_time > 0.0 else 1.0
-            for q in range(plates.shape[0]):
-                plates[q, K.PL_VELOCITY] = ramp * plates[q, K.PL_TARGET_VELOCITY]
-            K.scatter_to_grid(n_chunks, s_node, s_weight, s_grad, ms, vs, vol, stress, pressure, porosity, biot,
-                              mobility_inv, s_force, ramp, gravity, two_phase, f_node, f_weight, mf, vf, nodes)
-            limit = K.critical_time_step(spacing, dim, vs, vf, porosity, rho_s, rho_f, drained_modulus, tangent,
-                                         biot, inv_ks, inv_kf, two_phase)
-            if explicit_drag and two_phase:
-                limit = min(limit, K.explicit_drag_limit(nodes))
-            if dt > limit:
-                report[0] = K.ERR_TIME_STEP
+        ramp = min(time / ramp_time, 1.0) if ramp_time > 0.0 else 1.0
+        for q in range(plates.shape[0]):
+            plates[q, K.PL_VELOCITY] = ramp * plates[q, K.PL_TARGET_VELOCITY]
+        K.scatter_to_grid(n_chunks, s_node, s_weight, s_grad, ms, vs, vol, stress, pressure, porosity, biot,
+                          mobility_inv, s_force, ramp, gravity, two_phase, f_node, f_weight, mf, vf, nodes)
+        limit = K.critical_time_step(spacing, dim, vs, vf, porosity, rho_s, rho_f, drained_modulus, tangent,
+                                     biot, inv_ks, inv_kf, two_phase)
+        if explicit_drag and two_phase:
+            limit = min(limit, K.explicit_drag_limit(nodes))
+        if dt > limit:
+            report[0] = K.ERR_TIME_STEP
+            report[2] = step
+            reaction_sum[0, 0] = limit
+            return time
+        K.grid_solve(nodes, coords, fix, fix_value, plates, dt, explicit_drag, two_phase,
+                     damping if time < damping_end else 0.0,
+                     vs_old, vs_new, vf_old, vf_new, node_reaction, node_plate)
+        for i in range(n_nodes):
+            q = node_plate[i]
+            if q >= 0:
+                for a in range(3):
+                    reaction_sum[q, a] += node_reaction[i, a]
+        K.update_points_and_remap(n_chunks, s_node, s_weight, ms, vs, xs, vs_new, vs_old, flip, dt,
+                                  nodes, K.M_S, coords, fix, fix_value, plates, 0, vs_remap)
+        if two_phase:
+            K.update_points_and_remap(n_chunks, f_node, f_weight, mf, vf, xf, vf_new, vf_old, flip, dt,
+                                      nodes, K.M_F, coords, fix, fix_value, plates, 1, vf_remap)
+        check = check_localization and (step % localization_interval == 0)
+        if smooth_volume:
+            K.projected_volumetric_rate(n_chunks, s_node, s_weight, s_grad, vs_remap, vol, n_nodes, div_bar)
+        solid_update(params, s_node, s_grad, vs_remap, vf_remap, dt, two_phase, biot, strain, stress, state,
+                     state_new, tangent, status, F, vol0, vol, n0, porosity, rate,
+                     check, plane_strain, angles, decohesion_slots, time, band_angle, decohesion_time,
+                     smooth_volume, div_bar)
+        if check and decohesion_slots[3] >= 0:
+            track_bands(reference, band_width, neighbour_start, neighbour_index, edge, spacing.max(), stress, state,
+                        state_new, band_angle, band_seed, decohesion_slots, discontinuity_friction, max_bands, queue,
+                        mark)
+        for p in range(status.shape[0]):
+            if status[p] < 0:
+                report[0] = K.ERR_NOT_FINITE if status[p] == -99 else (K.ERR_POINT_TOO_LARGE if status[p] == -2
+                                                                       else K.ERR_RETURN_MAP)
+                report[1] = p
                 report[2] = step
-                reaction_sum[0, 0] = limit
-                return time
-            K.grid_solve(nodes, coords, fix, fix_value, plates, dt, explicit_drag, two_phase,
-                         damping if time < damping_end else 0.0,
-                         vs_old, vs_new, vf_old, vf_new, node_reaction, node_plate)
-            for i in range(n_nodes):
-                q = node_plate[i]
-                if q >= 0:
-                    for a in range(3):
-                        reaction_sum[q, a] += node_reaction[i, a]
-            K.update_points_and_remap(n_chunks, s_node, s_weight, ms, vs, xs, vs_new, vs_old, flip, dt,
-                                      nodes, K.M_S, coords, fix, fix_value, plates, 0, vs_remap)
-            if two_phase:
-                K.update_points_and_remap(n_chunks, f_node, f_weight, mf, vf, xf, vf_new, vf_old, flip, dt,
-                                          nodes, K.M_F, coords, fix, fix_value, plates, 1, vf_remap)
-            check = check_localization and (step % localization_interval == 0)
-            if smooth_volume:
-                K.projected_volumetric_rate(n_chunks, s_node, s_weight, s_grad, vs_remap, vol, n_nodes, div_bar)
-            solid_update(params, s_node, s_grad, vs_remap, vf_remap, dt, two_phase, biot, strain, stress, state,
-                         state_new, tangent, status, F, vol0, vol, n0, porosity, rate,
-                         check, plane_strain, angles, decohesion_slots, time, band_angle, decohesion_time,
-                         smooth_volume, div_bar)
-            if check and decohesion_slots[3] >= 0:
-                track_bands(reference, band_width, neighbour_start, neighbour_index, edge, spacing.max(), stress, state,
-                            state_new, band_angle, band_seed, decohesion_slots, discontinuity_friction, max_bands, queue,
-                            mark)
-            for p in range(status.shape[0]):
-                if status[p] < 0:
-                    report[0] = K.ERR_NOT_FINITE if status[p] == -99 else (K.ERR_POINT_TOO_LARGE if status[p] == -2
-                                                                           else K.ERR_RETURN_MAP)
-                    report[1] = p
-                    report[2] = step
-                    return time + dt
-            if two_phase:
-                K.update_pressure(n_chunks, s_node, s_weight, rate, vol, porosity, biot, inv_ks, inv_kf, dt, project,
-                                  n_nodes, pressure)
-            for q in range(plates.shape[0]):
-                plates[q, K.PL_POSITION] += dt * plates[q, K.PL_VELOCITY]
-            time += dt
-            report[2] = step + 1
-        return time
+                return time + dt
+        if two_phase:
+            K.update_pressure(n_chunks, s_node, s_weight, rate, vol, porosity, biot, inv_ks, inv_kf, dt, project,
+                              n_nodes, pressure)
+        for q in range(plates.shape[0]):
+            plates[q, K.PL_POSITION] += dt * plates[q, K.PL_VELOCITY]
+        time += dt
+        report[2] = step + 1
+    return time
 
-    return advance
+
+# the solid points' update that _advance calls, bound per law by _stepper
+solid_update = placeholder("solid_update")
+
+
+def _stepper(update):
+    """The explicit stepper for the law ``update``, compiled once per law and cached on disk
+    (:mod:`poromech.materials.compiled`)."""
+    return law_kernel(_advance, solid_update=law_kernel(_solid_update, parallel=True, law_update=update))
 
 
 @dataclass

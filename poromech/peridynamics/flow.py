@@ -94,21 +94,48 @@ def bond_operator(model: CorrespondenceModel, conductivity: np.ndarray) -> sp.cs
     return (off + sp.diags(np.bincount(owner, coeff, minlength=n))).tocsr()
 
 
+def _point_blocks(matrix: sp.csr_matrix, dim: int, by_rows: bool):
+    """A CSR operator between point values and vector fields (components ``dim``, point-major)
+    as point pairs, each with its ``dim`` coefficients: for the divergence (N x N d, by columns)
+    the pairs (i, j) with D[i, (j, a)], for the gradient (N d x N, by rows) the pairs (j, k)
+    with G[(j, a), k]. Returns (indptr over the first point, second point, (pairs, dim) values)."""
+    coo = matrix.tocoo()
+    rows, cols = coo.row.astype(np.int64), coo.col.astype(np.int64)
+    if by_rows:
+        first, second, component = rows // dim, cols, rows % dim
+        n = matrix.shape[0] // dim
+    else:
+        first, second, component = rows, cols // dim, cols % dim
+        n = matrix.shape[0]
+    keys, pair = np.unique(first * n + second, return_inverse=True)
+    values = np.zeros((keys.size, dim))
+    np.add.at(values, (pair, component), coo.data)
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(keys // n, minlength=n))]).astype(np.int64)
+    return indptr, (keys % n).astype(np.int64), values
+
+
 @njit(cache=True)
-def _correspondence_data(indptr, indices, d_indptr, d_indices, d_data, g_indptr, g_indices, g_data,
-                         conductivity, dim, scale, out):
+def _correspondence_data(indptr, indices, d_indptr, d_point, d_values, g_indptr, g_point, g_values, conductivity, scale,
+                         out):
     """Adds ``scale * (D diag(c) G)`` into ``out``, the data of a CSR pattern (indptr, indices)
-    that holds every entry of the product; D and G in CSR, c per point (repeated per component)."""
+    that holds every entry of the product; D and G as point pairs (:func:`_point_blocks`), so
+    that each (i, j, k) finds its place in the row once for all components; c per point."""
     n = indptr.size - 1
+    dim = d_values.shape[1]
     where = np.empty(n, np.int64)  # column -> position in the current row
+    weight = np.empty(dim)
     for i in range(n):
         for p in range(indptr[i], indptr[i + 1]):
             where[indices[p]] = p
         for q in range(d_indptr[i], d_indptr[i + 1]):
-            r = d_indices[q]
-            w = scale * d_data[q] * conductivity[r // dim]
-            for k in range(g_indptr[r], g_indptr[r + 1]):
-                out[where[g_indices[k]]] += w * g_data[k]
+            j = d_point[q]
+            for a in range(dim):
+                weight[a] = scale * d_values[q, a] * conductivity[j]
+            for t in range(g_indptr[j], g_indptr[j + 1]):
+                s = 0.0
+                for a in range(dim):
+                    s += weight[a] * g_values[t, a]
+                out[where[g_point[t]]] += s
 
 
 class ConductivityLaplacian:
@@ -130,8 +157,7 @@ class ConductivityLaplacian:
         self.n, self.dim, self.bond_fraction = n, model.dim, bond_fraction
         grad = (gradient_operator(model) if gradient is None else gradient).tocsr()
         div = (divergence_operator(model) if divergence is None else divergence).tocsr()
-        self._operands = tuple(np.ascontiguousarray(a, dtype=t) for m in (div, grad)
-                               for a, t in ((m.indptr, np.int64), (m.indices, np.int64), (m.data, float)))
+        self._operands = (*_point_blocks(div, self.dim, by_rows=False), *_point_blocks(grad, self.dim, by_rows=True))
         self._owner, self._neighbour, self._base = _bond_pairs(model)
         bonds = sp.coo_matrix((np.ones(self._owner.size), (self._owner, self._neighbour)), shape=(n, n))
         pattern = (abs(div) @ abs(grad) + bonds + sp.identity(n)).tocsr()
@@ -148,7 +174,7 @@ class ConductivityLaplacian:
         data = np.zeros(self._indices.size)
         f = self.bond_fraction
         if f < 1.0:  # -(1 - f) div(c grad p)
-            _correspondence_data(self._indptr, self._indices, *self._operands, conductivity, self.dim, -(1.0 - f), data)
+            _correspondence_data(self._indptr, self._indices, *self._operands, conductivity, -(1.0 - f), data)
         if f > 0.0:
             pair = (0.5 * (conductivity[self._owner] + conductivity[self._neighbour]) if bond_conductivity is None
                     else bond_conductivity)

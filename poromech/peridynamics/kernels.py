@@ -33,11 +33,10 @@ that loop onto threads unchanged.
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import numpy as np
 from numba import njit, prange
 
+from ..materials.compiled import law_kernel, law_update
 from ..materials.tensors import SQRT2
 
 
@@ -183,49 +182,48 @@ def _mandel_component(v, a, c):
     return v[5] / SQRT2  # (0, 1)
 
 
-@lru_cache(maxsize=None)
+def _stress_loop(params, f_grad, kinv, stab, secant_shear, initial_strain, state_old, pore_shift, stress_out, state_new,
+                 tangent, status, b_out, ratio_out):
+    n = f_grad.shape[0]
+    d = f_grad.shape[1]
+    for i in prange(n):
+        strain = np.empty(6)
+        small_strain(f_grad[i], strain)
+        for k in range(6):
+            strain[k] += initial_strain[i, k]
+        status[i] = law_update(params, strain, state_old[i], stress_out[i], state_new[i], tangent[i])
+        # secant scaling: B = P K^-1 here, the penalty follows once every point's ratio is known
+        penalty = stab[i]
+        if secant_shear > 0.0:
+            ratio_out[i] = secant_ratio(strain, stress_out[i], secant_shear)
+            penalty = 0.0
+        finv = np.empty((d, d))
+        jac = invert_small(f_grad[i], finv)
+        p_mat = np.empty((d, d))
+        for a in range(d):
+            for c in range(d):
+                s = 0.0
+                for e in range(d):
+                    sig = _mandel_component(stress_out[i], a, e)
+                    if a == e:
+                        sig -= pore_shift[i]
+                    s += sig * finv[c, e]  # sigma F^-T
+                p_mat[a, c] = jac * s
+        for a in range(d):
+            for c in range(d):
+                s = 0.0
+                for e in range(d):
+                    s += p_mat[a, e] * kinv[i, e, c]
+                b_out[i, a, c] = s - penalty * f_grad[i, a, c]
+
+
 def stress_kernel(update):
-    """Compile, for one law, the point loop: strain from F (plus the initial strain that carries
-    the initial stress of the reference configuration), the law's update, total stress
+    """The point loop, for the law ``update``: strain from F (plus the initial strain that
+    carries the initial stress of the reference configuration), the law's update, total stress
     sigma = sigma_bar - (B p) 1, first Piola-Kirchhoff P = J sigma F^-T (seed 000 Eq. 111), and
-    B = P K^-1 - c F for the force assembly."""
-
-    @njit(parallel=True, error_model="numpy")
-    def kernel(params, f_grad, kinv, stab, secant_shear, initial_strain, state_old, pore_shift, stress_out, state_new, tangent,
-               status, b_out, ratio_out):
-        n = f_grad.shape[0]
-        d = f_grad.shape[1]
-        for i in prange(n):
-            strain = np.empty(6)
-            small_strain(f_grad[i], strain)
-            for k in range(6):
-                strain[k] += initial_strain[i, k]
-            status[i] = update(params, strain, state_old[i], stress_out[i], state_new[i], tangent[i])
-            # secant scaling: B = P K^-1 here, the penalty follows once every point's ratio is known
-            penalty = stab[i]
-            if secant_shear > 0.0:
-                ratio_out[i] = secant_ratio(strain, stress_out[i], secant_shear)
-                penalty = 0.0
-            finv = np.empty((d, d))
-            jac = invert_small(f_grad[i], finv)
-            p_mat = np.empty((d, d))
-            for a in range(d):
-                for c in range(d):
-                    s = 0.0
-                    for e in range(d):
-                        sig = _mandel_component(stress_out[i], a, e)
-                        if a == e:
-                            sig -= pore_shift[i]
-                        s += sig * finv[c, e]  # sigma F^-T
-                    p_mat[a, c] = jac * s
-            for a in range(d):
-                for c in range(d):
-                    s = 0.0
-                    for e in range(d):
-                        s += p_mat[a, e] * kinv[i, e, c]
-                    b_out[i, a, c] = s - penalty * f_grad[i, a, c]
-
-    return kernel
+    B = P K^-1 - c F for the force assembly. Compiled once per law and cached on disk
+    (:mod:`poromech.materials.compiled`)."""
+    return law_kernel(_stress_loop, parallel=True, error_model="numpy", law_update=update)
 
 
 @njit(cache=True, error_model="numpy")

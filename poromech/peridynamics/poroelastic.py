@@ -79,7 +79,10 @@ def colouring(positions: np.ndarray, separation: float) -> list[np.ndarray]:
 
 def linearise(problem: Problem, state: np.ndarray, step: float | None = None) -> tuple[sp.csr_matrix, sp.csr_matrix]:
     """(K, C): ``-d f / d u`` (N d x N d) and ``d f / d shift`` (N d x N) at u = 0, shift = 0,
-    by central differences of steps ``step`` [m] (default 1e-7 spacing) and 1 Pa."""
+    by forward differences of steps ``step`` [m] (default 1e-7 spacing) and 1 Pa, one force
+    evaluation per colour and component. The force is linear in the shift, and in u up to
+    geometric terms whose relative share is of the order of the step's strain (1e-7): far below
+    what the solves resolve, at half the evaluations of central differences."""
     model = problem.model
     n, d = model.size, model.dim
     pos = model.cloud.positions
@@ -92,20 +95,21 @@ def linearise(problem: Problem, state: np.ndarray, step: float | None = None) ->
     def force(u, shift):
         return model.evaluate(u, state, shift).force.copy()
 
+    at_rest = force(zero_u, zero_p)
+
+    # per colour: the points each member's perturbation reaches, and that member
+    reached = [np.concatenate([np.asarray(reach[j], dtype=np.int64) for j in members]) for members in colours]
+    owners = [np.repeat(members, [len(reach[j]) for j in members]) for members in colours]
+
     def columns(perturb, count):
         rows, cols, vals = [], [], []
-        for members in colours:
+        for members, near, owner in zip(colours, reached, owners):
             for a in range(count):
-                plus, minus = perturb(members, a, h), perturb(members, a, -h)
-                df = (force(*plus) - force(*minus)) / (2.0 * h)
-                for j in members:
-                    near = np.asarray(reach[j])
-                    block = df[near]  # (m, d)
-                    keep = block != 0.0
-                    r = (d * near[:, None] + np.arange(d))[keep]
-                    rows.append(r)
-                    cols.append(np.full(r.size, count * j + a if count > 1 else j))
-                    vals.append(block[keep])
+                block = ((force(*perturb(members, a, h)) - at_rest) / h)[near]  # (m, d)
+                keep = block != 0.0
+                rows.append((d * near[:, None] + np.arange(d))[keep])
+                cols.append(np.broadcast_to((count * owner + a)[:, None], block.shape)[keep])
+                vals.append(block[keep])
         return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
 
     def perturb_u(members, a, eps):

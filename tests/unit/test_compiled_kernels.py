@@ -1,0 +1,44 @@
+"""The point loops compiled per law (poromech.materials.compiled): each law gets its own
+kernel under a name that carries a fingerprint of its source, a fresh dispatcher of the same
+law loads it from the disk cache instead of compiling it again (a closure over the law would
+compile in every process), and a template run unbound or bound to an unknown name fails."""
+
+import numpy as np
+import pytest
+
+from poromech.materials import compiled, drucker_prager, elastic
+from poromech.materials.batch import _batch, batch_update
+
+
+def _run(kernel, law):
+    n, k = 3, len(law.state_names)
+    strain = np.zeros((n, 6))
+    strain[:, 0] = 1e-3
+    stress, status = np.zeros((n, 6)), np.ones(n, np.int64)
+    kernel(law.params, strain, np.tile(law.initial_state, (n, 1)), stress, np.zeros((n, k)), np.zeros((n, 6, 6)), status)
+    return stress, status
+
+
+def test_each_law_has_its_own_cached_kernel():
+    linear = elastic.law(young_modulus=10e6, poisson_ratio=0.25)
+    plastic = drucker_prager.law(young_modulus=10e6, poisson_ratio=0.25, friction_angle=30.0, dilatancy_angle=0.0, cohesion=1e3)
+    first = batch_update(linear.update)
+    assert batch_update(linear.update) is first
+    assert first.py_func.__qualname__ != batch_update(plastic.update).py_func.__qualname__
+    stress, status = _run(first, linear)
+    bulk, shear = linear.bulk_modulus, linear.shear_modulus
+    assert np.all(status == 0) and stress[:, 0] == pytest.approx((bulk + 4 * shear / 3) * 1e-3)
+    # a new dispatcher of the same law, as a new process would make: loaded, not compiled
+    fresh = compiled._compile.__wrapped__(_batch, (("parallel", True), ("error_model", "python")),
+                                          (("law_update", linear.update),))
+    assert fresh is not first
+    again, _ = _run(fresh, linear)
+    assert sum(fresh.stats.cache_hits.values()) == 1 and not fresh.stats.cache_misses
+    assert np.array_equal(again, stress)
+
+
+def test_unbound_and_unknown_placeholders_are_refused():
+    with pytest.raises(NotImplementedError, match="law_update is bound per law"):
+        compiled.law_update(None, None, None, None, None, None)
+    with pytest.raises(ValueError, match="no placeholder 'update'"):
+        compiled.law_kernel(_batch, update=elastic.update)
