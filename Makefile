@@ -15,8 +15,8 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(BIN)/poromech run --out results/default --overwrite
 
-test: $(STAMP)
-	$(BIN)/python -m pytest -q
+test: $(STAMP)  # two workers: the docs build and the memory runs beside the rest (tests/conftest.py)
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
 docs: $(STAMP)  # the documentation site, warnings (broken links and references) as errors
 	$(BIN)/sphinx-build -W --keep-going -q -b html docs docs/_build/html

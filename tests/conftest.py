@@ -10,11 +10,22 @@ import numpy as np
 import pytest
 
 
+# Tests whose work runs outside this process's compiled kernels: the documentation build and
+# the memory measurements of fresh interpreters. `make test` runs them on a second pytest worker
+# (pytest-xdist, --dist loadgroup) beside every other test on the first, which then compiles
+# each kernel once, as a single process does; the second core does their work meanwhile.
+BESIDE = ("unit/test_docs.py", "verification/test_memory_estimates.py")
+
+
 def pytest_collection_modifyitems(config, items):
-    examples = Path(__file__).parent / "examples"
+    root = Path(__file__).parent
+    examples = root / "examples"
     for item in items:
-        if examples in Path(item.fspath).parents:
+        path = Path(item.fspath)
+        if examples in path.parents:
             item.add_marker(pytest.mark.example)
+        beside = any(path == root / name for name in BESIDE)
+        item.add_marker(pytest.mark.xdist_group("beside" if beside else "kernels"))
 
 
 def central_difference_tangent(update, params, strain, state, h):

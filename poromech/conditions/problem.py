@@ -170,19 +170,25 @@ class Symmetry:
 @dataclass(frozen=True)
 class RigidPlate:
     """The rigid body ``body`` moved along ``axis`` by ``displacement(t)`` [m] or, under load
-    control, so that the force it exerts on the rest along ``+axis`` is ``force(t)`` [N]."""
+    control, so that the force it exerts on the rest along ``+axis`` is ``force(t)`` [N].
+    ``friction``: ``"rough"`` (no slip), ``"smooth"`` (free slip) or a Coulomb coefficient
+    mu >= 0 (slip where the tangential force would exceed mu times the normal one; the
+    material point method only)."""
 
     body: str
     axis: int
     displacement: TimeFunction | None = None
     force: TimeFunction | None = None
-    friction: Literal["rough", "smooth"] = "rough"
+    friction: Literal["rough", "smooth"] | float = "rough"
 
     def __post_init__(self) -> None:
         if (self.displacement is None) == (self.force is None):
             raise ValueError(f"the plate {self.body!r} takes a displacement or a force history, exactly one")
-        if self.friction not in ("rough", "smooth"):
-            raise ValueError(f"a plate is 'rough' or 'smooth', got {self.friction!r}")
+        if isinstance(self.friction, str):
+            if self.friction not in ("rough", "smooth"):
+                raise ValueError(f"a plate is 'rough', 'smooth' or a Coulomb coefficient, got {self.friction!r}")
+        elif not float(self.friction) >= 0.0:
+            raise ValueError(f"a plate's Coulomb coefficient must be non-negative, got {self.friction!r}")
         for name in ("displacement", "force"):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, time_function(getattr(self, name)))
@@ -191,6 +197,13 @@ class RigidPlate:
     def load_controlled(self) -> bool:
         """Whether the plate follows a force history."""
         return self.force is not None
+
+    @property
+    def coulomb_coefficient(self) -> float:
+        """mu of the friction: inf when rough, 0 when smooth."""
+        if self.friction == "rough":
+            return np.inf
+        return 0.0 if self.friction == "smooth" else float(self.friction)
 
 
 Condition = Displacement | Traction | Gravity | Geostatic | Symmetry | RigidPlate

@@ -43,6 +43,9 @@ SQRT2 = math.sqrt(2.0)
 # columns of the nodal array
 M_S, P_S, F_S, F_F, DRAG, M_F, P_F = 0, 1, 4, 7, 10, 11, 12
 NODE_FIELDS = 15
+# the phase of a velocity field, whose constraints differ; as module constants (not literals at the
+# call) they reach the kernels as one integer type, so each kernel compiles once for both phases
+SOLID, FLUID = 0, 1
 
 # plate table columns
 PL_AXIS, PL_SIDE, PL_POSITION, PL_VELOCITY, PL_FRICTION, PL_IMPERMEABLE, PL_BAND, PL_TARGET_VELOCITY = range(8)

@@ -137,7 +137,7 @@ def assemble(definition: ProblemDefinition, spacing: float, points_per_cell: int
         above = float(np.mean(cloud.positions[:, plate.axis])) > ground[plate.axis]
         position = float(low[plate.axis] if above else high[plate.axis])
         index = model.add_plate(plate.axis, position, 0.0, side=-1 if above else +1,
-                                friction=np.inf if plate.friction == "rough" else 0.0, lower=low, upper=high)
+                                friction=plate.coulomb_coefficient, lower=low, upper=high)
         setup.plates.append((plate, index, position))
     setup.apply(0.0, 0.0)
     return setup

@@ -266,10 +266,10 @@ def _advance(n_steps, time, dt, n_chunks, origin, spacing, shape, dim, kind, hal
                 for a in range(3):
                     reaction_sum[q, a] += node_reaction[i, a]
         K.update_points_and_remap(n_chunks, s_node, s_weight, ms, vs, xs, vs_new, vs_old, flip, dt,
-                                  nodes, K.M_S, coords, fix, fix_value, plates, 0, vs_remap)
+                                  nodes, K.M_S, coords, fix, fix_value, plates, K.SOLID, vs_remap)
         if two_phase:
             K.update_points_and_remap(n_chunks, f_node, f_weight, mf, vf, xf, vf_new, vf_old, flip, dt,
-                                      nodes, K.M_F, coords, fix, fix_value, plates, 1, vf_remap)
+                                      nodes, K.M_F, coords, fix, fix_value, plates, K.FLUID, vf_remap)
         check = check_localization and (step % localization_interval == 0)
         if smooth_volume:
             K.projected_volumetric_rate(n_chunks, s_node, s_weight, s_grad, vs_remap, vol, n_nodes, div_bar)

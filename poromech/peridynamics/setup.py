@@ -250,6 +250,9 @@ def assemble(definition: ProblemDefinition, horizon: float, stabilization: float
         if b.rigid:  # fixed unless a plate moves it
             problem.constrained[setup_body(setup, b.name)] = True
     for plate in definition.of_type(RigidPlate):
+        if not isinstance(plate.friction, str):
+            raise ValueError(f"the plate {plate.body!r} has a Coulomb coefficient: a peridynamic plate is bonded to the "
+                             "ground, 'rough' or 'smooth' (use the material point method for Coulomb friction)")
         mask = setup_body(setup, plate.body)
         if plate.friction == "smooth":
             problem.constrained[mask] = False

@@ -110,6 +110,9 @@ class ProblemScenario(StrictModel):
                     raise ValueError(f"plate on {c.body!r}: give displacement or force, exactly one")
                 if c.force is not None and self.method == "mpm":
                     raise ValueError(f"plate on {c.body!r}: load control (force) is available with method = 'pd' only")
+                if not isinstance(c.friction, str) and self.method == "pd":
+                    raise ValueError(f"plate on {c.body!r}: friction = {c.friction!r}: Coulomb friction is available with "
+                                     "method = 'mpm' only (a peridynamic plate is 'rough' or 'smooth')")
         for name in self.output.reactions:
             if name not in self.regions:
                 raise ValueError(f"output.reactions: region {name!r} is not defined")

@@ -214,7 +214,16 @@ class PlateSpec(StrictModel):
     axis: Axis
     displacement: TimeValue | None = Field(None, description=f"displacement along the axis [m]: {_TIME_VALUE}")
     force: TimeValue | None = Field(None, description=f"force on the ground along the axis (pd only) [N]: {_TIME_VALUE}")
-    friction: Literal["rough", "smooth"] = Field("rough", description="rough: no slip; smooth: free to slip")
+    friction: Union[Literal["rough", "smooth"], float] = Field(
+        "rough", description="rough: no slip; smooth: free to slip; a number mu >= 0: Coulomb friction (mpm only)")
+
+    @field_validator("friction", mode="before")
+    @classmethod
+    def _one_friction(cls, value):
+        """One message for either kind of mistake (a union would report one per member)."""
+        if value in ("rough", "smooth") or (isinstance(value, (int, float)) and not isinstance(value, bool) and value >= 0):
+            return value
+        raise ValueError("expected 'rough', 'smooth' or a Coulomb coefficient >= 0")
 
     def build(self) -> cp.RigidPlate:
         """The condition."""

@@ -78,6 +78,18 @@ def test_bad_problems_are_refused_before_any_work(tmp_path, capsys, override, me
     assert not out.exists()
 
 
+@pytest.mark.parametrize("friction, message", [("0.3", "Coulomb friction is available with method = 'mpm' only"),
+                                               ("-0.3", "conditions[2].friction"), ('"rought"', "conditions[2].friction")])
+def test_a_coulomb_plate_is_refused_by_pd_and_a_bad_friction_by_the_schema(tmp_path, capsys, friction, message):
+    block = re.search(r"## Your own problem.*?```toml\n(.*?)```", README.read_text(), re.S).group(1)
+    scenario = tmp_path / "footing.toml"
+    scenario.write_text(block.replace('axis = "y"\nforce =', f'axis = "y"\nfriction = {friction}\nforce =', 1))
+    out = tmp_path / "out"
+    assert main(["run", str(scenario), "--out", str(out)]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
 def test_load_control_carries_prandtls_load_and_plunges_beyond_it(tmp_path):
     """The README's footing under a force history to twice Prandtl's load, coarsened, in eight
     steps: it carries (2 + pi) c_u b with a settlement under 5 % of b, plunges at 1.25 times it
@@ -105,3 +117,20 @@ def test_the_shipped_footing_mesh_is_what_its_script_writes(tmp_path):
     script["main"](tmp_path / "footing.msh")
     shipped = README.parent / "poromech" / "examples" / "data" / "strip-footing.msh"
     assert (tmp_path / "footing.msh").read_bytes() == shipped.read_bytes()
+
+
+@pytest.mark.parametrize("friction, coefficient", [("rough", math.inf), ("smooth", 0.0), (0.3, 0.3)])
+def test_a_coulomb_footing_slides_at_its_coefficient_by_mpm(friction, coefficient):
+    """The footing's friction reaches the material point plate as its Coulomb coefficient
+    (rough: no slip, smooth: none); tests/verification/test_mpm.py checks that such a plate
+    drags a sliding block with mu times its weight."""
+    from poromech.mpm import kernels as K
+    from poromech.mpm.setup import assemble
+    from poromech.scenarios import loader
+    from poromech.scenarios.problem import definition
+
+    scn = loader.load("strip-footing", ["sweep.values=[0.125]"]).model
+    plate = scn.conditions[3]
+    scn.conditions[3] = type(plate).model_validate({**plate.model_dump(), "friction": friction})
+    plates = assemble(definition(scn), 0.125, 2, 2).model.plates
+    assert plates.shape[0] == 1 and plates[0, K.PL_FRICTION] == coefficient
