@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(BIN)/poromech run --out results/default --overwrite
 
-test: $(STAMP)  # two workers: the docs build and the memory runs beside the rest (tests/conftest.py)
+test: $(STAMP)  # two workers: grain-scale tests, docs and memory runs beside the continuum tests (tests/conftest.py)
 	$(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
 docs: $(STAMP)  # the documentation site, warnings (broken links and references) as errors

@@ -10,11 +10,13 @@ import numpy as np
 import pytest
 
 
-# Tests whose work runs outside this process's compiled kernels: the documentation build and
-# the memory measurements of fresh interpreters. `make test` runs them on a second pytest worker
-# (pytest-xdist, --dist loadgroup) beside every other test on the first, which then compiles
-# each kernel once, as a single process does; the second core does their work meanwhile.
-BESIDE = ("unit/test_docs.py", "verification/test_memory_estimates.py")
+# `make test` runs the suite on two pytest workers (pytest-xdist, --dist loadgroup): the
+# grain-scale tests (DEM, LS-DEM, GEM, images), the documentation build and the memory
+# measurements of fresh interpreters on one, the continuum tests (PD, MPM, the laws) on the
+# other. Their kernels are disjoint, so each is still compiled once, by one worker.
+GRAIN_SCALE = ("unit/test_docs.py", "verification/test_memory_estimates.py", "verification/test_dem.py",
+          "verification/test_dem_fluid.py", "verification/test_lsdem.py", "verification/test_gem.py",
+          "verification/test_image_gem.py", "verification/test_contact_stress.py")
 
 
 def pytest_collection_modifyitems(config, items):
@@ -24,8 +26,8 @@ def pytest_collection_modifyitems(config, items):
         path = Path(item.fspath)
         if examples in path.parents:
             item.add_marker(pytest.mark.example)
-        beside = any(path == root / name for name in BESIDE)
-        item.add_marker(pytest.mark.xdist_group("beside" if beside else "kernels"))
+        grains = any(path == root / name for name in GRAIN_SCALE)
+        item.add_marker(pytest.mark.xdist_group("grains" if grains else "continuum"))
 
 
 def central_difference_tangent(update, params, strain, state, h):

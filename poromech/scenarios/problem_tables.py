@@ -215,7 +215,7 @@ class PlateSpec(StrictModel):
     displacement: TimeValue | None = Field(None, description=f"displacement along the axis [m]: {_TIME_VALUE}")
     force: TimeValue | None = Field(None, description=f"force on the ground along the axis (pd only) [N]: {_TIME_VALUE}")
     friction: Union[Literal["rough", "smooth"], float] = Field(
-        "rough", description="rough: no slip; smooth: free to slip; a number mu >= 0: Coulomb friction (mpm only)")
+        "rough", description="rough: no slip; smooth: free to slip; a number mu >= 0: Coulomb friction (mpm only) [-]")
 
     @field_validator("friction", mode="before")
     @classmethod
