@@ -14,9 +14,9 @@ import pytest
 # grain-scale tests (DEM, LS-DEM, GEM, images), the documentation build and the memory
 # measurements of fresh interpreters on one, the continuum tests (PD, MPM, the laws) on the
 # other. Their kernels are disjoint, so each is still compiled once, by one worker.
-GRAIN_SCALE = ("unit/test_docs.py", "verification/test_memory_estimates.py", "verification/test_dem.py",
-          "verification/test_dem_fluid.py", "verification/test_lsdem.py", "verification/test_gem.py",
-          "verification/test_image_gem.py", "verification/test_contact_stress.py")
+SECOND_WORKER = ("unit/test_docs.py", "verification/test_memory_estimates.py", "verification/test_dem.py",
+                 "verification/test_dem_fluid.py", "verification/test_lsdem.py", "verification/test_gem.py",
+                 "verification/test_image_gem.py", "verification/test_contact_stress.py")
 
 
 def pytest_collection_modifyitems(config, items):
@@ -26,8 +26,8 @@ def pytest_collection_modifyitems(config, items):
         path = Path(item.fspath)
         if examples in path.parents:
             item.add_marker(pytest.mark.example)
-        grains = any(path == root / name for name in GRAIN_SCALE)
-        item.add_marker(pytest.mark.xdist_group("grains" if grains else "continuum"))
+        second = any(path == root / name for name in SECOND_WORKER)
+        item.add_marker(pytest.mark.xdist_group("second" if second else "first"))
 
 
 def central_difference_tangent(update, params, strain, state, h):
