@@ -11,6 +11,10 @@
    per coupled load step and per split iteration over a few steps of fast loading.
 3. The unsaturated column of ``pd-active-air-consolidation`` (dx = 0.5 cm, its time steps) with
    passive and with active air: wall time per split iteration, and the active/passive ratio.
+4. The flow Laplacian L(c) that the unsaturated split rebuilds at every iteration, on that
+   column's body: the median time per assembly of ``ConductivityLaplacian`` against SciPy's
+   product ``D diag(c) G`` plus the bond part (the peer, in the same process), and their
+   largest difference.
 
     python benchmarks/pd_coupled.py [--steps 3]
 """
@@ -128,6 +132,36 @@ def unsaturated_columns() -> None:
     print(f"  active / passive time per split iteration: {ratio:.1f}x")
 
 
+def laplacian_assembly(repeats: int = 7, calls: int = 50) -> None:
+    from poromech.peridynamics.flow import ConductivityLaplacian, bond_operator, divergence_operator, gradient_operator
+    from poromech.scenarios.pd_consolidation import build_column
+
+    model = build_column(loader.load("pd-active-air-consolidation").model).problem.model
+    fraction = 0.3
+    conductivity = np.random.default_rng(0).uniform(1.0, 2.0, model.size)
+    assembler = ConductivityLaplacian(model, fraction)
+    div, grad = divergence_operator(model).tocsr(), gradient_operator(model).tocsr()
+
+    def peer():
+        return -(1.0 - fraction) * (div @ sp.diags(np.repeat(conductivity, model.dim)) @ grad) + fraction * bond_operator(
+            model, conductivity)
+
+    times = {}
+    for name, assemble in (("ConductivityLaplacian", lambda: assembler(conductivity)), ("scipy D diag(c) G", peer)):
+        assemble()
+        runs = []
+        for _ in range(repeats):
+            tic = time.perf_counter()
+            for _ in range(calls):
+                assemble()
+            runs.append((time.perf_counter() - tic) / calls)
+        times[name] = float(np.median(runs))
+    difference = abs(assembler(conductivity) - peer()).max() / abs(peer()).max()
+    print(f"  {model.size} points: ConductivityLaplacian {times['ConductivityLaplacian'] * 1e3:.2f} ms, "
+          f"scipy {times['scipy D diag(c) G'] * 1e3:.2f} ms per assembly (median of {repeats} x {calls}) -> "
+          f"{times['scipy D diag(c) G'] / times['ConductivityLaplacian']:.1f}x; largest difference {difference:.1e} of the largest entry")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3, help="coupled load steps of the seed specimen")
@@ -148,6 +182,8 @@ def main() -> None:
     coupled_specimen(args.steps)
     print("unsaturated column (dx = 0.5 cm), passive against active air")
     unsaturated_columns()
+    print("flow Laplacian assembly on the unsaturated column's body")
+    laplacian_assembly()
     print(json.dumps({"note": "timings are wall-clock on this machine; repeat runs vary"}))
 
 
