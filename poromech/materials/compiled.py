@@ -12,7 +12,8 @@ source. Each law gets its own cache entry, and an edited law a new one.
 The fingerprint covers the source file of each bound kernel and of the modules and kernels it
 names (one level deep: ``drucker_prager.update`` names the decohesion module). A change deeper
 than that is not seen; clear the ``__pycache__`` folders after editing such a helper, as for any
-Numba-cached kernel.
+Numba-cached kernel. A law without a source file (typed at a prompt) or made by a factory (a
+closure: its laws would share one source) is compiled for the process and not cached.
 """
 
 from __future__ import annotations
@@ -72,7 +73,12 @@ def _fingerprint(bound: dict) -> str:
     digest = hashlib.sha256()
     for name, function in sorted(bound.items()):
         py_func = function.py_func if isinstance(function, CPUDispatcher) else function
+        if py_func.__closure__ is not None:  # two laws of one factory share their source
+            raise ValueError(f"{py_func.__qualname__} is a closure")
         digest.update(f"{name}={py_func.__module__}.{py_func.__qualname__};".encode())
+        code = py_func.__code__  # two functions of one name in one file differ here
+        constants = tuple(c for c in code.co_consts if not isinstance(c, types.CodeType))  # no addresses
+        digest.update(code.co_code + repr(constants).encode())
         for path in sorted(_source_files(function)):
             digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
@@ -90,7 +96,7 @@ def _compile(template, options: tuple, bound: tuple):
     try:
         function.__qualname__ = f"{template.__qualname__}.{_fingerprint(bindings)}"
         cache = True
-    except (OSError, TypeError, ValueError):  # a law typed at a prompt: compiled, not cached
+    except (OSError, TypeError, ValueError):  # a law typed at a prompt or made by a factory: compiled, not cached
         function.__qualname__ = template.__qualname__
         cache = False
     return njit(cache=cache, **dict(options))(function)

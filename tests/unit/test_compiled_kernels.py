@@ -42,3 +42,27 @@ def test_unbound_and_unknown_placeholders_are_refused():
         compiled.law_update(None, None, None, None, None, None)
     with pytest.raises(ValueError, match="no placeholder 'update'"):
         compiled.law_kernel(_batch, update=elastic.update)
+
+
+def _scaled_elastic(factor):
+    """A law of a factory: a closure over ``factor``, the same source for every factor."""
+    from numba import njit
+
+    @njit
+    def update(params, strain, state_old, stress, state_new, tangent):
+        for k in range(6):
+            stress[k] = factor * strain[k]
+        return 0
+
+    return update
+
+
+def test_laws_of_one_factory_are_not_confused():
+    """Two closures of one factory share their source and name: each gets its own kernel,
+    compiled for the process and not cached (a cached one would serve both)."""
+    law = elastic.law(young_modulus=10e6, poisson_ratio=0.25)
+    one, two = batch_update(_scaled_elastic(1.0)), batch_update(_scaled_elastic(2.0))
+    assert one is not two
+    stress_one, _ = _run(one, law)
+    stress_two, _ = _run(two, law)
+    assert stress_one[:, 0] == pytest.approx(1e-3) and stress_two[:, 0] == pytest.approx(2e-3)
