@@ -27,6 +27,7 @@ from typing import Literal, Sequence
 
 import numpy as np
 
+from ..geometry.cloud import PointCloud
 from ..geometry.regions import Body, Region
 from ..materials.law import Law
 from .time_functions import TimeFunction, time_function
@@ -269,6 +270,36 @@ class ProblemDefinition:
     def body_mask(self, name: str) -> np.ndarray:
         """The points of the body ``name`` over all bodies' points."""
         return np.concatenate([np.full(b.body.cloud.size, b.name == name) for b in self.bodies])
+
+    def deformable_mask(self) -> np.ndarray:
+        """The points of the deformable bodies over all bodies' points."""
+        return np.concatenate([np.full(b.body.cloud.size, not b.rigid) for b in self.bodies])
+
+    def joined_cloud(self, deformable_only: bool = False) -> PointCloud:
+        """The bodies' clouds (or the deformable ones') as one, in body order; its spacing the
+        coarsest of theirs."""
+        clouds = [b.body.cloud for b in self.bodies if not (deformable_only and b.rigid)]
+        if len({c.thickness for c in clouds}) != 1:
+            raise ValueError("the bodies of a plane-strain problem need the same thickness")
+        return PointCloud(np.concatenate([c.positions for c in clouds]), np.concatenate([c.volumes for c in clouds]),
+                          max(c.spacing for c in clouds), clouds[0].thickness)
+
+    def footprint(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """The lowest and highest corners [m] of the box that body ``name``'s points fill (half a
+        spacing beyond the outermost points): a plate's extent."""
+        cloud = next(b.body.cloud for b in self.bodies if b.name == name)
+        return cloud.positions.min(axis=0) - 0.5 * cloud.spacing, cloud.positions.max(axis=0) + 0.5 * cloud.spacing
+
+    def shared_law(self, method: str) -> Law:
+        """The one law of the deformable bodies (``method``, the solver that needs it, names the
+        refusal when they differ)."""
+        laws = [b.law for b in self.bodies if not b.rigid]
+        first = laws[0]
+        for law in laws[1:]:
+            if law.name != first.name or not np.array_equal(law.params, first.params):
+                raise ValueError(f"the {method} takes one material for all deformable bodies of a problem "
+                                 f"(found {first.name!r} and {law.name!r} with different parameters)")
+        return first
 
 
 def geostatic_strain(geostatic: Geostatic, law: Law, positions: np.ndarray, density: np.ndarray) -> np.ndarray:

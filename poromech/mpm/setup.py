@@ -68,21 +68,13 @@ class MPMSetup:
         return float(self.model.plates[q, K.PL_POSITION]) - start
 
 
-def _points(definition: ProblemDefinition) -> PointCloud:
-    clouds = [b.body.cloud for b in definition.bodies if not b.rigid]
-    return PointCloud(np.concatenate([c.positions for c in clouds]), np.concatenate([c.volumes for c in clouds]),
-                      max(c.spacing for c in clouds), clouds[0].thickness)
-
-
-def _one_material(definition: ProblemDefinition):
+def _one_density(definition: ProblemDefinition) -> float:
     deformable = [b for b in definition.bodies if not b.rigid]
-    first = deformable[0]
-    for b in deformable[1:]:
-        if b.law.name != first.law.name or not np.array_equal(b.law.params, first.law.params) or b.density != first.density:
-            raise ValueError("the material point solver takes one material and density for all deformable bodies of a problem")
-    if not first.density > 0:
-        raise ValueError(f"body {first.name!r}: the material point method needs a positive density")
-    return first.law, first.density
+    if len({b.density for b in deformable}) != 1:
+        raise ValueError("the material point solver takes one material and density for all deformable bodies of a problem")
+    if not deformable[0].density > 0:
+        raise ValueError(f"body {deformable[0].name!r}: the material point method needs a positive density")
+    return deformable[0].density
 
 
 def assemble(definition: ProblemDefinition, spacing: float, points_per_cell: int = 2, padding: int = 2,
@@ -90,13 +82,12 @@ def assemble(definition: ProblemDefinition, spacing: float, points_per_cell: int
     """The material point model of ``definition`` on a grid of ``spacing`` [m] covering the
     bodies (rigid ones included) with ``padding`` cells; ``damping`` is Cundall's local damping
     for quasi-static problems."""
-    law, density = _one_material(definition)
-    points = _points(definition)
+    law, density = definition.shared_law("material point solver"), _one_density(definition)
+    points = definition.joined_cloud(deformable_only=True)
     everything = np.concatenate([b.body.cloud.positions for b in definition.bodies])
     half = 0.5 * np.array([b.body.cloud.spacing for b in definition.bodies for _ in range(b.body.cloud.size)])[:, None]
     grid = Grid.covering(np.min(everything - half, axis=0), np.max(everything + half, axis=0), spacing, padding)
-    deformable_positions = np.concatenate([b.body.cloud.positions for b in definition.bodies if not b.rigid])
-    model = MPMModel(grid, law, deformable_positions, points.volumes, density=density, shape=shape,
+    model = MPMModel(grid, law, points.positions, points.volumes, density=density, shape=shape,
                      points_per_cell=points_per_cell, damping=damping)
     setup = MPMSetup(definition, model)
     node_body = Body(PointCloud(model.coords[:, : grid.dim], np.ones(grid.node_count), spacing,
@@ -112,7 +103,7 @@ def assemble(definition: ProblemDefinition, spacing: float, points_per_cell: int
         for axis, f in cond.components.items():
             model.fix(nodes, axis, ("solid",))
             setup._nodes.append((nodes, axis, f))
-    deformable = np.concatenate([np.full(b.body.cloud.size, not b.rigid) for b in definition.bodies])
+    deformable = definition.deformable_mask()
     particle = spacing / points_per_cell
     for traction in definition.of_type(Traction):
         mask = definition.masks(traction.region)[deformable]
@@ -131,10 +122,8 @@ def assemble(definition: ProblemDefinition, spacing: float, points_per_cell: int
         if plate.load_controlled:
             raise ValueError(f"the plate {plate.body!r} is load-controlled: the material point method moves plates by a "
                              "displacement history only (use the peridynamic method for load control)")
-        cloud = next(b.body.cloud for b in definition.bodies if b.name == plate.body)
-        low = cloud.positions.min(axis=0) - 0.5 * cloud.spacing
-        high = cloud.positions.max(axis=0) + 0.5 * cloud.spacing
-        above = float(np.mean(cloud.positions[:, plate.axis])) > ground[plate.axis]
+        low, high = definition.footprint(plate.body)
+        above = float(np.mean(everything[definition.body_mask(plate.body), plate.axis])) > ground[plate.axis]
         position = float(low[plate.axis] if above else high[plate.axis])
         index = model.add_plate(plate.axis, position, 0.0, side=-1 if above else +1,
                                 friction=plate.coulomb_coefficient, lower=low, upper=high)

@@ -136,15 +136,6 @@ def _pad(values: np.ndarray, size: int) -> np.ndarray:
     return out
 
 
-def _joined_cloud(definition: ProblemDefinition) -> PointCloud:
-    clouds = [b.body.cloud for b in definition.bodies]
-    thickness = {c.thickness for c in clouds}
-    if len(thickness) != 1:
-        raise ValueError("the bodies of a plane-strain problem need the same thickness")
-    return PointCloud(np.concatenate([c.positions for c in clouds]), np.concatenate([c.volumes for c in clouds]),
-                      max(c.spacing for c in clouds), clouds[0].thickness)
-
-
 def _with_ghosts(cloud: PointCloud, planes: list[Symmetry], horizon: float) -> tuple[PointCloud, np.ndarray]:
     """The cloud with the mirror images of its points within two horizons of each plane, and
     the body point each point stands for."""
@@ -161,16 +152,6 @@ def _with_ghosts(cloud: PointCloud, planes: list[Symmetry], horizon: float) -> t
     return PointCloud(pos, vol, cloud.spacing, cloud.thickness), source
 
 
-def _one_law(definition: ProblemDefinition):
-    laws = [b.law for b in definition.bodies if not b.rigid]
-    first = laws[0]
-    for law in laws[1:]:
-        if law.name != first.name or not np.array_equal(law.params, first.params):
-            raise ValueError("the peridynamic solver takes one material for all deformable bodies of a problem "
-                             f"(found {first.name!r} and {law.name!r} with different parameters)")
-    return first
-
-
 def _footprint_bonds(definition: ProblemDefinition, cloud: PointCloud, source: np.ndarray, families):
     """The families without the bonds from a plate's points to points outside its footprint
     (beyond its extent across its axis, and its mirror images'): a plate of finite width, a
@@ -180,8 +161,7 @@ def _footprint_bonds(definition: ProblemDefinition, cloud: PointCloud, source: n
     cut = np.zeros(families.size, bool)
     for plate in definition.of_type(RigidPlate):
         on_plate = definition.body_mask(plate.body)[source]  # mirror ghosts of the plate belong to it
-        body = next(b.body.cloud for b in definition.bodies if b.name == plate.body)
-        boxes = [(body.positions.min(axis=0) - 0.5 * body.spacing, body.positions.max(axis=0) + 0.5 * body.spacing)]
+        boxes = [definition.footprint(plate.body)]
         for plane in definition.of_type(Symmetry):  # the mirror images' footprints
             a, c = plane.axis, plane.coordinate
             for low, high in list(boxes):
@@ -223,12 +203,12 @@ def assemble(definition: ProblemDefinition, horizon: float, stabilization: float
     stress, in equilibrium with a surcharge on every free face: the peridynamic force of the
     uniform total stress, reversed, acts on every point (as the compression specimen's
     confining pressure)."""
-    joined = _joined_cloud(definition)
+    joined = definition.joined_cloud()
     if not horizon > joined.spacing:
         raise ValueError(f"the horizon ({horizon:g} m) must exceed the spacing ({joined.spacing:g} m); usually 3 spacings")
     n_real = joined.size
     cloud, source = _with_ghosts(joined, definition.of_type(Symmetry), horizon)
-    law = _one_law(definition)
+    law = definition.shared_law("peridynamic solver")
     families = _footprint_bonds(definition, cloud, source, build_families(cloud, horizon))
     n, d = cloud.size, cloud.dim
     density = np.concatenate([np.full(b.body.cloud.size, 0.0 if b.rigid else b.density) for b in definition.bodies])[source]
@@ -243,7 +223,7 @@ def assemble(definition: ProblemDefinition, horizon: float, stabilization: float
     problem = Problem(model, np.zeros((n, d), bool), np.zeros((n, d)), np.zeros((n, d)), np.zeros((n, d)),
                       None if initial is None else np.full(n, initial.pore_shift))
     real = _pad(np.ones(n_real, bool), n)
-    deformable = _pad(np.concatenate([np.full(b.body.cloud.size, not b.rigid) for b in definition.bodies]), n)
+    deformable = _pad(definition.deformable_mask(), n)
     state0 = law.initial_state if initial is None else initial.state
     setup = PDSetup(definition, model, problem, real, deformable, [], np.tile(state0, (n, 1)))
     for b in definition.bodies:
