@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Literal, Sequence
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..geometry.cloud import PointCloud
 from ..geometry.regions import Body, Region
@@ -290,24 +291,56 @@ class ProblemDefinition:
         cloud = next(b.body.cloud for b in self.bodies if b.name == name)
         return cloud.positions.min(axis=0) - 0.5 * cloud.spacing, cloud.positions.max(axis=0) + 0.5 * cloud.spacing
 
-    def shared_law(self, method: str) -> Law:
-        """The one law of the deformable bodies (``method``, the solver that needs it, names the
-        refusal when they differ)."""
-        laws = [b.law for b in self.bodies if not b.rigid]
-        first = laws[0]
-        for law in laws[1:]:
-            if law.name != first.name or not np.array_equal(law.params, first.params):
-                raise ValueError(f"the {method} takes one material for all deformable bodies of a problem "
-                                 f"(found {first.name!r} and {law.name!r} with different parameters)")
-        return first
+    def point_law(self, deformable_only: bool = False) -> tuple[Law, np.ndarray]:
+        """The law of the bodies' points (or of the deformable bodies' only) and each point's
+        initial state, in body order: the deformable bodies' one law, or a
+        :class:`~poromech.materials.composite.CompositeLaw` of their laws where they differ.
+        A rigid body's points take the law of the deformable body nearest to them (the
+        peridynamic plate stands in for the ground it presses on)."""
+        from ..materials.composite import composite
+
+        deformable = [b for b in self.bodies if not b.rigid]
+        laws: list[Law] = []
+        for b in deformable:
+            if not any(_same_law(b.law, law) for law in laws):
+                laws.append(b.law)
+        material_of = {b.name: next(k for k, law in enumerate(laws) if _same_law(b.law, law)) for b in deformable}
+        if not deformable_only:
+            for b in self.bodies:
+                if b.rigid:
+                    distance = [cKDTree(d.body.cloud.positions).query(b.body.cloud.positions)[0].min() for d in deformable]
+                    material_of[b.name] = material_of[deformable[int(np.argmin(distance))].name]
+        material = np.concatenate([np.full(b.body.cloud.size, material_of[b.name]) for b in self.bodies
+                                   if not (deformable_only and b.rigid)])
+        if len(laws) == 1:
+            return laws[0], np.tile(laws[0].initial_state, (material.size, 1))
+        law = composite(laws)
+        return law, law.initial_states(material)
+
+    def point_density(self, deformable_only: bool = False) -> np.ndarray:
+        """Each point's density [kg/m^3] in body order (rigid bodies weightless)."""
+        return np.concatenate([np.full(b.body.cloud.size, 0.0 if b.rigid else b.density) for b in self.bodies
+                               if not (deformable_only and b.rigid)])
 
 
-def geostatic_strain(geostatic: Geostatic, law: Law, positions: np.ndarray, density: np.ndarray) -> np.ndarray:
+def _same_law(a: Law, b: Law) -> bool:
+    return a.name == b.name and np.array_equal(a.params, b.params)
+
+
+def geostatic_strain(geostatic: Geostatic, law: Law, positions: np.ndarray, density: np.ndarray,
+                     states: np.ndarray | None = None) -> np.ndarray:
     """The elastic strain (N, 6) Mandel that carries the geostatic stress at ``positions`` in
-    ``law`` (constant elasticity); a stress beyond the yield surface is refused with its depth."""
+    ``law`` (constant elasticity; a composite law takes the points' ``states`` to know their
+    materials); a stress beyond the yield surface is refused with its depth."""
     from ..materials.batch import batch_update
+    from ..materials.composite import CompositeLaw
     from ..materials.tensors import isotropic_elastic_matrix
 
+    if isinstance(law, CompositeLaw):
+        out = np.zeros((len(positions), 6))
+        for part, rows, _ in law.split(states):
+            out[rows] = geostatic_strain(geostatic, part, positions[rows], density[rows])
+        return out
     if not law.has_constant_elasticity:
         raise ValueError(f"a geostatic state needs a law with constant elasticity ({law.name!r} has none)")
     stress = geostatic.stress(positions, density)

@@ -8,12 +8,14 @@ import math
 import numpy as np
 
 from ..io.results import ResultWriter
+from ..materials.composite import CompositeLaw
 from ..materials.tensors import mean_stress_and_q
 from .solver import MPMModel
 
 
 def point_fields(model: MPMModel) -> dict[str, np.ndarray]:
-    """Fields of the solid points for VTU output (stress tension positive, p compression positive)."""
+    """Fields of the solid points for VTU output (stress tension positive, p compression positive;
+    ``material``, each point's index into a composite law's materials)."""
     s = model.solid
     stress = s.stress
     mean, q = mean_stress_and_q(stress)
@@ -27,9 +29,11 @@ def point_fields(model: MPMModel) -> dict[str, np.ndarray]:
         "deviatoric_stress_q_Pa": q,
         "volume_m3": s.volume,
     }
-    for name in ("plastic_shear_strain", "decohesion"):
-        if model.law.reports(name):
-            fields[name] = model.law.report(s.state, name)
+    fields["plastic_shear_strain"] = model.law.report(s.state, "plastic_shear_strain")  # zero for an elastic law
+    if model.law.reports("decohesion"):
+        fields["decohesion"] = model.law.report(s.state, "decohesion")
+    if isinstance(model.law, CompositeLaw):
+        fields["material"] = model.law.material_of(s.state).astype(float)
     jumps = model.discontinuity_jumps()
     if jumps is not None:
         fields["discontinuity_jump_m"] = jumps

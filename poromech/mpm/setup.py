@@ -5,7 +5,9 @@ How each condition becomes MPM:
 
 * the deformable bodies' points are the material points (give each body's cloud with
   ``points_per_cell`` points per cell and direction, e.g. ``box_grid`` at ``spacing /
-  points_per_cell`` or ``VolumeMesh.particles``); they share one law and one density.
+  points_per_cell`` or ``VolumeMesh.particles``), each with its body's law and density
+  (several laws run as one :class:`~poromech.materials.composite.CompositeLaw`; the stable
+  step is that of the stiffest and lightest material).
 * :class:`~poromech.conditions.problem.Displacement`: the grid nodes that the region holds when
   it is evaluated at the nodes' coordinates move at the rate of the displacement's time function
   (a fixed support holds them). Regions read from a mesh's groups do not apply to nodes.
@@ -68,27 +70,19 @@ class MPMSetup:
         return float(self.model.plates[q, K.PL_POSITION]) - start
 
 
-def _one_density(definition: ProblemDefinition) -> float:
-    deformable = [b for b in definition.bodies if not b.rigid]
-    if len({b.density for b in deformable}) != 1:
-        raise ValueError("the material point solver takes one material and density for all deformable bodies of a problem")
-    if not deformable[0].density > 0:
-        raise ValueError(f"body {deformable[0].name!r}: the material point method needs a positive density")
-    return deformable[0].density
-
-
 def assemble(definition: ProblemDefinition, spacing: float, points_per_cell: int = 2, padding: int = 2,
              shape: str = "gimp", damping: float = 0.0) -> MPMSetup:
     """The material point model of ``definition`` on a grid of ``spacing`` [m] covering the
     bodies (rigid ones included) with ``padding`` cells; ``damping`` is Cundall's local damping
     for quasi-static problems."""
-    law, density = definition.shared_law("material point solver"), _one_density(definition)
+    law, states = definition.point_law(deformable_only=True)
+    density = definition.point_density(deformable_only=True)
     points = definition.joined_cloud(deformable_only=True)
     everything = np.concatenate([b.body.cloud.positions for b in definition.bodies])
     half = 0.5 * np.array([b.body.cloud.spacing for b in definition.bodies for _ in range(b.body.cloud.size)])[:, None]
     grid = Grid.covering(np.min(everything - half, axis=0), np.max(everything + half, axis=0), spacing, padding)
     model = MPMModel(grid, law, points.positions, points.volumes, density=density, shape=shape,
-                     points_per_cell=points_per_cell, damping=damping)
+                     points_per_cell=points_per_cell, damping=damping, initial_state=states)
     setup = MPMSetup(definition, model)
     node_body = Body(PointCloud(model.coords[:, : grid.dim], np.ones(grid.node_count), spacing,
                                 points.thickness), "grid nodes")
@@ -114,7 +108,7 @@ def assemble(definition: ProblemDefinition, spacing: float, points_per_cell: int
         g[: len(gravity.acceleration)] = gravity.acceleration
         model.gravity = tuple(g)
     for geostatic in definition.of_type(Geostatic):
-        model.set_initial_strain(geostatic_strain(geostatic, law, points.positions, np.full(points.size, density)))
+        model.set_initial_strain(geostatic_strain(geostatic, law, points.positions, density, states))
     for plane in definition.of_type(Symmetry):
         model.symmetry_plane(plane.axis, plane.coordinate, side=-plane.side)
     ground = np.mean(points.positions, axis=0)

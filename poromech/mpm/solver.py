@@ -319,13 +319,15 @@ class StepReport:
 class MPMModel:
     """A material point model ready to step. ``fluid`` is None for a single-phase (dry or
     drained-effective) analysis; with a :class:`PoreFluid` every solid point gets a fluid point
-    at the same place, with mass ``n rho_f V`` (solid ``(1 - n) rho_s V``)."""
+    at the same place, with mass ``n rho_f V`` (solid ``(1 - n) rho_s V``). ``density`` may be
+    given per point, and ``initial_state`` (N, n_state) with it, for a body of several
+    materials (a :class:`~poromech.materials.composite.CompositeLaw`)."""
 
     grid: Grid
     law: Law
     positions: np.ndarray
     volumes: np.ndarray
-    density: float | None = None  # single phase [kg/m^3]
+    density: float | np.ndarray | None = None  # single phase [kg/m^3]
     fluid: PoreFluid | None = None
     shape: str = "gimp"
     points_per_cell: int = 2
@@ -340,6 +342,7 @@ class MPMModel:
     localization_angles: int = 90
     threads: int | None = None  # None: one thread below 4,000 points (launch overhead wins), all above
     decohesion_bands: int = 1  # the most decohesion bands that may start (band_tracking)
+    initial_state: np.ndarray | None = None  # per point (N, n_state); None: the law's initial state
     solid: SolidPoints = field(init=False)
     fluid_points: FluidPoints | None = field(init=False)
     time: float = field(init=False, default=0.0)
@@ -353,7 +356,7 @@ class MPMModel:
             raise ValueError(f"flip must lie in [0, 1], got {self.flip!r}")
         if (self.fluid is None) == (self.density is None):
             raise ValueError("give either density (single phase) or fluid (two phase)")
-        if self.density is not None and not self.density > 0:
+        if self.density is not None and not np.all(np.asarray(self.density) > 0):
             raise ValueError(f"density must be positive, got {self.density!r}")
         n_pts = self.positions.shape[0]
         if not (np.all(np.isfinite(self.positions)) and np.all(np.isfinite(self.volumes)) and np.all(np.asarray(self.volumes) > 0)):
@@ -373,7 +376,7 @@ class MPMModel:
         self.solid = SolidPoints(
             position=pos, reference_position=pos.copy(), velocity=np.zeros((n_pts, 3)), mass=mass, volume0=vol.copy(), volume=vol,
             deformation_gradient=np.repeat(np.eye(3)[None], n_pts, axis=0), strain=np.zeros((n_pts, 6)),
-            stress=np.zeros((n_pts, 6)), state=np.repeat(self.law.initial_state[None, :], n_pts, axis=0).copy(),
+            stress=np.zeros((n_pts, 6)), state=self._initial_states(n_pts),
             porosity0=n0.copy(), porosity=n0.copy(), pressure=np.zeros(n_pts), external_force=np.zeros((n_pts, 3)),
             mobility_inverse=mobility, band_angle=np.full(n_pts, np.nan), decohesion_time=np.full(n_pts, np.nan),
             band_seed=np.full(n_pts, -1, np.int64),
@@ -427,6 +430,19 @@ class MPMModel:
         self._mark = np.zeros(n_pts, np.bool_)
 
     # -- set-up ------------------------------------------------------------------------------
+    def _initial_states(self, n_pts: int) -> np.ndarray:
+        if self.initial_state is None:
+            return np.repeat(self.law.initial_state[None, :], n_pts, axis=0).copy()
+        states = np.array(self.initial_state, dtype=float)
+        if states.shape != (n_pts, self.law.initial_state.size):
+            raise ValueError(f"initial_state must have shape ({n_pts}, {self.law.initial_state.size}), got {states.shape}")
+        return states
+
+    @property
+    def lightest_density(self) -> float:
+        """The smallest solid density [kg/m^3] (the stable step's: the fastest wave)."""
+        return self.fluid.solid_density if self.fluid else float(np.min(self.density))
+
     def _initial_update(self) -> None:
         batch_update(self.law.update)(self.law.params, self.solid.strain, self.solid.state, self.solid.stress,
                                       self._state_new, self._tangent, self._status)
@@ -522,7 +538,7 @@ class MPMModel:
         vf = self.fluid_points.velocity if self.fluid_points is not None else np.zeros((0, 3))
         limit = K.critical_time_step(
             self.grid.spacing, self.grid.dim, self.solid.velocity, vf, self.solid.porosity,
-            fl.solid_density if fl else self.density, fl.fluid_density if fl else 1.0, self.drained_modulus,
+            self.lightest_density, fl.fluid_density if fl else 1.0, self.drained_modulus,
             self._tangent, fl.biot_coefficient if fl else 1.0, 1.0 / fl.grain_bulk_modulus if fl else 0.0,
             1.0 / fl.fluid_bulk_modulus if fl else 0.0, self.two_phase,
         )
@@ -580,7 +596,7 @@ class MPMModel:
             w[6], self._node_plate, self.law.params, self.flip, self.explicit_drag, self.two_phase, self.damping, self.damping_end,
             self.pressure_projection, self.ramp_time, np.asarray(self.gravity, float),
             fl.biot_coefficient if fl else 1.0, 1.0 / fl.grain_bulk_modulus if fl else 0.0,
-            1.0 / fl.fluid_bulk_modulus if fl else 0.0, fl.solid_density if fl else self.density,
+            1.0 / fl.fluid_bulk_modulus if fl else 0.0, self.lightest_density,
             fl.fluid_density if fl else 1.0, self.drained_modulus,
             self._decohesion, max(1, self.localization_interval), self.grid.dim == 2, self.localization_angles,
             self._decohesion_slots, self._discontinuity_friction, s.reference_position, self._band_width,

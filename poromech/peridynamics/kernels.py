@@ -194,8 +194,8 @@ def _stress_loop(params, f_grad, kinv, stab, secant_shear, initial_strain, state
         status[i] = law_update(params, strain, state_old[i], stress_out[i], state_new[i], tangent[i])
         # secant scaling: B = P K^-1 here, the penalty follows once every point's ratio is known
         penalty = stab[i]
-        if secant_shear > 0.0:
-            ratio_out[i] = secant_ratio(strain, stress_out[i], secant_shear)
+        if secant_shear[i] > 0.0:
+            ratio_out[i] = secant_ratio(strain, stress_out[i], secant_shear[i])
             penalty = 0.0
         finv = np.empty((d, d))
         jac = invert_small(f_grad[i], finv)

@@ -67,17 +67,21 @@ class CorrespondenceModel:
         influence: Influence = "constant",
         initial_strain: np.ndarray | None = None,
         stabilization_scaling: Literal["elastic", "secant"] = "elastic",
+        shear_modulus: float | np.ndarray | None = None,
     ) -> None:
         """``initial_strain`` (N, 6) Mandel [-] is added to sym(F) - I before the law is called,
         so that the reference configuration can carry an initial stress (e.g. the confining
         pressure) without a displacement. ``stabilization_scaling = "secant"`` scales the
         zero-energy penalty by each point's secant shear stiffness over the elastic one (a law
-        with constant elasticity; see :mod:`poromech.peridynamics.kernels`)."""
+        with constant elasticity; see :mod:`poromech.peridynamics.kernels`). ``p_wave_modulus``
+        [Pa] (it sets the penalty) and ``shear_modulus`` [Pa] (the secant scaling's reference;
+        by default the law's) may be given per point, for a body of several materials."""
         if stabilization < 0:
             raise ValueError("stabilization must be non-negative")
         if stabilization_scaling not in ("elastic", "secant"):
             raise ValueError(f"stabilization_scaling must be 'elastic' or 'secant', got {stabilization_scaling!r}")
-        if stabilization_scaling == "secant" and law.shear_modulus is None:
+        shear_modulus = law.shear_modulus if shear_modulus is None else shear_modulus
+        if stabilization_scaling == "secant" and shear_modulus is None:
             raise ValueError(f"a secant-scaled stabilisation needs a law with a constant shear modulus ({law.name!r} has none)")
         self.cloud = cloud
         self.families = families
@@ -102,10 +106,12 @@ class CorrespondenceModel:
             )
         weighted_volume = np.trace(self.shape_tensor, axis1=1, axis2=2)
         self.stabilization = stabilization
-        self.p_wave_modulus = p_wave_modulus
-        self.stab = stabilization * p_wave_modulus * d / weighted_volume
+        self.p_wave_modulus = float(np.max(p_wave_modulus))  # the stiffest point's, for the relaxation's density
+        self.stab = stabilization * np.asarray(p_wave_modulus, dtype=float) * d / weighted_volume
         self.stabilization_scaling = stabilization_scaling
-        self._secant_shear = float(law.shear_modulus) if stabilization_scaling == "secant" else 0.0
+        self._secant = stabilization_scaling == "secant"
+        self._secant_shear = (np.broadcast_to(np.asarray(shear_modulus, dtype=float), (n,)).copy() if self._secant
+                              else np.zeros(n))
         self.secant_ratio = np.ones(cloud.size)  # the ratios the penalty uses: those of the last committed step
         self._stress_kernel = kernels.stress_kernel(law.update)
         self._no_shift = np.zeros(cloud.size)
@@ -145,7 +151,7 @@ class CorrespondenceModel:
                             self.initial_strain, state_old, shift, buf["stress"], buf["state"], buf["tangent"], buf["status"],
                             buf["b_mat"], buf["ratio"])
         stab = self.stab
-        if self._secant_shear > 0.0:
+        if self._secant:
             kernels.secant_penalty(fam.offsets, self._neighbors, self.stab, self.secant_ratio, buf["f_grad"], buf["b_mat"],
                                    buf["stab"])
             stab = buf["stab"]
@@ -156,7 +162,7 @@ class CorrespondenceModel:
         """Freeze the secant ratios of the last evaluation (a converged step) for the next steps'
         penalty: within a step the penalty is then linear in the displacement, as dynamic
         relaxation needs (a penalty that followed each iterate would be no force of an energy)."""
-        if self._secant_shear > 0.0:
+        if self._secant:
             self.secant_ratio[...] = self._buffers["ratio"]
 
     def force_of_uniform_stress(self, total_stress: np.ndarray) -> np.ndarray:

@@ -3,11 +3,13 @@ problem, stepped in time by :class:`ProblemLoading`.
 
 How each condition becomes peridynamics:
 
-* the bodies' clouds join one cloud, bonded across their interfaces; the deformable bodies
-  share one law (the correspondence kernel is compiled for it). A **rigid** body (a plate, a
-  footing) is a fictitious layer, as seed 000's platens: its points carry the law of the
-  ground so that the bonds across the interface see a continuous body, and all their
-  displacements are prescribed (rough; smooth: only along the plate's axis, one point pinned
+* the bodies' clouds join one cloud, bonded across their interfaces (bodies of different
+  materials are glued where they touch); each point follows its body's law (several laws
+  run as one :class:`~poromech.materials.composite.CompositeLaw`, each point's penalty
+  scaled by its own material's moduli). A **rigid** body (a plate, a footing) is a
+  fictitious layer, as seed 000's platens: its points carry the law of the nearest
+  deformable body, the ground, so that the bonds across the interface see a continuous
+  body, and all their displacements are prescribed (rough; smooth: only along the plate's axis, one point pinned
   across it). Give it at least one horizon of thickness, so that the ground's points under it
   have complete families.
 * :class:`~poromech.conditions.problem.Displacement`: the region's points are constrained in
@@ -47,6 +49,7 @@ from ..conditions.problem import (Displacement, Geostatic, Gravity, ProblemDefin
 from ..errors import SolverError
 from ..geometry.cloud import PointCloud
 from ..geometry.families import build_families
+from ..materials.composite import CompositeLaw, point_moduli
 from ..materials.tensors import mean_stress_and_q, to_mandel
 from ..stepping.loop import Integrator, Trial
 from .loading import EqualSteps, LoadingState
@@ -116,7 +119,8 @@ class PDSetup:
 
     def fields(self, u: np.ndarray, stress: np.ndarray, state: np.ndarray) -> dict[str, np.ndarray]:
         """The bodies' point fields (ghosts dropped): displacement, stress components, mean
-        effective stress p' (compression positive), q and the plastic shear strain."""
+        effective stress p' (compression positive), q, the plastic shear strain, the body's index
+        and, with several materials, each point's material index."""
         real, d = self.real, self.model.dim
         s = stress[real]
         p, q = mean_stress_and_q(s)
@@ -126,6 +130,8 @@ class PDSetup:
                "stress_xy_Pa": s[:, 5] / np.sqrt(2.0),
                "plastic_shear_strain": self.model.law.report(state[real], "plastic_shear_strain"),
                "body": np.concatenate([np.full(b.body.cloud.size, float(k)) for k, b in enumerate(self.definition.bodies)])}
+        if isinstance(self.model.law, CompositeLaw):
+            out["material"] = self.model.law.material_of(state[real]).astype(float)
         return out
 
 
@@ -208,24 +214,28 @@ def assemble(definition: ProblemDefinition, horizon: float, stabilization: float
         raise ValueError(f"the horizon ({horizon:g} m) must exceed the spacing ({joined.spacing:g} m); usually 3 spacings")
     n_real = joined.size
     cloud, source = _with_ghosts(joined, definition.of_type(Symmetry), horizon)
-    law = definition.shared_law("peridynamic solver")
+    law, states = definition.point_law()
+    states = states[source]
     families = _footprint_bonds(definition, cloud, source, build_families(cloud, horizon))
     n, d = cloud.size, cloud.dim
-    density = np.concatenate([np.full(b.body.cloud.size, 0.0 if b.rigid else b.density) for b in definition.bodies])[source]
+    density = definition.point_density()[source]
     geostatic = definition.of_type(Geostatic)
     if geostatic and initial is not None:
         raise ValueError("give a geostatic condition or a uniform initial stress, not both")
+    if initial is not None and isinstance(law, CompositeLaw):
+        raise ValueError("a uniform initial stress needs one material (the strain that carries it depends on the law)")
     strain0 = None if initial is None else np.tile(initial.strain, (n, 1))
     if geostatic:  # ghosts take their partners' depth and density: a mirror plane is vertical
-        strain0 = geostatic_strain(geostatic[0], law, cloud.positions, density)
-    model = CorrespondenceModel(cloud, families, law, law.p_wave_modulus, stabilization, influence, strain0,
-                                stabilization_scaling=stabilization_scaling)
+        strain0 = geostatic_strain(geostatic[0], law, cloud.positions, density, states)
+    p_wave, shear = point_moduli(law, states)
+    model = CorrespondenceModel(cloud, families, law, p_wave, stabilization, influence, strain0,
+                                stabilization_scaling=stabilization_scaling, shear_modulus=shear)
     problem = Problem(model, np.zeros((n, d), bool), np.zeros((n, d)), np.zeros((n, d)), np.zeros((n, d)),
                       None if initial is None else np.full(n, initial.pore_shift))
     real = _pad(np.ones(n_real, bool), n)
     deformable = _pad(definition.deformable_mask(), n)
-    state0 = law.initial_state if initial is None else initial.state
-    setup = PDSetup(definition, model, problem, real, deformable, [], np.tile(state0, (n, 1)))
+    setup = PDSetup(definition, model, problem, real, deformable, [], states if initial is None
+                    else np.tile(initial.state, (n, 1)))
     for b in definition.bodies:
         if b.rigid:  # fixed unless a plate moves it
             problem.constrained[setup_body(setup, b.name)] = True

@@ -6,7 +6,9 @@ The same file runs by either method: the bodies and regions are geometry, and ea
 the conditions into its own (:mod:`poromech.peridynamics.setup`, :mod:`poromech.mpm.setup`; see
 there how a traction, a rigid plate or a symmetry plane is applied). A body is a box, a volume
 mesh (Gmsh ``.msh``, Abaqus ``.inp``, Exodus, VTU; its physical groups become regions with
-``group``) or a closed surface (STL/OBJ/PLY); a rigid body is a plate or a footing. Values that
+``group``) or a closed surface (STL/OBJ/PLY); a rigid body is a plate or a footing. Bodies
+may name different materials: each point follows its body's law (one composite law,
+:mod:`poromech.materials.composite`). Values that
 follow time (a displacement, a traction, a plate's force) take a number, an expression in ``t``
 or a table of ``[t, value]`` pairs (:mod:`poromech.conditions.time_functions`).
 
@@ -96,6 +98,10 @@ class ProblemScenario(StrictModel):
                 if self.initial.preconsolidation_pressure is None and self.initial.overconsolidation_ratio is None:
                     raise ValueError("cam-clay needs initial.preconsolidation_pressure or initial.overconsolidation_ratio")
         if self.initial is not None:
+            soils = sorted({b.material for b in self.bodies if not b.rigid})
+            if len(soils) > 1:
+                raise ValueError(f"[initial]: a uniform initial stress needs one material for the deformable bodies "
+                                 f"(they have {', '.join(soils)})")
             if self.method != "pd":
                 raise ValueError("[initial]: an initial stress state is available with method = 'pd' only")
             if self.initial.suction > 0 and self.hydraulics is None:
@@ -119,6 +125,10 @@ class ProblemScenario(StrictModel):
         if self.output.reactions and self.method == "mpm":
             raise ValueError("output.reactions: region reactions are recorded with method = 'pd' (MPM records its plates' forces)")
         problem = definition(self)  # every region, time function and condition, checked before any work
+        try:
+            problem.point_law()
+        except ValueError as exc:  # several materials: laws that one composite kernel can carry
+            raise ValueError(f"bodies: {exc}") from None
         for geostatic in problem.of_type(cp.Geostatic):  # a K0 beyond the yield surface
             for b in problem.bodies:
                 if not b.rigid:

@@ -134,3 +134,42 @@ def test_a_coulomb_footing_slides_at_its_coefficient_by_mpm(friction, coefficien
     scn.conditions[3] = type(plate).model_validate({**plate.model_dump(), "friction": friction})
     plates = assemble(definition(scn), 0.125, 2, 2).model.plates
     assert plates.shape[0] == 1 and plates[0, K.PL_FRICTION] == coefficient
+
+
+def _layered(block: str) -> str:
+    """The README's footing with the top half metre of the ground a stiff elastic crust."""
+    ground = 'box = { lower = [0.0, -2.0], upper = [3.0, 0.0] }\nmaterial = "clay"\ndensity = 2000.0\n'
+    assert ground in block
+    crust = ('box = { lower = [0.0, -2.0], upper = [3.0, -0.5] }\nmaterial = "clay"\ndensity = 2000.0\n\n'
+             '[[bodies]]\nname = "crust"\nbox = { lower = [0.0, -0.5], upper = [3.0, 0.0] }\nmaterial = "crust"\n'
+             'density = 2200.0\n')
+    return block.replace(ground, crust).replace(
+        "[[bodies]]", '[materials.crust]\nmodel = "elastic"\nyoung_modulus = 1.0e8\npoisson_ratio = 0.25\n\n[[bodies]]', 1)
+
+
+def test_two_materials_in_one_problem_reach_their_points(tmp_path, capsys):
+    """The README's footing on a ground of two bodies, a stiff crust (10 E) over the clay: each
+    point carries its body's material (the VTU's ``material``), and the footing settles less
+    under the same load than on the clay alone (measured: 1.10 against 2.19 mm). A uniform
+    initial stress with two materials is refused before any work."""
+    import meshio
+
+    block = re.search(r"## Your own problem.*?```toml\n(.*?)```", README.read_text(), re.S).group(1)
+    settlement = {}
+    for name, text in (("clay", block), ("layered", _layered(block))):
+        scenario = tmp_path / f"{name}.toml"
+        scenario.write_text(text)
+        out = tmp_path / name
+        assert main(["run", str(scenario), "--out", str(out), "--quiet", "--set", "discretization.spacing=0.125",
+                     "--set", "loading.steps=2", "--set", "loading.duration=0.5"]) == 0
+        settlement[name] = -_rows(out / "curves.csv")[-1]["footing_displacement_m"]
+    frame = meshio.read(sorted((tmp_path / "layered" / "fields" / "single").glob("*.vtu"))[-1])
+    y, body, material = frame.points[:, 1] - frame.point_data["displacement_m"][:, 1], frame.point_data["body"], \
+        frame.point_data["material"]
+    ground = body < 2  # the bodies in file order: clay, crust, footing (which takes the crust's law)
+    assert set(material[ground & (y < -0.5)]) == {0.0} and set(material[ground & (y > -0.5)]) == {1.0}
+    assert 0.0 < settlement["layered"] < 0.7 * settlement["clay"]
+    scenario = tmp_path / "initial.toml"
+    scenario.write_text(_layered(block) + "\n[initial]\nconfining_pressure = 1.0e4\nporosity = 0.4\n")
+    assert main(["run", str(scenario), "--out", str(tmp_path / "refused")]) == 2
+    assert "[initial]: a uniform initial stress needs one material for the deformable bodies" in capsys.readouterr().err

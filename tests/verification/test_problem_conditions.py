@@ -159,3 +159,70 @@ def test_geostatic_state_starts_in_equilibrium_by_both_methods():
     assert np.max(np.abs(s.position - s.reference_position)[:, 1]) < 1e-6 * switched_on
     with pytest.raises(ValueError, match="beyond the yield surface"):
         assemble(ProblemDefinition([body], {}, [Geostatic((0.0, -G), H, 0.05), Symmetry(1, 0.0)]), 3 * DX)
+
+
+def _two_layer_reference(y, layers):
+    """The oedometric column of ``layers`` [(top of the layer [m], rho, M), ...] from the base up
+    under its weight: sigma(y) = -g int_y^H rho, u(y) = int_0^y sigma / M, by quadrature."""
+    fine = np.linspace(0.0, H, 200_001)
+    rho = np.select([fine <= top for top, _, _ in layers], [r for _, r, _ in layers])
+    modulus = np.select([fine <= top for top, _, _ in layers], [m for _, _, m in layers])
+    weight_above = np.concatenate([[0.0], np.cumsum(0.5 * (rho[1:] + rho[:-1]) * np.diff(fine))])
+    sigma = -G * (weight_above[-1] - weight_above)
+    strain = sigma / modulus
+    u = np.concatenate([[0.0], np.cumsum(0.5 * (strain[1:] + strain[:-1]) * np.diff(fine))])
+    return np.interp(y, fine, u), np.interp(y, fine, sigma)
+
+
+def _layered_column(spacing):
+    """A stiff heavy base layer (4 E, 1.5 rho) under a soft one, two bodies of their own laws."""
+    stiff = elastic.law(young_modulus=4 * E, poisson_ratio=NU)
+    soft = elastic.law(young_modulus=E, poisson_ratio=NU)
+    base = ProblemBody(Body(box_grid([0, 0], [W, H / 2], spacing, thickness=1.0), "base"), stiff, 1.5 * RHO)
+    cover = ProblemBody(Body(box_grid([0, H / 2], [W, H], spacing, thickness=1.0), "cover"), soft, RHO)
+    return [base, cover], [(H / 2, 1.5 * RHO, 4 * M), (H, RHO, M)]
+
+
+def test_pd_two_materials_settle_a_layered_column_converging_with_the_horizon():
+    """The oedometric column of two materials under its weight (each point follows its own law,
+    one composite law): against the piecewise closed form by quadrature. The nonlocal
+    deformation gradient smears the strain's jump over a horizon at the interface, so the
+    settlement above it errs by O(delta). Measured (horizon 3 spacings): the top settlement
+    4.2, 1.8 and 0.81 % off at spacings 5, 2.5 and 1.25 cm (order 1.2 and 1.1); the stress
+    oscillates within two horizons of the interface (19 % next to it on the finest cloud) and
+    lies within 0.48 % of the base stress beyond them."""
+    errors = []
+    for spacing in (0.05, 0.025, 0.0125):
+        bodies, layers = _layered_column(spacing)
+        definition = ProblemDefinition(bodies, {}, [Gravity((0, -G)), Symmetry(1, 0.0), Symmetry(0, 0.0), Symmetry(0, W, -1)])
+        setup = assemble(definition, 3 * spacing)
+        state = integrate(ProblemLoading(setup, QuasiStaticSolver(setup.problem, 1e-6, 50_000), 1.0, 1), CutOnFailure(2),
+                          []).state
+        y = setup.model.cloud.positions[setup.real, 1]
+        u_ref, s_ref = _two_layer_reference(y, layers)
+        top = y > H - spacing
+        errors.append(abs(np.mean(state.u[setup.real, 1][top] - u_ref[top])) / np.max(np.abs(u_ref)))
+    inside = (y > 0.1 * H) & (y < 0.9 * H) & (np.abs(y - H / 2) > 6 * spacing)  # two horizons off the interface
+    assert np.max(np.abs(state.stress[setup.real, 1][inside] - s_ref[inside])) <= 6e-3 * abs(s_ref.min())
+    assert errors[-1] < 0.01
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(orders > 0.9), f"errors {errors}, orders {orders}"
+
+
+def test_mpm_two_materials_settle_a_layered_column_as_the_closed_form():
+    """The layered column by the explicit MPM, damped to rest (its points carry their own
+    laws and densities): the top settlement within 0.5 % of the closed form (measured 0.15 %)."""
+    from poromech.mpm.setup import assemble as assemble_mpm, problem_stepping
+    from poromech.stepping import WholeSteps
+
+    h = 0.05
+    bodies, layers = _layered_column(h / 2)
+    definition = ProblemDefinition(bodies, {"base": Plane((0, 0), (0, 1), 0.25 * h)},
+                                   [Gravity((0, -G)), Displacement("base", {0: 0.0, 1: 0.0}), Symmetry(0, 0.0), Symmetry(0, W, -1)])
+    setup = assemble_mpm(definition, h, 2, damping=0.3)
+    model = setup.model
+    integrate(problem_stepping(setup, 0.5 * model.critical_time_step(), 0.5, 5), WholeSteps(), [])
+    s = model.solid
+    top = s.reference_position[:, 1] > H - 0.5 * h
+    settlement = -float(np.mean((s.position - s.reference_position)[top, 1]))
+    assert settlement == pytest.approx(-_two_layer_reference(np.array([H]), layers)[0][0], rel=5e-3)
