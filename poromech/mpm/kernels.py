@@ -50,7 +50,10 @@ SOLID, FLUID = 0, 1
 # plate table columns
 PL_AXIS, PL_SIDE, PL_POSITION, PL_VELOCITY, PL_FRICTION, PL_IMPERMEABLE, PL_BAND, PL_TARGET_VELOCITY = range(8)
 PL_LOWER, PL_UPPER = 8, 11  # the plate's extent across its axis: 3 lower, then 3 upper bounds [m] (+-inf: unbounded)
-PLATE_FIELDS = 14
+# load control: the force on the ground along the axis at PL_LOAD_TIME [N], its rate [N/s], the plate's mass
+# [kg] (0: displacement control)
+PL_LOAD, PL_LOAD_RATE, PL_LOAD_TIME, PL_MASS = 14, 15, 16, 17
+PLATE_FIELDS = 18
 
 # error codes returned by the stepping loop
 ERR_NONE, ERR_OFF_GRID_SOLID, ERR_OFF_GRID_FLUID, ERR_RETURN_MAP, ERR_NOT_FINITE, ERR_TIME_STEP, ERR_POINT_TOO_LARGE = range(7)

@@ -18,8 +18,14 @@ How each condition becomes MPM:
 * :class:`~poromech.conditions.problem.Symmetry`: ``MPMModel.symmetry_plane``.
 * :class:`~poromech.conditions.problem.RigidPlate`: a rigid body is a plate
   (``MPMModel.add_plate``) at the face of the body's box that faces the ground, bounded across
-  its axis by the box (a footing of finite width), rough or smooth; its displacement history
-  sets its velocity per chunk. Load control is not available in MPM.
+  its axis by the box (a footing of finite width), rough, smooth or Coulomb; its displacement
+  history sets its velocity per chunk. Under load control the plate moves as a rigid body
+  under the force history (linear over each chunk) and the ground's reaction, damped as the
+  grid is; its mass is its own plus that of the ground beneath it to a depth of its width
+  (:func:`plate_mass`): the explicit step stays stable with it, and its inertia is small
+  against the load when the load changes slowly against the ground's period under the plate.
+  A plate that has moved more than its width has plunged: the stepping stops there
+  (:class:`Plunged`), the limit load of the ground.
 
 Units SI; stress positive in tension.
 """
@@ -32,6 +38,7 @@ import numpy as np
 
 from ..conditions.problem import (Displacement, Geostatic, Gravity, ProblemDefinition, RigidPlate, Symmetry, Traction,
                                   geostatic_strain)
+from ..errors import SolverError
 from ..geometry.cloud import PointCloud
 from ..geometry.regions import Body, MeshGroup
 from . import kernels as K
@@ -57,7 +64,10 @@ class MPMSetup:
         for mask, axis, f in self._nodes:
             model.fix(mask, axis, ("solid",), (float(f(t1)) - float(f(t0))) / span)
         for plate, index, _ in self.plates:
-            model.plates[index, K.PL_TARGET_VELOCITY] = (float(plate.displacement(t1)) - float(plate.displacement(t0))) / span
+            if plate.load_controlled:
+                model.load_plate(index, float(plate.force(t0)), (float(plate.force(t1)) - float(plate.force(t0))) / span)
+            else:
+                model.plates[index, K.PL_TARGET_VELOCITY] = (float(plate.displacement(t1)) - float(plate.displacement(t0))) / span
         if self._tractions:
             model.solid.external_force[...] = 0.0
             for mask, area, traction in self._tractions:
@@ -113,17 +123,31 @@ def assemble(definition: ProblemDefinition, spacing: float, points_per_cell: int
         model.symmetry_plane(plane.axis, plane.coordinate, side=-plane.side)
     ground = np.mean(points.positions, axis=0)
     for plate in definition.of_type(RigidPlate):
-        if plate.load_controlled:
-            raise ValueError(f"the plate {plate.body!r} is load-controlled: the material point method moves plates by a "
-                             "displacement history only (use the peridynamic method for load control)")
         low, high = definition.footprint(plate.body)
         above = float(np.mean(everything[definition.body_mask(plate.body), plate.axis])) > ground[plate.axis]
         position = float(low[plate.axis] if above else high[plate.axis])
         index = model.add_plate(plate.axis, position, 0.0, side=-1 if above else +1,
-                                friction=plate.coulomb_coefficient, lower=low, upper=high)
+                                friction=plate.coulomb_coefficient, lower=low, upper=high,
+                                mass=plate_mass(definition, plate) if plate.load_controlled else 0.0)
         setup.plates.append((plate, index, position))
     setup.apply(0.0, 0.0)
     return setup
+
+
+def plate_mass(definition: ProblemDefinition, plate: RigidPlate) -> float:
+    """The mass [kg] a load-controlled plate moves with: its own (its body's density times its
+    volume) and the ground's beneath it to a depth of its width (the mean density of the
+    deformable points; per the plane-strain thickness in 2-D)."""
+    low, high = definition.footprint(plate.body)
+    across = [float(high[a] - low[a]) for a in range(definition.dim) if a != plate.axis]
+    body = next(b for b in definition.bodies if b.name == plate.body)
+    ground = float(np.mean(definition.point_density(deformable_only=True)))
+    thickness = definition.joined_cloud().thickness if definition.dim == 2 else 1.0
+    return body.density * float(body.body.cloud.volumes.sum()) + ground * float(np.prod(across)) * min(across) * thickness
+
+
+class Plunged(SolverError):
+    """A load-controlled plate moved more than its width: the ground carries no more."""
 
 
 def problem_stepping(setup: MPMSetup, dt: float, duration: float, records: int):
@@ -138,9 +162,18 @@ def problem_stepping(setup: MPMSetup, dt: float, duration: float, records: int):
     def chunk(state) -> int:
         return per_record if state.stop < records - 1 else max(total - state.steps, 0)
 
+    widths = {plate.body: min(float(h - lo) for a, (lo, h) in enumerate(zip(*setup.definition.footprint(plate.body)))
+                              if a != plate.axis) for plate, _, _ in setup.plates}
+
     def advance(n: int):
         setup.apply(model.time, model.time + n * dt)
         report = model.advance(n, dt)
+        for k, (plate, _, _) in enumerate(setup.plates):
+            moved = abs(setup.plate_displacement(k))
+            if plate.load_controlled and moved > widths[plate.body]:
+                raise Plunged(f"the load-controlled plate {plate.body!r} plunged at t = {model.time:.6g} s: it moved "
+                              f"{moved:.4g} m, more than its width {widths[plate.body]:.4g} m, under "
+                              f"{abs(float(plate.force(model.time))):.6g} N")
         return report.steps, report
 
     return ExplicitChunks(advance, chunk, records, model.checkpoint_arrays, model.restore)

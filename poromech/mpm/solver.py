@@ -226,6 +226,7 @@ def _advance(n_steps, time, dt, n_chunks, origin, spacing, shape, dim, kind, hal
              discontinuity_friction, reference, band_width, neighbour_start, neighbour_index, edge, band_seed,
              max_bands, queue, mark, smooth_volume, div_bar, reaction_sum, report):
     n_nodes = nodes.shape[0]
+    plate_force = np.zeros(plates.shape[0])  # this step's force of each plate on the ground along its axis [N]
     report[0] = K.ERR_NONE
     report[1] = -1
     report[2] = 0
@@ -245,7 +246,9 @@ def _advance(n_steps, time, dt, n_chunks, origin, spacing, shape, dim, kind, hal
                 return time
         ramp = min(time / ramp_time, 1.0) if ramp_time > 0.0 else 1.0
         for q in range(plates.shape[0]):
-            plates[q, K.PL_VELOCITY] = ramp * plates[q, K.PL_TARGET_VELOCITY]
+            if plates[q, K.PL_MASS] == 0.0:  # displacement control
+                plates[q, K.PL_VELOCITY] = ramp * plates[q, K.PL_TARGET_VELOCITY]
+            plate_force[q] = 0.0
         K.scatter_to_grid(n_chunks, s_node, s_weight, s_grad, ms, vs, vol, stress, pressure, porosity, biot,
                           mobility_inv, s_force, ramp, gravity, two_phase, f_node, f_weight, mf, vf, nodes)
         limit = K.critical_time_step(spacing, dim, vs, vf, porosity, rho_s, rho_f, drained_modulus, tangent,
@@ -265,6 +268,7 @@ def _advance(n_steps, time, dt, n_chunks, origin, spacing, shape, dim, kind, hal
             if q >= 0:
                 for a in range(3):
                     reaction_sum[q, a] += node_reaction[i, a]
+                plate_force[q] += node_reaction[i, int(plates[q, K.PL_AXIS])]
         K.update_points_and_remap(n_chunks, s_node, s_weight, ms, vs, xs, vs_new, vs_old, flip, dt,
                                   nodes, K.M_S, coords, fix, fix_value, plates, K.SOLID, vs_remap)
         if two_phase:
@@ -292,6 +296,12 @@ def _advance(n_steps, time, dt, n_chunks, origin, spacing, shape, dim, kind, hal
             K.update_pressure(n_chunks, s_node, s_weight, rate, vol, porosity, biot, inv_ks, inv_kf, dt, project,
                               n_nodes, pressure)
         for q in range(plates.shape[0]):
+            if plates[q, K.PL_MASS] > 0.0:  # load control: the plate's motion under the load and the ground's reaction
+                load = plates[q, K.PL_LOAD] + plates[q, K.PL_LOAD_RATE] * (time - plates[q, K.PL_LOAD_TIME])
+                net = load - plate_force[q]
+                if damping > 0.0 and time < damping_end:  # Cundall's local damping, as the grid's
+                    net -= damping * abs(net) * np.sign(plates[q, K.PL_VELOCITY])
+                plates[q, K.PL_VELOCITY] += dt * net / plates[q, K.PL_MASS]
             plates[q, K.PL_POSITION] += dt * plates[q, K.PL_VELOCITY]
         time += dt
         report[2] = step + 1
@@ -490,7 +500,7 @@ class MPMModel:
                 self.fix(mask, a, [p for p in phases if p == "solid" or a == axis])
 
     def add_plate(self, axis: int, position: float, velocity: float, side: int = -1, friction: float = np.inf,
-                  impermeable: bool = True, band: float | None = None, lower=None, upper=None) -> int:
+                  impermeable: bool = True, band: float | None = None, lower=None, upper=None, mass: float = 0.0) -> int:
         """A rigid plate normal to ``axis`` at ``position`` moving at ``velocity`` [m/s] along the
         axis, with the material on side ``side`` of it (-1: the material lies below). Nodes with
         solid mass within ``band`` (default half a cell) of the plate, or beyond it, move with
@@ -502,10 +512,13 @@ class MPMModel:
         with the plate, so a specimen of height L compresses as if it were about band / 2 shorter
         (0.25 % of the seed panel's quarter height at dx = 2.5 cm). ``lower`` and ``upper`` (3
         coordinates [m], +-inf by default) bound the plate across its axis: a footing of finite
-        width touches only the nodes within them. Returns the plate's index into the reaction
-        forces."""
+        width touches only the nodes within them. A plate of ``mass`` [kg] > 0 is load-controlled
+        (:meth:`load_plate`): it moves as a rigid body under its load and the ground's reaction,
+        damped as the grid is. Returns the plate's index into the reaction forces."""
         if not friction >= 0:
             raise ValueError(f"friction must be non-negative (inf for a rough plate), got {friction!r}")
+        if not mass >= 0:
+            raise ValueError(f"a plate's mass must be non-negative, got {mass!r}")
         row = np.zeros(K.PLATE_FIELDS)
         row[K.PL_AXIS] = axis
         row[K.PL_SIDE] = side
@@ -520,8 +533,17 @@ class MPMModel:
             if bound is not None:
                 values[: len(bound)] = np.asarray(bound, float) + slack
             row[column: column + 3] = values
+        row[K.PL_MASS] = mass
         self.plates = np.vstack([self.plates, row])
         return self.plates.shape[0] - 1
+
+    def load_plate(self, index: int, force: float, rate: float = 0.0) -> None:
+        """The load of the load-controlled plate ``index`` from now on: the force it exerts on
+        the ground along its axis, ``force`` [N] now and changing at ``rate`` [N/s]."""
+        if not self.plates[index, K.PL_MASS] > 0.0:
+            raise ValueError(f"plate {index} is displacement-controlled: give it a mass to load it")
+        self.plates[index, K.PL_LOAD], self.plates[index, K.PL_LOAD_RATE] = force, rate
+        self.plates[index, K.PL_LOAD_TIME] = self.time
 
     def add_traction(self, point_mask: np.ndarray, traction, area: float) -> None:
         """A surface traction [Pa] (vector, tension-positive frame) carried by the masked points,

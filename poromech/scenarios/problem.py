@@ -24,11 +24,12 @@ case: ``peak_PLATE_force_N`` and ``peak_PLATE_pressure_Pa`` (the force over the 
 length or area), ``late_mean_PLATE_pressure_Pa`` (its mean over the last quarter of the run:
 the limit pressure of a push into a perfectly plastic body, which an explicit method's
 oscillating force overstates at its peak), ``PLATE_pressure_at_capacity_displacement_Pa`` (with
-``output.capacity_displacement``), ``points``, ``wall_time_s``. Under load control the run ends
+``output.capacity_displacement``), ``points``, ``wall_time_s``. Under load control a PD run ends
 when the next load cannot be carried — the limit load of a perfectly plastic body, or, for a
 hardening soil, where the discretisation no longer follows the footing's edge (about two
-spacings of displacement jump): ``load_control_stopped`` and ``stop_note`` say so, and the
-curve's last row is the last load carried.
+spacings of displacement jump) — and an MPM run when the plate has plunged (moved more than its
+width): ``load_control_stopped`` and ``stop_note`` say so, and the curve's last row is the last
+load carried (PD) or the last record before the plunge (MPM).
 """
 
 from __future__ import annotations
@@ -114,8 +115,6 @@ class ProblemScenario(StrictModel):
             if isinstance(c, PlateSpec):
                 if (c.displacement is None) == (c.force is None):
                     raise ValueError(f"plate on {c.body!r}: give displacement or force, exactly one")
-                if c.force is not None and self.method == "mpm":
-                    raise ValueError(f"plate on {c.body!r}: load control (force) is available with method = 'pd' only")
                 if not isinstance(c.friction, str) and self.method == "pd":
                     raise ValueError(f"plate on {c.body!r}: friction = {c.friction!r}: Coulomb friction is available with "
                                      "method = 'mpm' only (a peridynamic plate is 'rough' or 'smooth')")
@@ -348,7 +347,7 @@ class _LastState(Callback):
 
 def _run_mpm(scn, problem, writer, progress, label, resume) -> dict:
     from ..mpm.output import point_fields
-    from ..mpm.setup import assemble, problem_stepping
+    from ..mpm.setup import Plunged, assemble, problem_stepping
 
     dis = scn.discretization
     started = time.perf_counter()
@@ -377,10 +376,19 @@ def _run_mpm(scn, problem, writer, progress, label, resume) -> dict:
     checkpoint = Checkpoint.for_case(writer, label, scn.output.checkpoint_every, control, callbacks)
     info = _forces_line(row)
     callbacks += [checkpoint, ShowProgress(progress, f"MPM problem {label}".strip(), info)]
-    integrate(stepping, control, callbacks, resume_from=checkpoint if resume else None)
+    limit = None
+    try:
+        integrate(stepping, control, callbacks, resume_from=checkpoint if resume else None)
+    except Plunged as exc:  # under load control, the ground's limit load: the run's answer
+        limit = str(exc)
+        frame(None)
     fields = point_fields(model)
-    return _case(scn, problem, label, curve.table(), model.solid.position[:, :2].copy(), fields, model.solid.size,
+    case = _case(scn, problem, label, curve.table(), model.solid.position[:, :2].copy(), fields, model.solid.size,
                  time.perf_counter() - started)
+    if limit is not None:
+        case["summary"]["load_control_stopped"] = True
+        case["summary"]["stop_note"] = f"{limit} (the curve's last row is the last record before)"
+    return case
 
 
 def _case(scn, problem, label, table, xy, fields, points, wall) -> dict:

@@ -55,7 +55,7 @@ def test_strip_footing_limit_pressure_on_the_coarse_mesh(tmp_path, method, toler
 
 @pytest.mark.parametrize("override, message", [
     ("bodies[0].material", None),
-    ("method=\"mpm\"", "load control (force) is available with method = 'pd' only"),
+    ("output.reactions=[\"nowhere\"]", "output.reactions: region 'nowhere' is not defined"),
     ("conditions=[{type = \"traction\", region = \"top\", normal = [0.0, 1.0], y = -1.0}]", "region 'top', which is not defined"),
     ("materials={}", "material 'clay' is not in [materials]"),
     ("discretization.horizon_factor=0.5", "discretization.horizon_factor"),
@@ -173,3 +173,29 @@ def test_two_materials_in_one_problem_reach_their_points(tmp_path, capsys):
     scenario.write_text(_layered(block) + "\n[initial]\nconfining_pressure = 1.0e4\nporosity = 0.4\n")
     assert main(["run", str(scenario), "--out", str(tmp_path / "refused")]) == 2
     assert "[initial]: a uniform initial stress needs one material for the deformable bodies" in capsys.readouterr().err
+
+
+def test_load_control_by_mpm_follows_the_history_and_stops_where_the_plate_plunges(tmp_path):
+    """The README's footing by the material point method: the plate, a rigid body under the
+    force history and the ground's reaction, carries the load (each record's mean force within
+    1 % of the load at the record's middle; measured 0.5 % at most after the first) and
+    settles monotonically. Under four times Prandtl's load it plunges (moves more than its
+    width), and the run stops there, saying so."""
+    block = re.search(r"## Your own problem.*?```toml\n(.*?)```", README.read_text(), re.S).group(1)
+    runs = {}
+    for name, load in (("readme", "-2.0e4"), ("plunge", "-1.03e5")):
+        scenario = tmp_path / f"{name}.toml"
+        scenario.write_text(block.replace("[[0.0, 0.0], [1.0, -2.0e4]]", f"[[0.0, 0.0], [1.0, {load}]]"))
+        out = tmp_path / name
+        assert main(["run", str(scenario), "--out", str(out), "--quiet", "--set", 'method="mpm"',
+                     "--set", "discretization.spacing=0.125"]) == 0
+        runs[name] = (_rows(out / "curves.csv"), json.loads((out / "summary.json").read_text()))
+    rows, summary = runs["readme"]
+    for before, row in zip(rows[1:], rows[2:]):
+        middle = 0.5 * (before["time_s"] + row["time_s"])
+        assert row["footing_force_N"] == pytest.approx(-2.0e4 * middle, rel=1e-2)
+    settlements = [r["footing_displacement_m"] for r in rows]
+    assert all(b < a for a, b in zip(settlements, settlements[1:])) and "load_control_stopped" not in summary
+    rows, summary = runs["plunge"]
+    assert summary["load_control_stopped"] and "plunged" in summary["stop_note"]
+    assert rows[-1]["time_s"] < 1.0

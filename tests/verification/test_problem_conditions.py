@@ -13,6 +13,7 @@ from poromech.materials import elastic
 from poromech.peridynamics.setup import ProblemLoading, assemble
 from poromech.peridynamics.solvers import QuasiStaticSolver
 from poromech.stepping import CutOnFailure, integrate
+from poromech.stepping.loop import Callback
 
 E, NU, RHO, G = 1.0e7, 0.25, 2000.0, 9.81
 M = E * (1 - NU) / ((1 + NU) * (1 - 2 * NU))  # constrained (P-wave) modulus
@@ -84,6 +85,47 @@ def test_pd_load_controlled_plate_settles_an_elastic_block():
     core = setup.real & ~mask & (pos[:, 1] > 0.2 * H) & (pos[:, 1] < 0.8 * H)
     eps_yy = np.polyfit(pos[core, 1], state.u[core, 1], 1)[0]
     assert eps_yy == pytest.approx(force / W * (1 - NU**2) / E, rel=3e-3)
+
+
+def test_mpm_load_controlled_plate_settles_an_elastic_block():
+    """The same smooth plate by the explicit MPM: the force ramped to F over 0.2 s and held, the
+    plate a rigid body under it and the ground's reaction, damped to rest. Its reaction comes
+    to F and the block's strain (the slope of the points' settlement over their height) to
+    that of sigma = F / W in uniaxial plane strain. Measured: the reaction to 2e-9 (0.1 % at
+    0.6 s, still settling), the strain within 0.07 %; the plate moves with the ground's mass
+    beneath it to its width."""
+    from poromech.mpm.setup import assemble as assemble_mpm, plate_mass, problem_stepping
+    from poromech.stepping import WholeSteps
+
+    h, force = 0.05, -5.0e3
+    body = ProblemBody(Body(box_grid([0, 0], [W, H], h / 2, thickness=1.0), "block"),
+                       elastic.law(young_modulus=E, poisson_ratio=NU), RHO)
+    plate = ProblemBody(Body(box_grid([0, H], [W, H + h], h / 2, thickness=1.0), "plate"), rigid=True)
+    history = [[0.0, 0.0], [0.2, force], [1.0, force]]
+    definition = ProblemDefinition([body, plate], {}, [Symmetry(1, 0.0), Symmetry(0, 0.0),
+                                                       RigidPlate("plate", 1, force=history, friction="smooth")])
+    assert plate_mass(definition, definition.of_type(RigidPlate)[0]) == pytest.approx(RHO * W * W)
+    setup = assemble_mpm(definition, h, 2, damping=0.3)
+    model = setup.model
+    reports = []
+    stepping = problem_stepping(setup, 0.5 * model.critical_time_step(), 1.0, 6)
+    integrate(stepping, WholeSteps(), [_Reports(reports)])
+    assert reports[-1].reaction[0, 1] == pytest.approx(force, rel=1e-4)
+    s = model.solid
+    y0, settlement = s.reference_position[:, 1], (s.position - s.reference_position)[:, 1]
+    core = (y0 > 0.2 * H) & (y0 < 0.8 * H)
+    eps_yy = np.polyfit(y0[core], settlement[core], 1)[0]
+    assert eps_yy == pytest.approx(force / W * (1 - NU**2) / E, rel=3e-3)
+
+
+class _Reports(Callback):
+    """Collects each chunk's MPM step report."""
+
+    def __init__(self, into):
+        self.into = into
+
+    def step(self, run):
+        self.into.append(run.state.report)
 
 
 def test_mpm_gravity_settles_a_column_as_the_closed_form():
@@ -221,7 +263,7 @@ def test_mpm_two_materials_settle_a_layered_column_as_the_closed_form():
                                    [Gravity((0, -G)), Displacement("base", {0: 0.0, 1: 0.0}), Symmetry(0, 0.0), Symmetry(0, W, -1)])
     setup = assemble_mpm(definition, h, 2, damping=0.3)
     model = setup.model
-    integrate(problem_stepping(setup, 0.5 * model.critical_time_step(), 0.5, 5), WholeSteps(), [])
+    integrate(problem_stepping(setup, 0.5 * model.critical_time_step(), 1.0, 6), WholeSteps(), [])
     s = model.solid
     top = s.reference_position[:, 1] > H - 0.5 * h
     settlement = -float(np.mean((s.position - s.reference_position)[top, 1]))
