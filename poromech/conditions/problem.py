@@ -18,6 +18,8 @@ The conditions:
 * :class:`RigidPlate`: a rigid body (a footing, a platen) moved along ``axis`` under displacement
   control (``displacement(t)`` [m]) or load control (``force(t)`` [N], the force it exerts on
   the ground along ``+axis``), rough (no slip) or smooth (free to slip).
+* the pore water's conditions (:mod:`poromech.conditions.flow`): a held pore pressure, a
+  drained face and an inflow, with the problem's :class:`~poromech.conditions.flow.Seepage`.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from scipy.spatial import cKDTree
 from ..geometry.cloud import PointCloud
 from ..geometry.regions import Body, Region
 from ..materials.law import Law
+from .flow import Drained, FlowCondition, Flux, PorePressure, Seepage
 from .time_functions import TimeFunction, time_function
 
 
@@ -208,17 +211,20 @@ class RigidPlate:
         return 0.0 if self.friction == "smooth" else float(self.friction)
 
 
-Condition = Displacement | Traction | Gravity | Geostatic | Symmetry | RigidPlate
+Condition = Displacement | Traction | Gravity | Geostatic | Symmetry | RigidPlate | FlowCondition
 
 
 @dataclass(frozen=True)
 class ProblemDefinition:
-    """Bodies, named regions and conditions; :meth:`masks` evaluates every region on every body."""
+    """Bodies, named regions and conditions; :meth:`masks` evaluates every region on every body.
+    With ``seepage`` the pore water flows and loads the skeleton (Biot), under the flow
+    conditions of :mod:`poromech.conditions.flow`."""
 
     bodies: Sequence[ProblemBody]
     regions: dict[str, Region]
     conditions: Sequence[Condition]
     reactions: Sequence[str] = field(default_factory=tuple)  # regions whose support reactions are recorded
+    seepage: Seepage | None = None
 
     def __post_init__(self) -> None:
         names = [b.name for b in self.bodies]
@@ -233,7 +239,9 @@ class ProblemDefinition:
             raise ValueError("every body of a problem has the same dimension")
         rigid = {b.name for b in self.bodies if b.rigid}
         for c in self.conditions:
-            if isinstance(c, (Displacement, Traction)) and c.region not in self.regions:
+            if isinstance(c, (PorePressure, Drained, Flux)) and self.seepage is None:
+                raise ValueError(f"a {type(c).__name__} condition acts on the pore water: give the problem its seepage")
+            if isinstance(c, (Displacement, Traction, PorePressure, Flux)) and c.region not in self.regions:
                 raise ValueError(f"a {type(c).__name__.lower()} refers to region {c.region!r}, which is not defined "
                                  f"(regions: {', '.join(sorted(self.regions)) or 'none'})")
             if isinstance(c, RigidPlate) and c.body not in rigid:
@@ -359,6 +367,6 @@ def geostatic_strain(geostatic: Geostatic, law: Law, positions: np.ndarray, dens
 def _axes_of(condition) -> list[int]:
     if isinstance(condition, (Displacement, Traction)):
         return list(condition.components)
-    if isinstance(condition, (Symmetry, RigidPlate)):
+    if isinstance(condition, (Symmetry, RigidPlate, Drained)):
         return [condition.axis]
     return []

@@ -209,7 +209,8 @@ class FlowSolver:
     """Backward Euler for S dp/dt = div((k/mu) grad p) with Dirichlet points.
 
     ``conductivity`` k k_r / mu per point [m^2/(Pa s)], ``storage`` S per point [1/Pa],
-    ``fixed`` a mask of points whose pressure is held at ``fixed_value`` [Pa].
+    ``fixed`` a mask of points whose pressure is held at ``fixed_value`` [Pa] (a value, or an
+    array over the points).
 
     ``elevation_head`` (optional, [Pa] per point, rho_w g z) makes the flow act on the fluid
     potential Phi = p + rho_w g z (seed 000 Eqs. 103-105) instead of p: the flux is
@@ -220,7 +221,7 @@ class FlowSolver:
     conductivity: np.ndarray
     storage: np.ndarray
     fixed: np.ndarray
-    fixed_value: float = 0.0
+    fixed_value: float | np.ndarray = 0.0  # one value, or one per point
     ghosts: np.ndarray | None = None  # indices of mirror ghost points
     partners: np.ndarray | None = None  # their mirror images (free points)
     signs: np.ndarray | None = None  # +1: no-flux plane; -1: p = 0 on the plane
@@ -356,7 +357,7 @@ class FlowSolver:
     def complete(self, p: np.ndarray) -> np.ndarray:
         """Pressures with the fixed values and the mirror ghosts filled in."""
         p = np.asarray(p, dtype=float).copy()
-        p[self.fixed] = self.fixed_value
+        p[self.fixed] = np.broadcast_to(self.fixed_value, p.shape)[self.fixed]
         if self.ghosts is not None:
             p[self.ghosts] = (self.signs if self.signs is not None else 1.0) * p[self.partners]
             if self.offsets is not None:

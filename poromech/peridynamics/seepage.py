@@ -1,0 +1,150 @@
+"""A problem with seepage (:class:`~poromech.conditions.flow.Seepage`) as a coupled Biot
+problem of correspondence peridynamics, stepped in time by :class:`CoupledProblemStepping`.
+
+The skeleton is the assembled mechanical problem (:func:`poromech.peridynamics.setup.assemble`)
+and must be linear elastic: the monolithic backward-Euler solver of
+:mod:`poromech.peridynamics.poroelastic` factorises the linearised system once per step size.
+The flow lives on the same points and, beyond each drained face, on a layer of the flow's own.
+How each condition of the pore water becomes peridynamics:
+
+* a symmetry plane mirrors the pressure (no flux across it): the mechanics' mirror ghosts are
+  the flow's too;
+* :class:`~poromech.conditions.flow.Drained`: the flow's body reaches two horizons beyond the
+  face (:func:`~poromech.peridynamics.flow.flow_body_beyond`) and those points are anti-mirror
+  ghosts, ``p_ghost = 2 p_b - p_partner``, so that the pressure is ``p_b`` on the plane and the
+  points next to the face have complete flow families; the skeleton never sees them;
+* :class:`~poromech.conditions.flow.PorePressure`: the region's points hold the value;
+* :class:`~poromech.conditions.flow.Flux`: a uniform source ``q / spacing`` [1/s] in the
+  region's points (the face's layer, one spacing thick), so that the layer takes in ``q`` times
+  the face's area;
+* rigid bodies (plates, footings) are porous: their points hold the pressure 0, as the porous
+  stones of an oedometer; a face with no condition is impermeable.
+
+The pressures are excess pore pressures: gravity, the uniform initial stress and the
+geostatic state are not coupled with the flow and are refused with seepage, as are
+load-controlled plates (whose force control relaxes a nonlinear equilibrium) and laws with
+internal variables. Units SI; pore pressure positive in compression.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..conditions.flow import Drained, Flux, PorePressure, Seepage
+from ..conditions.problem import Geostatic, Gravity, RigidPlate, Symmetry
+from ..materials.composite import CompositeLaw
+from ..stepping.loop import Trial
+from .flow import FlowSolver, flow_body_beyond, hold_ghosts_of_held, mirror_ghosts, over_body
+from .poroelastic import CoupledState, CoupledStep, CoupledTimeStepping, PoroelasticSolver
+from .setup import PDSetup
+
+
+@dataclass
+class CoupledSetup:
+    """The mechanical problem, the flow on its points (and beyond its drained faces), their
+    monolithic solver, and the time-dependent flow conditions; :meth:`at` sets a time."""
+
+    mechanics: PDSetup
+    flow: FlowSolver
+    solver: PoroelasticSolver
+    _held: list[tuple[np.ndarray, object]] = field(default_factory=list, repr=False)
+    _drained: list[tuple[np.ndarray, object]] = field(default_factory=list, repr=False)
+    _fluxes: list[tuple[np.ndarray, object]] = field(default_factory=list, repr=False)
+
+    def at(self, t: float) -> None:
+        """Every condition at time ``t`` [s]: the mechanics' displacements and forces, the held
+        pressures, the drained faces' pressures and the inflows (in place)."""
+        self.mechanics.at(t)
+        flow = self.flow
+        for mask, f in self._held:
+            flow.fixed_value[mask] = float(f(t))
+        if self._drained:
+            flow.offsets[...] = 0.0
+            for ghosts, f in self._drained:
+                flow.offsets[ghosts] = 2.0 * float(f(t))
+        if self._fluxes:
+            flow.source[...] = 0.0
+            for pattern, f in self._fluxes:
+                flow.source += float(f(t)) * pattern
+
+    def pressure(self, p: np.ndarray) -> np.ndarray:
+        """The pore pressure [Pa] at the bodies' own points (ghosts and the flow's own dropped)."""
+        return self.flow.complete(p)[: self.mechanics.model.size][self.mechanics.real]
+
+
+def _linear(law) -> bool:
+    parts = law.parts if isinstance(law, CompositeLaw) else (law,)
+    return all(not part.state_names for part in parts)
+
+
+def assemble_seepage(setup: PDSetup, seepage: Seepage, bond_fraction: float = 0.3) -> CoupledSetup:
+    """The coupled problem of the assembled mechanics ``setup`` with ``seepage``; see the
+    module docstring for how each condition is applied."""
+    definition, model = setup.definition, setup.model
+    if not _linear(model.law):
+        raise ValueError(f"a problem with seepage needs a linear elastic skeleton (law {model.law.name!r} has internal "
+                         "variables): the coupled solver is linear")
+    for kind, why in ((Gravity, "gravity"), (Geostatic, "a geostatic state")):
+        if definition.of_type(kind):
+            raise ValueError(f"a problem with seepage solves for the excess pore pressure without {why}")
+    if any(plate.load_controlled for plate in definition.of_type(RigidPlate)):
+        raise ValueError("a problem with seepage moves its plates by displacement histories (load control relaxes a "
+                         "nonlinear equilibrium): load the ground by a traction instead")
+    if setup.problem.pore_shift is not None:
+        raise ValueError("a problem with seepage starts unstressed: give no uniform initial stress")
+    drained = definition.of_type(Drained)
+    body = flow_body_beyond(model, [(d.axis, d.coordinate) for d in drained]) if drained else model
+    n, size = model.size, body.size
+    planes = [(s.axis, s.coordinate, 1) for s in definition.of_type(Symmetry)]
+    planes += [(d.axis, d.coordinate, -1) for d in drained]
+    ghosts, partners, signs = mirror_ghosts(body.cloud.positions, over_body(setup.real, body), planes, model.cloud.spacing)
+    held = over_body(setup.real & ~setup.deformable, body)  # porous plates
+    conditions = []
+    for cond in definition.of_type(PorePressure):
+        mask = over_body(setup.mask(cond.region), body)
+        mask[ghosts[mask[partners]]] = True  # the mirror images of held points hold the value too
+        held |= mask
+        conditions.append((mask, cond.value))
+    held, ghosts, partners, signs = hold_ghosts_of_held(held, ghosts, partners, signs)
+    conductivity = np.full(size, seepage.conductivity)
+    flow = FlowSolver(body, conductivity, np.full(size, seepage.storage), held, np.zeros(size), ghosts, partners, signs,
+                      bond_fraction, np.zeros(len(ghosts)), np.zeros(size))
+    coupled = CoupledSetup(setup, flow, None, conditions)  # type: ignore[arg-type]
+    positions = body.cloud.positions
+    centre = positions[:n][setup.real].mean(axis=0)
+    for d in drained:  # the anti-mirror ghosts beyond this face
+        outward = 1.0 if d.coordinate > centre[d.axis] else -1.0
+        beyond = (positions[ghosts, d.axis] - d.coordinate) * outward > 0
+        coupled._drained.append((np.flatnonzero(beyond & (signs < 0)), d.pressure))
+    spacing = model.cloud.spacing
+    for cond in definition.of_type(Flux):
+        layer = over_body(setup.mask(cond.region) & setup.deformable, body)
+        coupled._fluxes.append((np.where(layer, 1.0 / spacing, 0.0), cond.value))
+    coupled.solver = PoroelasticSolver(setup.problem, flow, setup.initial_state, seepage.biot)
+    coupled.at(0.0)
+    return coupled
+
+
+class CoupledProblemStepping(CoupledTimeStepping):
+    """``steps`` equal time steps to ``duration`` [s], from the undrained response to the
+    conditions at t = 0; each step sets the conditions of its end time and takes one
+    backward-Euler step of the monolithic solver."""
+
+    def __init__(self, coupled: CoupledSetup, duration: float, steps: int) -> None:
+        self.coupled = coupled
+        super().__init__(coupled.solver, np.linspace(duration / steps, duration, steps), self._start)
+
+    def _start(self) -> CoupledStep:
+        self.coupled.at(0.0)
+        return self.solver.undrained_start(1.0)
+
+    def attempt(self, state: CoupledState, size: float) -> Trial[CoupledState]:
+        self.coupled.at(state.t + size)
+        return super().attempt(state, size)
+
+    def restore(self, arrays) -> CoupledState:
+        state = super().restore(arrays)
+        self.coupled.at(state.t)
+        return state
