@@ -189,17 +189,23 @@ class PoroelasticSolver:
         index = -np.ones(n * d, dtype=np.int64)
         index[self.u_free] = np.arange(self.u_free.size)
         rows, cols, vals = list(self.u_free), list(range(self.u_free.size)), [1.0] * self.u_free.size
+        prescribed_ghosts = []
         for g, (q, sign) in ghost_of.items():
             for _ in range(8):  # a corner ghost's partner may itself be a ghost of another plane
                 if q not in ghost_of or index[q] >= 0:
                     break
                 q, extra = ghost_of[q]
                 sign *= extra
-            if index[q] >= 0:  # ghosts of prescribed DOFs keep the prescribed value
+            if index[q] >= 0:
                 rows.append(g)
                 cols.append(index[q])
                 vals.append(sign)
+            else:  # the ghost of a prescribed DOF (a plate's mirror image) takes its prescribed value
+                prescribed_ghosts.append((g, q, sign))
         self.expand_u = sp.csr_matrix((vals, (rows, cols)), shape=(n * d, self.u_free.size))
+        self._prescribed_ghosts = (np.array([g for g, _, _ in prescribed_ghosts], np.int64),
+                                   np.array([q for _, q, _ in prescribed_ghosts], np.int64),
+                                   np.array([sgn for _, _, sgn in prescribed_ghosts]))
         self.p_free = flow._free
         self.expand_p = flow._expand
         # the mechanics' mirror ghosts carry their partner's pore shift (Problem.mirror_source)
@@ -229,6 +235,8 @@ class PoroelasticSolver:
         for ghosts, partners, axis in self.problem.mirrors:  # ghosts of free partners come from E_u
             for a in range(self.d):
                 base[self.d * ghosts + a] = 0.0
+        ghost, partner, sign = self._prescribed_ghosts
+        base[ghost] = sign * base[partner]
         return self.expand_u @ u_free + base
 
     def _p_full(self, p_free: np.ndarray) -> np.ndarray:

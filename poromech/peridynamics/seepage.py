@@ -21,9 +21,9 @@ How each condition of the pore water becomes peridynamics:
   stones of an oedometer; a face with no condition is impermeable.
 
 The pressures are excess pore pressures: gravity, the uniform initial stress and the
-geostatic state are not coupled with the flow and are refused with seepage, as are
-load-controlled plates (whose force control relaxes a nonlinear equilibrium) and laws with
-internal variables. Units SI; pore pressure positive in compression.
+geostatic state are not coupled with the flow and are refused with seepage, as are laws with
+internal variables. A load-controlled plate is solved exactly in each step
+(:class:`CoupledProblemStepping`). Units SI; pore pressure positive in compression.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..conditions.flow import Drained, Flux, PorePressure, Seepage
-from ..conditions.problem import Geostatic, Gravity, RigidPlate, Symmetry
+from ..conditions.problem import Geostatic, Gravity, ProblemDefinition, Symmetry
 from ..materials.composite import CompositeLaw
 from ..stepping.loop import Trial
 from .flow import FlowSolver, flow_body_beyond, hold_ghosts_of_held, mirror_ghosts, over_body
@@ -79,19 +79,22 @@ def _linear(law) -> bool:
     return all(not part.state_names for part in parts)
 
 
+def check_seepage(definition: ProblemDefinition) -> None:
+    """Refuses, before any work, what the coupled solver cannot carry (see the module docstring)."""
+    for body in definition.bodies:
+        if not (body.rigid or _linear(body.law)):
+            raise ValueError(f"a problem with seepage needs a linear elastic skeleton (body {body.name!r}: law "
+                             f"{body.law.name!r} has internal variables): the coupled solver is linear")
+    for kind, why in ((Gravity, "gravity"), (Geostatic, "a geostatic state")):
+        if definition.of_type(kind):
+            raise ValueError(f"a problem with seepage solves for the excess pore pressure without {why}")
+
+
 def assemble_seepage(setup: PDSetup, seepage: Seepage, bond_fraction: float = 0.3) -> CoupledSetup:
     """The coupled problem of the assembled mechanics ``setup`` with ``seepage``; see the
     module docstring for how each condition is applied."""
     definition, model = setup.definition, setup.model
-    if not _linear(model.law):
-        raise ValueError(f"a problem with seepage needs a linear elastic skeleton (law {model.law.name!r} has internal "
-                         "variables): the coupled solver is linear")
-    for kind, why in ((Gravity, "gravity"), (Geostatic, "a geostatic state")):
-        if definition.of_type(kind):
-            raise ValueError(f"a problem with seepage solves for the excess pore pressure without {why}")
-    if any(plate.load_controlled for plate in definition.of_type(RigidPlate)):
-        raise ValueError("a problem with seepage moves its plates by displacement histories (load control relaxes a "
-                         "nonlinear equilibrium): load the ground by a traction instead")
+    check_seepage(definition)
     if setup.problem.pore_shift is not None:
         raise ValueError("a problem with seepage starts unstressed: give no uniform initial stress")
     drained = definition.of_type(Drained)
@@ -130,19 +133,68 @@ def assemble_seepage(setup: PDSetup, seepage: Seepage, bond_fraction: float = 0.
 class CoupledProblemStepping(CoupledTimeStepping):
     """``steps`` equal time steps to ``duration`` [s], from the undrained response to the
     conditions at t = 0; each step sets the conditions of its end time and takes one
-    backward-Euler step of the monolithic solver."""
+    backward-Euler step of the monolithic solver.
+
+    A load-controlled plate's displacement d is found exactly in each step, the step being
+    linear: the state is that of the step with the plate held at d = 0 plus d times the
+    response to a unit plate displacement from rest with every other load and flow condition
+    at zero (one more solve of the same factorisation, once per step size), and d makes the
+    plate's force the load."""
 
     def __init__(self, coupled: CoupledSetup, duration: float, steps: int) -> None:
         self.coupled = coupled
+        self.plate = next(((p, m) for p, m in coupled.mechanics.plates if p.load_controlled), None)
+        self._unit: tuple[float, CoupledStep, float] | None = None  # (step size, unit response, its plate force)
         super().__init__(coupled.solver, np.linspace(duration / steps, duration, steps), self._start)
 
     def _start(self) -> CoupledStep:
         self.coupled.at(0.0)
-        return self.solver.undrained_start(1.0)
+        return self._step(None, None, 0.0, 0.0)
+
+    def _step(self, u, p, size: float, t: float) -> CoupledStep:
+        solver = self.solver
+        n, size_p = solver.n, solver.flow.model.size
+        u = np.zeros((n, solver.d)) if u is None else u
+        p = np.zeros(size_p) if p is None else p
+        if self.plate is None:
+            return solver.step(u, p, size, 1.0)
+        plate, mask = self.plate
+        rate = solver.problem.rate
+        rate[mask, plate.axis] = 0.0
+        held = solver.step(u, p, size, 1.0)  # the plate at d = 0
+        rate[mask, plate.axis] = 1.0
+        unit, unit_force = self._unit_response(size)
+        force = float(solver.reaction(held, mask)[plate.axis])
+        d = (float(plate.force(t)) - force) / unit_force
+        return CoupledStep(held.u + d * unit.u, held.p + d * unit.p, held.iterations + 1)
+
+    def _unit_response(self, size: float) -> tuple[CoupledStep, float]:
+        if self._unit is None or self._unit[0] != size:
+            problem, flow = self.solver.problem, self.solver.flow
+            saved = [(obj, name, getattr(obj, name).copy()) for obj, name in
+                     ((problem, "base"), (problem, "body_force"), (flow, "fixed_value"), (flow, "offsets"), (flow, "source"))]
+            try:
+                for obj, name, _ in saved:
+                    getattr(obj, name)[...] = 0.0
+                unit = self.solver.step(np.zeros((self.solver.n, self.solver.d)), np.zeros(flow.model.size), size, 1.0)
+            finally:
+                for obj, name, value in saved:
+                    getattr(obj, name)[...] = value
+            plate, mask = self.plate
+            force = float(self.solver.reaction(unit, mask)[plate.axis])
+            if not abs(force) > 0.0:
+                raise ValueError(f"the load-controlled plate {plate.body!r} meets no stiffness: it touches no ground")
+            self._unit = (size, unit, force)
+        return self._unit[1], self._unit[2]
 
     def attempt(self, state: CoupledState, size: float) -> Trial[CoupledState]:
-        self.coupled.at(state.t + size)
-        return super().attempt(state, size)
+        if self._reached(state.t, state.stop):
+            return Trial(CoupledState(state.stop + 1, state.t, state.u, state.p), empty=True)
+        t = state.t + size
+        self.coupled.at(t)
+        result = self._step(state.u, state.p, size, t)
+        self.iterations += result.iterations
+        return Trial(CoupledState(state.stop + 1 if self._reached(t, state.stop) else state.stop, t, result.u, result.p))
 
     def restore(self, arrays) -> CoupledState:
         state = super().restore(arrays)

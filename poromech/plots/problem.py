@@ -24,3 +24,18 @@ def plate_curves(curves: list[tuple[str, dict[str, np.ndarray]]], plates: list[s
     if any(line.get_label() and not line.get_label().startswith("_") for line in ax.get_lines()):
         ax.legend(fontsize="small")
     return fig
+
+
+def pressure_curves(curves: list[tuple[str, dict[str, np.ndarray]]], regions: list[str], title: str):
+    """The mean pore pressure [kPa, compression positive] of each region against time [s], one
+    line per case and region."""
+    fig, ax = new_figure()
+    for label, cols in curves:
+        for region in regions:
+            name = ", ".join(p for p in (label, region) if p)
+            ax.plot(cols["time_s"], cols[f"{region}_pore_pressure_Pa"] / 1e3, label=name)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("mean pore pressure [kPa]")
+    ax.set_title(title)
+    ax.legend(fontsize="small")
+    return fig

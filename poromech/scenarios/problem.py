@@ -19,7 +19,8 @@ Files: ``curves.csv`` (``case``, ``step``, ``time_s``; per plate ``PLATE_displac
 along its axis and ``PLATE_force_N``, the force it exerts on the ground along its axis; per
 region in ``output.reactions`` ``REGION_reaction_x_N``...), ``fields/CASE/*.vtu`` with
 ``series.pvd`` (displacement, stresses, p', q, plastic shear strain), figures
-``load_displacement.png`` and ``plastic_shear_strain.png``. Key figures in summary.json per
+``load_displacement.png`` and ``plastic_shear_strain.png`` (with ``[pore_fluid]`` see
+:mod:`poromech.scenarios.problem_seepage`: pore pressures in the frames, ``pore_pressure.png``). Key figures in summary.json per
 case: ``peak_PLATE_force_N`` and ``peak_PLATE_pressure_Pa`` (the force over the plate's contact
 length or area), ``late_mean_PLATE_pressure_Pa`` (its mean over the last quarter of the run:
 the limit pressure of a push into a perfectly plastic body, which an explicit method's
@@ -52,8 +53,10 @@ from ..stepping.loop import Callback
 from .material_point import InitialSpec, RetentionSpec, initial_material
 from .material_tables import CamClaySpec, DruckerPragerSpec, ElasticSpec, build_law
 from .mpm_tables import MPMNumericsSpec
-from .problem_tables import (BodySpec, ConditionSpec, DiscretizationSpec, LoadingSpec, PlateSpec, ProblemNumericsSpec,
-                             ProblemOutputSpec, RegionSpec)
+from .pd_consolidation import SaturatedFluidSpec
+from .problem_seepage import run_coupled, seepage
+from .problem_tables import (FLOW_CONDITIONS, BodySpec, ConditionSpec, DiscretizationSpec, LoadingSpec, PlateSpec,
+                             ProblemNumericsSpec, ProblemOutputSpec, RegionSpec)
 from .schema import StrictModel, SweepSpec
 from .sweep import expand_sweep, pretty_label
 
@@ -69,6 +72,8 @@ class ProblemScenario(StrictModel):
     initial: InitialSpec | None = Field(None, description="pd: a uniform initial stress (a surcharge on every free face) "
                                                           "and suction; Cam-Clay needs it")
     hydraulics: RetentionSpec | None = Field(None, description="the retention curve of an unsaturated initial state")
+    pore_fluid: SaturatedFluidSpec | None = Field(None, description="pd: saturated pore water that flows and loads the "
+                                                  "skeleton (Biot), under pore_pressure, drained and flux conditions")
     bodies: list[BodySpec] = Field(min_length=1)
     regions: dict[str, RegionSpec] = {}
     conditions: list[ConditionSpec] = []
@@ -118,12 +123,29 @@ class ProblemScenario(StrictModel):
                 if not isinstance(c.friction, str) and self.method == "pd":
                     raise ValueError(f"plate on {c.body!r}: friction = {c.friction!r}: Coulomb friction is available with "
                                      "method = 'mpm' only (a peridynamic plate is 'rough' or 'smooth')")
-        for name in self.output.reactions:
-            if name not in self.regions:
-                raise ValueError(f"output.reactions: region {name!r} is not defined")
+        for key in ("reactions", "pressures"):
+            for name in getattr(self.output, key):
+                if name not in self.regions:
+                    raise ValueError(f"output.{key}: region {name!r} is not defined")
+        flow_conditions = [k for k, c in enumerate(self.conditions) if isinstance(c, FLOW_CONDITIONS)]
+        if self.pore_fluid is None and (flow_conditions or self.output.pressures):
+            where = f"conditions[{flow_conditions[0]}]" if flow_conditions else "output.pressures"
+            raise ValueError(f"{where}: the pore water's conditions and outputs need a [pore_fluid] table")
+        if self.pore_fluid is not None:
+            if self.method != "pd":
+                raise ValueError("[pore_fluid]: the pore water flows with method = 'pd' only")
+            if self.initial is not None:
+                raise ValueError("[pore_fluid]: a problem with seepage starts unstressed; give no [initial] table")
         if self.output.reactions and self.method == "mpm":
             raise ValueError("output.reactions: region reactions are recorded with method = 'pd' (MPM records its plates' forces)")
         problem = definition(self)  # every region, time function and condition, checked before any work
+        if problem.seepage is not None:
+            from ..peridynamics.seepage import check_seepage
+
+            try:
+                check_seepage(problem)
+            except ValueError as exc:
+                raise ValueError(f"[pore_fluid]: {exc}") from None
         try:
             problem.point_law()
         except ValueError as exc:  # several materials: laws that one composite kernel can carry
@@ -227,7 +249,8 @@ def definition(scn: ProblemScenario) -> cp.ProblemDefinition:
     made: dict[str, rg.Region] = {}
     for name, spec in scn.regions.items():
         made[name] = _region(spec, scn.regions, made, (name,))
-    return cp.ProblemDefinition(bodies, made, [c.build() for c in scn.conditions], tuple(scn.output.reactions))
+    return cp.ProblemDefinition(bodies, made, [c.build() for c in scn.conditions], tuple(scn.output.reactions),
+                                None if scn.pore_fluid is None else seepage(scn.pore_fluid))
 
 
 def preflight(scn: ProblemScenario) -> MemoryEstimate:
@@ -257,7 +280,7 @@ def run_case(scn: ProblemScenario, writer: ResultWriter, progress: Progress, lab
     """One case: assembles the problem by its method, steps it, writes its curve and frames;
     returns its curve, final fields and summary."""
     problem = definition(scn)
-    run = _run_pd if scn.method == "pd" else _run_mpm
+    run = _run_mpm if scn.method == "mpm" else (_run_pd if scn.pore_fluid is None else run_coupled)
     return run(scn, problem, writer, progress, label, resume)
 
 
@@ -420,7 +443,7 @@ def _case(scn, problem, label, table, xy, fields, points, wall) -> dict:
 def run(scenario: ProblemScenario, writer: ResultWriter, progress: Progress, resume: bool = False) -> dict:
     """Runs the cases, writes the merged curves and the figures; returns the summary."""
     from ..plots import peridynamics as plots
-    from ..plots.problem import plate_curves
+    from ..plots.problem import plate_curves, pressure_curves
 
     results = [run_case(variant, writer, progress, label, resume) for label, variant in expand_sweep(scenario)]
     writer.csv("curves.csv", merge_case_curves([(r["label"], r["curve"]) for r in results]))
@@ -428,6 +451,9 @@ def run(scenario: ProblemScenario, writer: ResultWriter, progress: Progress, res
     if plates:
         writer.figure("figures/load_displacement.png",
                       plate_curves([(pretty_label(r["label"]), r["curve"]) for r in results], plates, scenario.title))
+    if scenario.output.pressures:
+        writer.figure("figures/pore_pressure.png", pressure_curves([(pretty_label(r["label"]), r["curve"]) for r in results],
+                                                                   scenario.output.pressures, scenario.title))
     panels = [(pretty_label(r["label"]) or scenario.title, r["xy"], r["plastic_shear_strain"]) for r in results]
     dis = scenario.discretization
     marker = dis.spacing if scenario.method == "pd" else dis.spacing / dis.points_per_cell

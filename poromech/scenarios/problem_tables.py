@@ -1,6 +1,7 @@
 """The tables of ``kind = "problem"`` (:mod:`poromech.scenarios.problem`): bodies, regions,
 conditions, the discretisation, the loading and the outputs, each building its object of
-:mod:`poromech.conditions.problem` or :mod:`poromech.geometry.regions`. Units SI; stress and
+:mod:`poromech.conditions.problem`, :mod:`poromech.conditions.flow` or
+:mod:`poromech.geometry.regions`. Units SI; stress and
 traction positive in tension, pressure positive in compression."""
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from typing import Annotated, Literal, Union
 
 from pydantic import AfterValidator, Field, ValidationInfo, field_validator, model_validator
 
+from ..conditions import flow as cf
 from ..conditions import problem as cp
 from .pd_compression import NumericsSpec
 from .schema import StrictModel, input_file
@@ -213,7 +215,7 @@ class PlateSpec(StrictModel):
     body: str
     axis: Axis
     displacement: TimeValue | None = Field(None, description=f"displacement along the axis [m]: {_TIME_VALUE}")
-    force: TimeValue | None = Field(None, description=f"force on the ground along the axis (pd only) [N]: {_TIME_VALUE}")
+    force: TimeValue | None = Field(None, description=f"force on the ground along the axis [N]: {_TIME_VALUE}")
     friction: Union[Literal["rough", "smooth"], float] = Field(
         "rough", description="rough: no slip; smooth: free to slip; a number mu >= 0: Coulomb friction (mpm only) [-]")
 
@@ -230,8 +232,47 @@ class PlateSpec(StrictModel):
         return cp.RigidPlate(self.body, AXES[self.axis], self.displacement, self.force, self.friction)
 
 
-ConditionSpec = Annotated[Union[DisplacementSpec, TractionSpec, PressureSpec, GravitySpec, GeostaticSpec, SymmetrySpec, PlateSpec],
+class PorePressureSpec(StrictModel):
+    """The pore pressure held at a region's points (give the layer a horizon's thickness)."""
+
+    type: Literal["pore_pressure"]
+    region: str
+    value: TimeValue = Field(description=f"pore pressure, compression positive [Pa]: {_TIME_VALUE}")
+
+    def build(self) -> cf.PorePressure:
+        """The condition."""
+        return cf.PorePressure(self.region, self.value)
+
+
+class DrainedSpec(StrictModel):
+    """A plane face x[axis] = coordinate of the body that drains at ``pressure``."""
+
+    type: Literal["drained"]
+    axis: Axis
+    coordinate: float = Field(description="the face's coordinate [m]")
+    pressure: TimeValue = Field(0.0, description=f"the pore pressure on the face [Pa]: {_TIME_VALUE}")
+
+    def build(self) -> cf.Drained:
+        """The condition."""
+        return cf.Drained(AXES[self.axis], self.coordinate, self.pressure)
+
+
+class FluxSpec(StrictModel):
+    """An inflow through the face whose points a region holds."""
+
+    type: Literal["flux"]
+    region: str
+    value: TimeValue = Field(description=f"water volume entering per unit area and time [m/s]: {_TIME_VALUE}")
+
+    def build(self) -> cf.Flux:
+        """The condition."""
+        return cf.Flux(self.region, self.value)
+
+
+ConditionSpec = Annotated[Union[DisplacementSpec, TractionSpec, PressureSpec, GravitySpec, GeostaticSpec, SymmetrySpec, PlateSpec,
+                                PorePressureSpec, DrainedSpec, FluxSpec],
                           Field(discriminator="type")]
+FLOW_CONDITIONS = (PorePressureSpec, DrainedSpec, FluxSpec)
 
 
 class DiscretizationSpec(StrictModel):
@@ -261,6 +302,7 @@ class ProblemOutputSpec(StrictModel):
     checkpoint_every: int = Field(10, ge=1, description="pd: checkpoint every N load steps [-]")
     capacity_displacement: float | None = Field(None, gt=0, description="report each plate's pressure when it has moved "
                                                 "this far (a capacity by settlement, e.g. 10 % of a footing's width) [m]")
+    pressures: list[str] = Field([], description="pd with [pore_fluid]: regions whose mean pore pressure is recorded")
 
 
 class ProblemNumericsSpec(NumericsSpec):

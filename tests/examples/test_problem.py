@@ -199,3 +199,96 @@ def test_load_control_by_mpm_follows_the_history_and_stops_where_the_plate_plung
     rows, summary = runs["plunge"]
     assert summary["load_control_stopped"] and "plunged" in summary["stop_note"]
     assert rows[-1]["time_s"] < 1.0
+
+
+CONSOLIDATION = """
+kind = "problem"
+title = "Consolidation under a surface pressure"
+method = "pd"
+
+[discretization]
+spacing = 0.05
+
+[materials.clay]
+model = "elastic"
+young_modulus = 1.0e7
+poisson_ratio = 0.25
+
+[pore_fluid]
+porosity = 0.4
+permeability = 1.0e-12
+fluid_viscosity = 1.0e-6
+
+[[bodies]]
+name = "column"
+box = { lower = [0.0, 0.0], upper = [0.4, 1.0] }
+material = "clay"
+
+[regions]
+top = { plane = { point = [0.0, 1.0], normal = [0.0, 1.0], tolerance = 0.025 } }
+base = { plane = { point = [0.0, 0.0], normal = [0.0, 1.0], tolerance = 0.025 } }
+
+[[conditions]]
+type = "symmetry"
+axis = "y"
+coordinate = 0.0
+
+[[conditions]]
+type = "symmetry"
+axis = "x"
+coordinate = 0.0
+
+[[conditions]]
+type = "symmetry"
+axis = "x"
+coordinate = 0.4
+side = -1
+
+[[conditions]]
+type = "pressure"
+region = "top"
+normal = [0.0, 1.0]
+value = 1.0e4
+
+[[conditions]]
+type = "drained"
+axis = "y"
+coordinate = 1.0
+
+[loading]
+duration = 0.1
+steps = 40
+
+[output]
+pressures = ["base"]
+"""
+
+
+def test_a_problem_with_pore_fluid_consolidates_as_terzaghi(tmp_path, capsys):
+    """A column under a surface pressure with a drained top, written as a scenario: the base's
+    pore pressure in curves.csv follows Terzaghi's within 2.5 % of p0 from T_v = 0.1 on
+    (measured 1.9 % at 5 cm and 40 steps to T_v = 1.2), the frames carry the pore pressure, and a flow condition without
+    [pore_fluid] is refused before any work."""
+    import meshio
+
+    from poromech.porous_media.consolidation import saturated_consolidation
+    from poromech.porous_media.storage import biot_storage
+    from poromech.reference.terzaghi import Terzaghi
+
+    scenario = tmp_path / "column.toml"
+    scenario.write_text(CONSOLIDATION)
+    out = tmp_path / "out"
+    assert main(["run", str(scenario), "--out", str(out), "--quiet"]) == 0
+    modulus = 1.0e7 * 0.75 / (1.25 * 0.5)
+    cv, p0 = saturated_consolidation(1.0e-6, biot_storage(0.4, 2.2e9), 1.0, modulus, 1.0e4)
+    reference = Terzaghi(1.0, cv, modulus, 1.0e4)
+    rows = [r for r in _rows(out / "curves.csv") if cv * r["time_s"] >= 0.1]
+    errors = [abs(r["base_pore_pressure_Pa"] - float(reference.pore_pressure(1.0 - 0.025, r["time_s"]).squeeze())) / p0
+              for r in rows]
+    assert max(errors) < 0.025
+    frame = meshio.read(sorted((out / "fields" / "single").glob("*.vtu"))[-1])
+    assert "pore_pressure_Pa" in frame.point_data and (out / "figures" / "pore_pressure.png").is_file()
+    scenario.write_text(CONSOLIDATION.replace("[pore_fluid]\nporosity = 0.4\npermeability = 1.0e-12\nfluid_viscosity = 1.0e-6\n",
+                                              ""))
+    assert main(["run", str(scenario), "--out", str(tmp_path / "refused")]) == 2
+    assert "conditions[4]: the pore water's conditions and outputs need a [pore_fluid] table" in capsys.readouterr().err

@@ -11,6 +11,7 @@ from poromech.conditions.problem import Gravity, ProblemBody, ProblemDefinition,
 from poromech.geometry.cloud import box_grid
 from poromech.geometry.regions import Body, Plane
 from poromech.materials import drucker_prager, elastic
+from poromech.peridynamics.poroelastic import CoupledStep
 from poromech.peridynamics.seepage import CoupledProblemStepping, assemble_seepage
 from poromech.peridynamics.setup import assemble
 from poromech.porous_media.consolidation import saturated_consolidation
@@ -130,3 +131,39 @@ def test_seepage_refuses_what_the_coupled_solver_cannot_carry():
         assemble_seepage(assemble(_column(0.05, [Drained(1, H), Gravity((0, -9.81))]), 0.15), SEEPAGE)
     with pytest.raises(ValueError, match="permeability must be positive"):
         Seepage(permeability=-1.0, storage=1e-10)
+
+
+def test_a_load_controlled_porous_plate_consolidates_the_column_as_terzaghi():
+    """A smooth rigid plate on the column's top under a constant force F (from t = 0), its
+    points porous (held at p = 0: the top drains through it): the plate's force is F in every
+    step (its displacement solved exactly: the step is linear) and it settles as Terzaghi's
+    column under sigma = F / W. Measured at 2.5 cm, 50 steps to T_v = 1: the force to 5e-15,
+    the settlement within 1.3 % of sigma H / M over T_v >= 0.1. (Before the plate's mirror
+    images across the symmetry planes followed its prescribed displacement in the linear
+    solver, they stayed at zero and held the column: it settled a third as far.)"""
+    from poromech.conditions.problem import RigidPlate
+
+    spacing, force = 0.025, -4.0e3
+    body = ProblemBody(Body(box_grid([0, 0], [W, H], spacing, thickness=1.0), "column"),
+                       elastic.law(young_modulus=E, poisson_ratio=NU), 0.0)
+    plate = ProblemBody(Body(box_grid([0, H], [W, H + 3 * spacing], spacing, thickness=1.0), "plate"), rigid=True)
+    definition = ProblemDefinition([body, plate], {}, [Symmetry(1, 0.0), Symmetry(0, 0.0), Symmetry(0, W, -1),
+                                                       RigidPlate("plate", 1, force=force, friction="smooth")], seepage=SEEPAGE)
+    setup = assemble(definition, 3 * spacing)
+    coupled = assemble_seepage(setup, SEEPAGE)
+    (cond, mask), = setup.plates
+    sigma = -force / W
+    cv, _ = saturated_consolidation(SEEPAGE.conductivity, SEEPAGE.storage, 1.0, M, sigma)
+    reference = Terzaghi(H, cv, M, sigma)
+    records = []
+
+    def record(state):
+        step = CoupledStep(state.u, state.p, 0)
+        settlement = -float(np.mean(state.u[mask, 1]))
+        records.append((cv * state.t / H**2, float(coupled.solver.reaction(step, mask)[1]),
+                        abs(settlement - float(np.squeeze(reference.settlement(state.t)))) / (sigma * H / M)))
+
+    integrate(CoupledProblemStepping(coupled, H * H / cv, 50), WholeSteps(), [_Every(record)])
+    records = np.array(records)
+    assert np.allclose(records[:, 1], force, rtol=1e-8)
+    assert np.max(records[records[:, 0] >= 0.1, 2]) < 0.02
