@@ -17,8 +17,15 @@ How each condition of the pore water becomes peridynamics:
 * :class:`~poromech.conditions.flow.Flux`: a uniform source ``q / spacing`` [1/s] in the
   region's points (the face's layer, one spacing thick), so that the layer takes in ``q`` times
   the face's area;
-* rigid bodies (plates, footings) are porous: their points hold the pressure 0, as the porous
-  stones of an oedometer; a face with no condition is impermeable.
+* rigid bodies (plates, footings) are porous: their points hold the initial pressure (0, or
+  -s0 unsaturated), as the porous stones of an oedometer; a face with no condition is
+  impermeable.
+
+Unsaturated (a seepage with a retention curve, passive air): Richards' flow with Bishop's
+chi = S_r, solved with the skeleton by the fixed-stress split with modified Picard
+(:class:`~poromech.peridynamics.coupling.FixedStressFlow`), from the uniform initial suction
+s0 in equilibrium (the reference state carries its pore shift); a held suction s is the
+pressure -s.
 
 The pressures are excess pore pressures: gravity, the uniform initial stress and the
 geostatic state are not coupled with the flow and are refused with seepage, as are laws with
@@ -33,7 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..conditions.flow import Drained, Flux, PorePressure, Seepage
-from ..conditions.problem import Geostatic, Gravity, ProblemDefinition, Symmetry
+from ..conditions.problem import Geostatic, Gravity, ProblemDefinition, RigidPlate, Symmetry
 from ..materials.composite import CompositeLaw
 from ..stepping.loop import Trial
 from .flow import FlowSolver, flow_body_beyond, hold_ghosts_of_held, mirror_ghosts, over_body
@@ -52,6 +59,7 @@ class CoupledSetup:
     _held: list[tuple[np.ndarray, object]] = field(default_factory=list, repr=False)
     _drained: list[tuple[np.ndarray, object]] = field(default_factory=list, repr=False)
     _fluxes: list[tuple[np.ndarray, object]] = field(default_factory=list, repr=False)
+    initial_pressure: np.ndarray | None = None  # over the flow's body [Pa]: -s0 where unsaturated
 
     def at(self, t: float) -> None:
         """Every condition at time ``t`` [s]: the mechanics' displacements and forces, the held
@@ -88,11 +96,17 @@ def check_seepage(definition: ProblemDefinition) -> None:
     for kind, why in ((Gravity, "gravity"), (Geostatic, "a geostatic state")):
         if definition.of_type(kind):
             raise ValueError(f"a problem with seepage solves for the excess pore pressure without {why}")
+    if definition.seepage is not None and definition.seepage.unsaturated and any(
+            plate.load_controlled for plate in definition.of_type(RigidPlate)):
+        raise ValueError("an unsaturated seepage is nonlinear: its plates move by displacement histories (load the "
+                         "ground by a traction instead)")
 
 
-def assemble_seepage(setup: PDSetup, seepage: Seepage, bond_fraction: float = 0.3) -> CoupledSetup:
+def assemble_seepage(setup: PDSetup, seepage: Seepage, bond_fraction: float = 0.3, tolerance: float = 1e-8,
+                     max_iterations: int = 200) -> CoupledSetup:
     """The coupled problem of the assembled mechanics ``setup`` with ``seepage``; see the
-    module docstring for how each condition is applied."""
+    module docstring for how each condition is applied. ``tolerance`` and ``max_iterations``:
+    the fixed-stress split of an unsaturated seepage (the relative pressure change)."""
     definition, model = setup.definition, setup.model
     check_seepage(definition)
     if setup.problem.pore_shift is not None:
@@ -103,7 +117,7 @@ def assemble_seepage(setup: PDSetup, seepage: Seepage, bond_fraction: float = 0.
     planes = [(s.axis, s.coordinate, 1) for s in definition.of_type(Symmetry)]
     planes += [(d.axis, d.coordinate, -1) for d in drained]
     ghosts, partners, signs = mirror_ghosts(body.cloud.positions, over_body(setup.real, body), planes, model.cloud.spacing)
-    held = over_body(setup.real & ~setup.deformable, body)  # porous plates
+    held = over_body(setup.real & ~setup.deformable, body)  # porous plates, at the initial pressure
     conditions = []
     for cond in definition.of_type(PorePressure):
         mask = over_body(setup.mask(cond.region), body)
@@ -112,7 +126,8 @@ def assemble_seepage(setup: PDSetup, seepage: Seepage, bond_fraction: float = 0.
         conditions.append((mask, cond.value))
     held, ghosts, partners, signs = hold_ghosts_of_held(held, ghosts, partners, signs)
     conductivity = np.full(size, seepage.conductivity)
-    flow = FlowSolver(body, conductivity, np.full(size, seepage.storage), held, np.zeros(size), ghosts, partners, signs,
+    initial = np.full(size, -seepage.initial_suction)
+    flow = FlowSolver(body, conductivity, np.full(size, seepage.storage), held, initial.copy(), ghosts, partners, signs,
                       bond_fraction, np.zeros(len(ghosts)), np.zeros(size))
     coupled = CoupledSetup(setup, flow, None, conditions)  # type: ignore[arg-type]
     positions = body.cloud.positions
@@ -125,7 +140,13 @@ def assemble_seepage(setup: PDSetup, seepage: Seepage, bond_fraction: float = 0.
     for cond in definition.of_type(Flux):
         layer = over_body(setup.mask(cond.region) & setup.deformable, body)
         coupled._fluxes.append((np.where(layer, 1.0 / spacing, 0.0), cond.value))
-    coupled.solver = PoroelasticSolver(setup.problem, flow, setup.initial_state, seepage.biot)
+    if seepage.unsaturated:  # Richards' flow: the fixed-stress split with modified Picard
+        coupled.solver = PoroelasticSolver(setup.problem, flow, setup.initial_state, seepage.biot, strategy="fixed-stress",
+                                           drained_bulk_modulus=float(model.law.bulk_modulus), tolerance=tolerance,
+                                           max_iterations=max_iterations, soil=seepage.soil, initial_pressure=initial)
+    else:
+        coupled.solver = PoroelasticSolver(setup.problem, flow, setup.initial_state, seepage.biot)
+    coupled.initial_pressure = initial
     coupled.at(0.0)
     return coupled
 
@@ -149,7 +170,7 @@ class CoupledProblemStepping(CoupledTimeStepping):
 
     def _start(self) -> CoupledStep:
         self.coupled.at(0.0)
-        return self._step(None, None, 0.0, 0.0)
+        return self._step(None, self.coupled.initial_pressure.copy(), 0.0, 0.0)
 
     def _step(self, u, p, size: float, t: float) -> CoupledStep:
         solver = self.solver

@@ -53,8 +53,7 @@ from ..stepping.loop import Callback
 from .material_point import InitialSpec, RetentionSpec, initial_material
 from .material_tables import CamClaySpec, DruckerPragerSpec, ElasticSpec, build_law
 from .mpm_tables import MPMNumericsSpec
-from .pd_consolidation import SaturatedFluidSpec
-from .problem_seepage import run_coupled, seepage
+from .problem_seepage import PoreFluidSpec, run_coupled, seepage
 from .problem_tables import (FLOW_CONDITIONS, BodySpec, ConditionSpec, DiscretizationSpec, LoadingSpec, PlateSpec,
                              ProblemNumericsSpec, ProblemOutputSpec, RegionSpec)
 from .schema import StrictModel, SweepSpec
@@ -72,8 +71,9 @@ class ProblemScenario(StrictModel):
     initial: InitialSpec | None = Field(None, description="pd: a uniform initial stress (a surcharge on every free face) "
                                                           "and suction; Cam-Clay needs it")
     hydraulics: RetentionSpec | None = Field(None, description="the retention curve of an unsaturated initial state")
-    pore_fluid: SaturatedFluidSpec | None = Field(None, description="pd: saturated pore water that flows and loads the "
-                                                  "skeleton (Biot), under pore_pressure, drained and flux conditions")
+    pore_fluid: PoreFluidSpec | None = Field(None, description="pd: pore water that flows and loads the skeleton (Biot; "
+                                             "unsaturated with a retention table), under pore_pressure, suction, drained "
+                                             "and flux conditions")
     bodies: list[BodySpec] = Field(min_length=1)
     regions: dict[str, RegionSpec] = {}
     conditions: list[ConditionSpec] = []

@@ -1,6 +1,7 @@
 """``kind = "problem"`` with a ``[pore_fluid]``: the bodies' pore water flows and loads the
 skeleton, solved by coupled peridynamics (:mod:`poromech.peridynamics.seepage`) in equal
-backward-Euler time steps from the undrained response at t = 0.
+backward-Euler time steps from the undrained response at t = 0; saturated, or with
+``[pore_fluid.retention]`` unsaturated (passive air) from ``initial_suction``.
 
 Files as the mechanical problem's, and: the VTU frames carry ``pore_pressure_Pa``; per region of
 ``output.pressures`` the curve has ``REGION_pore_pressure_Pa`` (the mean over its points); the
@@ -15,15 +16,38 @@ import time
 
 import numpy as np
 
+from pydantic import Field, model_validator
+
 from ..conditions import flow as cf
 from ..peridynamics.poroelastic import CoupledStep
 from ..stepping import Checkpoint, RecordCurve, ShowProgress, WholeSteps, WriteFrames, integrate
 from .pd_consolidation import SaturatedFluidSpec
+from .schema import VanGenuchtenSpec
 
 
-def seepage(spec: SaturatedFluidSpec) -> cf.Seepage:
+class PoreFluidSpec(SaturatedFluidSpec):
+    """The pore water of a problem: saturated, or with ``retention`` unsaturated (passive air,
+    Richards' flow, Bishop's chi = S_r) from a uniform initial suction."""
+
+    retention: VanGenuchtenSpec | None = Field(None, description="van Genuchten retention with Mualem relative "
+                                               "permeability: the pore water is unsaturated")
+    initial_suction: float = Field(0.0, ge=0, description="uniform initial matric suction s0, with retention [Pa]")
+    split_tolerance: float = Field(1e-8, gt=0, lt=1, description="unsaturated: the fixed-stress split's relative "
+                                   "pressure change at convergence [-]")
+
+    @model_validator(mode="after")
+    def _suction_needs_retention(self) -> "PoreFluidSpec":
+        if self.initial_suction > 0 and self.retention is None:
+            raise ValueError("initial_suction needs a [pore_fluid.retention] table")
+        return self
+
+
+def seepage(spec: PoreFluidSpec) -> cf.Seepage:
     """The problem's seepage of its ``[pore_fluid]`` table."""
-    return cf.Seepage(spec.permeability, spec.storage(), spec.fluid_viscosity, spec.biot_coefficient)
+    storage = spec.storage()
+    soil = None if spec.retention is None else spec.retention.soil(spec.porosity, spec.permeability, spec.fluid_viscosity,
+                                                                   storage)
+    return cf.Seepage(spec.permeability, storage, spec.fluid_viscosity, spec.biot_coefficient, soil, spec.initial_suction)
 
 
 def run_coupled(scn, problem, writer, progress, label, resume) -> dict:
@@ -35,7 +59,8 @@ def run_coupled(scn, problem, writer, progress, label, resume) -> dict:
     dis, num = scn.discretization, scn.numerics
     started = time.perf_counter()
     setup = assemble(problem, dis.horizon_factor * dis.spacing, num.stabilization, num.influence, num.stabilization_scaling)
-    coupled = assemble_seepage(setup, problem.seepage)
+    fluid = scn.pore_fluid
+    coupled = assemble_seepage(setup, problem.seepage, tolerance=fluid.split_tolerance)
     model, solver = setup.model, coupled.solver
     stepping = CoupledProblemStepping(coupled, scn.loading.duration, scn.loading.steps)
     reactions = {name: setup.mask(name) for name in problem.reactions}

@@ -244,6 +244,18 @@ class PorePressureSpec(StrictModel):
         return cf.PorePressure(self.region, self.value)
 
 
+class SuctionSpec(StrictModel):
+    """The matric suction held at a region's points (p_w = -s; passive air)."""
+
+    type: Literal["suction"]
+    region: str
+    value: TimeValue = Field(description=f"matric suction s = p_a - p_w [Pa]: {_TIME_VALUE}")
+
+    def build(self) -> cf.PorePressure:
+        """The condition."""
+        return cf.suction(self.region, self.value)
+
+
 class DrainedSpec(StrictModel):
     """A plane face x[axis] = coordinate of the body that drains at ``pressure``."""
 
@@ -270,9 +282,9 @@ class FluxSpec(StrictModel):
 
 
 ConditionSpec = Annotated[Union[DisplacementSpec, TractionSpec, PressureSpec, GravitySpec, GeostaticSpec, SymmetrySpec, PlateSpec,
-                                PorePressureSpec, DrainedSpec, FluxSpec],
+                                PorePressureSpec, SuctionSpec, DrainedSpec, FluxSpec],
                           Field(discriminator="type")]
-FLOW_CONDITIONS = (PorePressureSpec, DrainedSpec, FluxSpec)
+FLOW_CONDITIONS = (PorePressureSpec, SuctionSpec, DrainedSpec, FluxSpec)
 
 
 class DiscretizationSpec(StrictModel):

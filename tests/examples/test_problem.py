@@ -292,3 +292,23 @@ def test_a_problem_with_pore_fluid_consolidates_as_terzaghi(tmp_path, capsys):
                                               ""))
     assert main(["run", str(scenario), "--out", str(tmp_path / "refused")]) == 2
     assert "conditions[4]: the pore water's conditions and outputs need a [pore_fluid] table" in capsys.readouterr().err
+
+
+def test_an_unsaturated_problem_holds_its_suction_and_drains_towards_it(tmp_path):
+    """The column of the saturated scenario made unsaturated (van Genuchten retention, 10 kPa
+    initial suction) with its top drained at 20 kPa suction by a `suction` condition on the top
+    layer: the held layer stays at -20 kPa, and the column dries towards it (at the base the
+    pressure falls from the undrained state's towards -20 kPa, monotonically)."""
+    text = CONSOLIDATION.replace("fluid_viscosity = 1.0e-6\n", "fluid_viscosity = 1.0e-6\ninitial_suction = 1.0e4\n\n"
+                                 "[pore_fluid.retention]\nair_entry_pressure = 1.0e4\nn = 2.0\n")
+    text = text.replace('type = "drained"\naxis = "y"\ncoordinate = 1.0\n', 'type = "suction"\nregion = "top"\nvalue = 2.0e4\n')
+    text = text.replace('pressures = ["base"]', 'pressures = ["base", "top"]').replace("steps = 40", "steps = 10")
+    text = text.replace("duration = 0.1", "duration = 100.0")  # unsaturated, it drains far more slowly
+    scenario = tmp_path / "dry.toml"
+    scenario.write_text(text)
+    out = tmp_path / "out"
+    assert main(["run", str(scenario), "--out", str(out), "--quiet"]) == 0
+    rows = _rows(out / "curves.csv")
+    assert all(r["top_pore_pressure_Pa"] == pytest.approx(-2.0e4) for r in rows)
+    base = [r["base_pore_pressure_Pa"] for r in rows]
+    assert all(b < a for a, b in zip(base, base[1:])) and -2.0e4 < base[-1] < -1.0e4

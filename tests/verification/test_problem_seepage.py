@@ -167,3 +167,53 @@ def test_a_load_controlled_porous_plate_consolidates_the_column_as_terzaghi():
     records = np.array(records)
     assert np.allclose(records[:, 1], force, rtol=1e-8)
     assert np.max(records[records[:, 0] >= 0.1, 2]) < 0.02
+
+
+def test_an_unsaturated_column_consolidates_as_the_finite_volume_reference():
+    """The unsaturated column of the `pd-unsaturated-consolidation` example (20 cm at 10 kPa
+    suction, van Genuchten s_a = 10 kPa, n = 2, passive air) as a problem: a traction of
+    200 kPa on its top, which drains at the initial suction, rollers elsewhere; Richards' flow
+    and Bishop's chi = S_r, fixed-stress split, 20 equal steps to 0.4 t_c. Reference: the 1-D
+    finite-volume solution of the same equations with the same step times (400 cells).
+    Measured, relative to the undrained excess p0: the mean pressure error at most 0.56 %; the
+    largest 1.25 % from the third step on (in the first, 11 % at the row next to the drained
+    face, where the steep early gradient meets a horizon's smoothing); the settlement within
+    1.25 % of the final one."""
+    from poromech.porous_media.consolidation import unsaturated_consolidation
+    from poromech.porous_media.retention import VanGenuchtenSoil
+    from poromech.porous_media.storage import biot_storage
+    from poromech.reference.finite_volume import unsaturated_consolidation_column
+
+    height, width, spacing, s0, load = 0.2, 0.06, 0.005, 10.0e3, 200.0e3
+    young, storage = 2.0e6, biot_storage(0.4, 2.2e9)
+    modulus = young * 0.7 / (1.3 * 0.4)
+    soil = VanGenuchtenSoil(10.0e3, 2.0, 0.5, 0.4, 1.0e-12, 1.0e-3, 0.0, storage)
+    seepage = Seepage(1.0e-12, storage, 1.0e-3, soil=soil, initial_suction=s0)
+    body = ProblemBody(Body(box_grid([0, 0], [width, height], spacing, thickness=1.0), "column"),
+                       elastic.law(young_modulus=young, poisson_ratio=0.3))
+    definition = ProblemDefinition(
+        [body], {"top": Plane((0, height), (0, 1), 0.5 * spacing)},
+        [Symmetry(1, 0.0), Symmetry(0, 0.0), Symmetry(0, width, -1), Traction("top", (0, 1), {1: -load}),
+         Drained(1, height, pressure=-s0)], seepage=seepage)
+    setup = assemble(definition, 3 * spacing)
+    coupled = assemble_seepage(setup, seepage)
+    cv, p0 = unsaturated_consolidation(soil, s0, storage, 1.0, modulus, load)
+    steps, duration = 20, 0.4 * height**2 / cv
+    states = []
+    integrate(CoupledProblemStepping(coupled, duration, steps), WholeSteps(), [_Every(states.append)])
+    times = np.linspace(duration / steps, duration, steps)
+    cells = 400
+    profiles, settlement = unsaturated_consolidation_column(soil, modulus, 1.0, height, cells, s0, load, times)
+    y = setup.model.cloud.positions[: setup.size, 1]
+    centres = (np.arange(cells) + 0.5) * height / cells
+    top = y > height - spacing
+    pressure_error = mean_error = settlement_error = 0.0
+    for k, state in enumerate(states, start=1):  # the reference's first row is the undrained state
+        p = coupled.pressure(state.p)
+        reference = np.interp(height - y, centres, profiles[k])  # drained at the top here, at its base there
+        mean_error = max(mean_error, np.mean(np.abs(p - reference)) / abs(p0))
+        if k >= 3:  # the first steps' boundary layer at the drained face is a horizon wide
+            pressure_error = max(pressure_error, np.max(np.abs(p - reference)) / abs(p0))
+        settled = -np.mean(state.u[: setup.size][top, 1])
+        settlement_error = max(settlement_error, abs(settled - settlement[k]) / settlement[-1])
+    assert mean_error < 0.01 and pressure_error < 0.015 and settlement_error < 0.02
