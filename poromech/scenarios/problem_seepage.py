@@ -54,7 +54,7 @@ def run_coupled(scn, problem, writer, progress, label, resume) -> dict:
     """One case of a problem with seepage: its curve, final fields and summary."""
     from ..peridynamics.seepage import CoupledProblemStepping, assemble_seepage
     from ..peridynamics.setup import assemble
-    from .problem import _case, _forces_line, _frame_stops
+    from .problem_runs import case_summary, forces_line, frame_stops
 
     dis, num = scn.discretization, scn.numerics
     started = time.perf_counter()
@@ -95,14 +95,14 @@ def run_coupled(scn, problem, writer, progress, label, resume) -> dict:
 
     curve = RecordCurve("curve", row, initial=row)
     control = WholeSteps()
-    callbacks = [curve, WriteFrames(writer, frame, _frame_stops(scn), series=[series])]
+    callbacks = [curve, WriteFrames(writer, frame, frame_stops(scn), series=[series])]
     checkpoint = Checkpoint.for_case(writer, label, scn.output.checkpoint_every, control, callbacks, keep_final=True)
-    callbacks += [checkpoint, ShowProgress(progress, f"PD problem with seepage {label}".strip(), _forces_line(row))]
+    callbacks += [checkpoint, ShowProgress(progress, f"PD problem with seepage {label}".strip(), forces_line(row))]
     st = integrate(stepping, control, callbacks, resume_from=checkpoint if resume else None).state
     final = fields(st)
     ground = setup.deformable[setup.real]
     xy = (model.cloud.positions[setup.real] + st.u[setup.real])[ground, :2]
-    case = _case(scn, problem, label, curve.table(), xy, {k: v[ground] for k, v in final.items()}, setup.size,
+    case = case_summary(scn, problem, label, curve.table(), xy, {k: v[ground] for k, v in final.items()}, setup.size,
                  time.perf_counter() - started)
     table = curve.table()
     for name in pressures:
