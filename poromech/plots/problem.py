@@ -39,3 +39,19 @@ def pressure_curves(curves: list[tuple[str, dict[str, np.ndarray]]], regions: li
     ax.set_title(title)
     ax.legend(fontsize="small")
     return fig
+
+
+def settlement_curves(curves: list[tuple[str, dict[str, np.ndarray]]], plates: list[str], title: str):
+    """The magnitude of each plate's displacement [mm] against time [s] (a consolidation
+    curve), one line per case and plate."""
+    fig, ax = new_figure()
+    for label, cols in curves:
+        for plate in plates:
+            name = ", ".join(p for p in (label, plate if len(plates) > 1 else "") if p)
+            ax.plot(cols["time_s"], np.abs(cols[f"{plate}_displacement_m"]) * 1e3, marker=".", label=name or None)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("plate displacement [mm]")
+    ax.set_title(title)
+    if any(line.get_label() and not line.get_label().startswith("_") for line in ax.get_lines()):
+        ax.legend(fontsize="small")
+    return fig

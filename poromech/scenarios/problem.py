@@ -276,7 +276,7 @@ def run_case(scn: ProblemScenario, writer: ResultWriter, progress: Progress, lab
 def run(scenario: ProblemScenario, writer: ResultWriter, progress: Progress, resume: bool = False) -> dict:
     """Runs the cases, writes the merged curves and the figures; returns the summary."""
     from ..plots import peridynamics as plots
-    from ..plots.problem import plate_curves, pressure_curves
+    from ..plots.problem import plate_curves, pressure_curves, settlement_curves
 
     results = [run_case(variant, writer, progress, label, resume) for label, variant in expand_sweep(scenario)]
     writer.csv("curves.csv", merge_case_curves([(r["label"], r["curve"]) for r in results]))
@@ -284,6 +284,9 @@ def run(scenario: ProblemScenario, writer: ResultWriter, progress: Progress, res
     if plates:
         writer.figure("figures/load_displacement.png",
                       plate_curves([(pretty_label(r["label"]), r["curve"]) for r in results], plates, scenario.title))
+    if plates and scenario.pore_fluid is not None:
+        writer.figure("figures/settlement.png", settlement_curves([(pretty_label(r["label"]), r["curve"]) for r in results],
+                                                                  plates, scenario.title))
     if scenario.output.pressures:
         writer.figure("figures/pore_pressure.png", pressure_curves([(pretty_label(r["label"]), r["curve"]) for r in results],
                                                                    scenario.output.pressures, scenario.title))

@@ -4,8 +4,9 @@ backward-Euler time steps from the undrained response at t = 0; saturated, or wi
 ``[pore_fluid.retention]`` unsaturated (passive air) from ``initial_suction``.
 
 Files as the mechanical problem's, and: the VTU frames carry ``pore_pressure_Pa``; per region of
-``output.pressures`` the curve has ``REGION_pore_pressure_Pa`` (the mean over its points); the
-summary adds ``final_REGION_pore_pressure_Pa``. Plate forces and region reactions are the
+``output.pressures`` the curve has ``REGION_pore_pressure_Pa`` (the mean over its points),
+drawn in ``figures/pore_pressure.png``; the plates' displacements against time in
+``figures/settlement.png``; the summary adds ``final_REGION_pore_pressure_Pa``. Plate forces and region reactions are the
 supports' forces on the skeleton and the pore water together (the total stress). Units SI; pore
 pressure positive in compression.
 """

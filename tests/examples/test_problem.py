@@ -5,6 +5,7 @@ import csv
 import json
 import math
 import re
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -13,6 +14,14 @@ from poromech.cli import main
 
 README = Path(__file__).resolve().parents[2] / "README.md"
 PRANDTL = (2.0 + math.pi) * 1.0e4  # (2 + pi) c_u [Pa] of the example's clay
+
+
+def loader_text(example: str) -> str:
+    """The text of a shipped example's TOML, with its data paths made absolute."""
+    from poromech.scenarios.loader import example_path
+
+    path = example_path(example)
+    return path.read_text().replace('"data/', f'"{path.parent}/data/')
 
 
 def _rows(path: Path) -> list[dict[str, float]]:
@@ -312,3 +321,33 @@ def test_an_unsaturated_problem_holds_its_suction_and_drains_towards_it(tmp_path
     assert all(r["top_pore_pressure_Pa"] == pytest.approx(-2.0e4) for r in rows)
     base = [r["base_pore_pressure_Pa"] for r in rows]
     assert all(b < a for a, b in zip(base, base[1:])) and -2.0e4 < base[-1] < -1.0e4
+
+
+def test_the_footing_consolidates_to_the_drained_settlement_of_the_mechanics_alone(tmp_path):
+    """The `footing-consolidation` example in 30 steps: under the constant load the footing
+    settles at once (undrained) and then monotonically, while the pore pressure under it
+    drains; at the end it has settled as far as the same ground without pore water under the
+    same load by the mechanical solver (relaxation with the plate's force control), an
+    independent solve of the drained limit. Measured: 0.011 % apart; the undrained settlement
+    is 46 % of the drained one."""
+    runs = {}
+    text = loader_text("footing-consolidation")
+    dry = re.sub(r"\[pore_fluid\].*?\n\n", "", text, flags=re.S)
+    dry = re.sub(r'\[\[conditions\]\]\ntype = "drained".*?\n\n', "", dry, flags=re.S)
+    dry = dry.replace('[output]\npressures = ["footing_axis"]', "[output]")
+    parsed = tomllib.loads(dry)
+    assert "pore_fluid" not in parsed and all(c["type"] != "drained" for c in parsed["conditions"])
+    for name, body in (("wet", text), ("dry", dry)):
+        scenario = tmp_path / f"{name}.toml"
+        scenario.write_text(body)
+        out = tmp_path / name
+        assert main(["run", str(scenario), "--out", str(out), "--quiet", "--set", "loading.steps=30"]
+                    + (["--set", "loading.steps=1", "--set", "numerics.tolerance=1e-6"] if name == "dry" else [])) == 0
+        runs[name] = _rows(out / "curves.csv")
+    wet, dry_rows = runs["wet"], runs["dry"]
+    settlement = [-r["footing_displacement_m"] for r in wet]
+    pressure = [r["footing_axis_pore_pressure_Pa"] for r in wet]
+    assert all(b > a for a, b in zip(settlement, settlement[1:])) and pressure[-1] < 1e-3 * pressure[0]
+    drained = -dry_rows[-1]["footing_displacement_m"]
+    assert settlement[-1] == pytest.approx(drained, rel=1e-3)
+    assert 0.3 < settlement[0] / drained < 0.7
