@@ -20,6 +20,7 @@ import numpy as np
 from ..geometry.cloud import PointCloud
 from ..geometry.families import Families
 from ..materials.law import Law
+from ..materials.tensors import mean_stress_and_q
 from . import kernels
 
 Influence = Literal["constant", "inverse", "gaussian"]
@@ -32,6 +33,17 @@ def pore_shift(water_pressure, air_pressure=0.0, saturation=1.0, biot=1.0) -> np
     from ..porous_media.effective_stress import mean_pore_pressure
 
     return biot * np.asarray(mean_pore_pressure(water_pressure, air_pressure, saturation), dtype=float)
+
+
+def stress_fields(law: Law, u: np.ndarray, stress: np.ndarray, state: np.ndarray) -> dict[str, np.ndarray]:
+    """The point fields every peridynamic output shares, in the papers' names: displacement
+    (padded to 3 components in 2-D) [m], p' (compression positive) and q [Pa], the stress
+    components (tension positive) [Pa] and the law's plastic shear strain [-]."""
+    p, q = mean_stress_and_q(stress)
+    return {"displacement_m": np.column_stack([u, np.zeros(len(u))]) if u.shape[1] == 2 else u,
+            "p_eff_Pa": -p, "q_Pa": q, "stress_xx_Pa": stress[:, 0], "stress_yy_Pa": stress[:, 1],
+            "stress_xy_Pa": stress[:, 5] / np.sqrt(2.0),
+            "plastic_shear_strain": law.report(state, "plastic_shear_strain")}
 
 
 def influence_function(lengths: np.ndarray, horizon: float, kind: Influence) -> np.ndarray:

@@ -50,10 +50,10 @@ from ..errors import SolverError
 from ..geometry.cloud import PointCloud
 from ..geometry.families import build_families
 from ..materials.composite import CompositeLaw, point_moduli
-from ..materials.tensors import mean_stress_and_q, to_mandel
+from ..materials.tensors import to_mandel
 from ..stepping.loop import Integrator, Trial
 from .loading import EqualSteps, LoadingState
-from .model import CorrespondenceModel, Influence
+from .model import CorrespondenceModel, Influence, stress_fields
 from .plates import ForceControl
 from .solvers import Problem, QuasiStaticSolver
 
@@ -121,15 +121,9 @@ class PDSetup:
         """The bodies' point fields (ghosts dropped): displacement, stress components, mean
         effective stress p' (compression positive), q, the plastic shear strain, the body's index
         and, with several materials, each point's material index."""
-        real, d = self.real, self.model.dim
-        s = stress[real]
-        p, q = mean_stress_and_q(s)
-        disp = u[real]
-        out = {"displacement_m": np.column_stack([disp, np.zeros(len(disp))]) if d == 2 else disp,
-               "p_eff_Pa": -p, "q_Pa": q, "stress_xx_Pa": s[:, 0], "stress_yy_Pa": s[:, 1],
-               "stress_xy_Pa": s[:, 5] / np.sqrt(2.0),
-               "plastic_shear_strain": self.model.law.report(state[real], "plastic_shear_strain"),
-               "body": np.concatenate([np.full(b.body.cloud.size, float(k)) for k, b in enumerate(self.definition.bodies)])}
+        real = self.real
+        out = stress_fields(self.model.law, u[real], stress[real], state[real])
+        out["body"] = np.concatenate([np.full(b.body.cloud.size, float(k)) for k, b in enumerate(self.definition.bodies)])
         if isinstance(self.model.law, CompositeLaw):
             out["material"] = self.model.law.material_of(state[real]).astype(float)
         return out

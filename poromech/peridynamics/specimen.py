@@ -25,9 +25,9 @@ import numpy as np
 from ..geometry.cloud import grid_from_counts
 from ..geometry.families import bonds_per_lattice_point, build_families
 from ..materials.law import Law
-from ..materials.tensors import IDENTITY, mean_stress_and_q
+from ..materials.tensors import IDENTITY
 from .flow import FlowSolver, flow_body_beyond, hold_ghosts_of_held, mirror_ghosts, over_body
-from .model import CorrespondenceModel, pore_shift
+from .model import CorrespondenceModel, pore_shift, stress_fields
 from .solvers import Problem
 
 Face = Literal["top", "bottom", "left", "right"]
@@ -81,22 +81,12 @@ class Specimen:
     def fields(self, u: np.ndarray, stress: np.ndarray, state: np.ndarray, deformation_gradient: np.ndarray) -> dict[str, np.ndarray]:
         """Point data in the papers' names (compression positive for pressures and volumetric strains)."""
         law = self.model.law
-        d = self.model.dim
-        ev = np.trace(deformation_gradient, axis1=1, axis2=2) - d  # volumetric strain since the reference state
-        p, q = mean_stress_and_q(stress)
-        fields = {
-            "displacement_m": np.column_stack([u, np.zeros(len(u))]) if d == 2 else u,
-            "specific_volume": self.specific_volume * (1.0 + ev),
-            "plastic_volumetric_strain": -law.plastic_strain(state)[:, :3].sum(axis=1),
-            "p_eff_Pa": -p,
-            "q_Pa": q,
-            "stress_xx_Pa": stress[:, 0],
-            "stress_yy_Pa": stress[:, 1],
-            "stress_xy_Pa": stress[:, 5] / math.sqrt(2.0),
-        }
+        ev = np.trace(deformation_gradient, axis1=1, axis2=2) - self.model.dim  # volumetric strain since the reference
+        fields = stress_fields(law, u, stress, state)
+        fields["specific_volume"] = self.specific_volume * (1.0 + ev)
+        fields["plastic_volumetric_strain"] = -law.plastic_strain(state)[:, :3].sum(axis=1)
         if law.reports("effective_preconsolidation_pressure"):
             fields["effective_preconsolidation_pressure_Pa"] = law.report(state, "effective_preconsolidation_pressure")
-        fields["plastic_shear_strain"] = law.report(state, "plastic_shear_strain")
         return fields
 
     def drained_flow(self, drained_faces, conductivity: float, storage: float, drained_pressure: float,
