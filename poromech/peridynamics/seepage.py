@@ -8,7 +8,8 @@ The flow lives on the same points and, beyond each drained face, on a layer of t
 How each condition of the pore water becomes peridynamics:
 
 * a symmetry plane mirrors the pressure (no flux across it): the mechanics' mirror ghosts are
-  the flow's too;
+  the flow's too; a symmetry plane that is also drained (a drained roller support) is an
+  anti-mirror for the flow;
 * :class:`~poromech.conditions.flow.Drained`: the flow's body reaches two horizons beyond the
   face (:func:`~poromech.peridynamics.flow.flow_body_beyond`) and those points are anti-mirror
   ghosts, ``p_ghost = 2 p_b - p_partner``, so that the pressure is ``p_b`` on the plane and the
@@ -114,7 +115,10 @@ def assemble_seepage(setup: PDSetup, seepage: Seepage, bond_fraction: float = 0.
     drained = definition.of_type(Drained)
     body = flow_body_beyond(model, [(d.axis, d.coordinate) for d in drained]) if drained else model
     n, size = model.size, body.size
-    planes = [(s.axis, s.coordinate, 1) for s in definition.of_type(Symmetry)]
+    def drains(plane: Symmetry) -> bool:  # a symmetry plane that drains: a drained roller support
+        return any(d.axis == plane.axis and np.isclose(d.coordinate, plane.coordinate) for d in drained)
+
+    planes = [(s.axis, s.coordinate, 1) for s in definition.of_type(Symmetry) if not drains(s)]
     planes += [(d.axis, d.coordinate, -1) for d in drained]
     ghosts, partners, signs = mirror_ghosts(body.cloud.positions, over_body(setup.real, body), planes, model.cloud.spacing)
     held = over_body(setup.real & ~setup.deformable, body)  # porous plates, at the initial pressure

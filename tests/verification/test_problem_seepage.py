@@ -79,6 +79,36 @@ def test_a_traction_on_a_drained_top_consolidates_the_column_as_terzaghi():
     assert coarse[0] / fine[0] > 1.5
 
 
+def test_a_drained_roller_base_consolidates_the_column_as_terzaghi():
+    """The column drained at its base, where it also rests on rollers (a symmetry plane that
+    drains), loaded on its impermeable top: Terzaghi's own set-up (drained and fixed face at
+    y = 0). Measured at 2.5 cm, 50 steps to T_v = 1: the pressure next to the top within 1.2 %
+    of p0 from T_v = 0.1 on, the final settlement 1.5 % off sigma H / M. (Before the drained
+    plane was taken as an anti-mirror where it is a symmetry plane too, the flow's mirror hid
+    it and the column never drained.)"""
+    spacing, sigma = 0.025, 1.0e4
+    definition = _column(spacing, [Traction("top", (0, 1), {1: -sigma}), Drained(1, 0.0)],
+                         regions={"top": Plane((0, H), (0, 1), 0.5 * spacing)})
+    setup = assemble(definition, 3 * spacing)
+    coupled = assemble_seepage(setup, SEEPAGE)
+    cv, p0 = saturated_consolidation(SEEPAGE.conductivity, SEEPAGE.storage, 1.0, M, sigma)
+    reference = Terzaghi(H, cv, M, sigma)
+    y = setup.model.cloud.positions[: setup.size, 1]
+    top = y > H - spacing
+    errors = []
+
+    def record(state):
+        p_top = np.mean(coupled.pressure(state.p)[top])
+        settlement = -np.mean(state.u[: setup.size][top, 1])
+        errors.append((cv * state.t / H**2,
+                       abs(p_top - float(np.squeeze(reference.pore_pressure(np.mean(y[top]), state.t)))) / p0,
+                       abs(settlement - float(np.squeeze(reference.settlement(state.t)))) / (sigma * H / M)))
+
+    integrate(CoupledProblemStepping(coupled, H * H / cv, 50), WholeSteps(), [_Every(record)])
+    errors = np.array(errors)
+    assert np.max(errors[errors[:, 0] >= 0.1, 1]) < 0.015 and errors[-1, 2] < 0.02
+
+
 def test_a_steady_inflow_through_a_slab_drains_as_darcy():
     """An inflow q through the base layer, the top drained at p = 0: at steady state the
     pressure falls linearly, p = q (H - y) mu / k. Measured within 0.15 % of q H mu / k away
