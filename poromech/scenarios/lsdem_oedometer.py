@@ -41,7 +41,7 @@ from ..progress import Progress
 from ..resources import MemoryEstimate, sized
 from .dem_oedometer import (RECORDS_FOR_THE_MODULUS, ContactSpec, OedometerLoadingSpec, compress, constrained_modulus,
                             oedometer_row, require_contacts, top_wall_velocity)
-from .schema import StrictModel, SweepSpec, input_file
+from .schema import StrictModel, SweepSpec, input_file, study_field
 from .sweep import expand_sweep
 
 SHAPES_2D = ("disc", "ellipse", "superellipse", "rounded-polygon")
@@ -147,7 +147,7 @@ class LSDEMOedometerScenario(StrictModel):
     contact: ContactSpec = ContactSpec()
     loading: OedometerLoadingSpec = OedometerLoadingSpec()
     output: LSOutputSpec = LSOutputSpec()
-    sweep: SweepSpec | None = Field(None, description="repeat the run for each value of one key")
+    sweep: SweepSpec | None = study_field()
 
     @model_validator(mode="after")
     def _cases(self) -> "LSDEMOedometerScenario":

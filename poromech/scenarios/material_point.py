@@ -50,7 +50,7 @@ from ..materials.law import Law
 from ..materials.tensors import IDENTITY
 from ..progress import Progress
 from ..resources import MemoryEstimate, sized
-from .schema import NanAllowed, StrictModel, SweepSpec, VanGenuchtenSpec
+from .schema import NanAllowed, StrictModel, SweepSpec, VanGenuchtenSpec, study_field
 from .material_tables import CamClaySpec, MaterialSpec, build_law
 from .sweep import expand_sweep, pretty_label
 
@@ -153,7 +153,7 @@ class MaterialPointScenario(StrictModel):
     initial: InitialSpec
     hydraulics: RetentionSpec | None = Field(None, description="retention curve; needed when suction is non-zero")
     path: list[PathStage] = Field(min_length=1, description="stages run in order")
-    sweep: SweepSpec | None = Field(None, description="repeat the run for each value of one key")
+    sweep: SweepSpec | None = study_field()
 
     @model_validator(mode="after")
     def _consistent(self) -> "MaterialPointScenario":

@@ -53,7 +53,7 @@ from ..stepping import Checkpoint, RecordCurve, ShowProgress, Snapshots, WholeSt
 from ..stepping import integrate, remove_checkpoints
 from .material_tables import DruckerPragerSpec, MaterialSpec, build_law
 from .mpm_tables import GridSpec, MPMNumericsSpec, PoreFluidSpec, explicit_run_size, stable_step_of
-from .schema import IncreasingTimes, StrictModel, SweepSpec, require_whole_cells
+from .schema import IncreasingTimes, StrictModel, SweepSpec, require_whole_cells, study_field
 from .sweep import expand_sweep, pretty_label
 
 
@@ -123,7 +123,7 @@ class MPMCompressionScenario(StrictModel):
     imperfection: ImperfectionSpec | None = None
     numerics: MPMNumericsSpec = MPMNumericsSpec()
     output: CompressionOutputSpec = CompressionOutputSpec()
-    sweep: SweepSpec | None = None
+    sweep: SweepSpec | None = study_field()
 
     @model_validator(mode="after")
     def _consistent(self) -> "MPMCompressionScenario":
@@ -139,7 +139,7 @@ class MPMCompressionScenario(StrictModel):
                 raise ValueError("imperfection pre-softens the cohesion by strain softening; it does not apply to decohesion")
             # the slip mode's limit with the cohesion as the strength: wider bands snap back
             _, shear = moduli_from_young(mat.young_modulus, mat.poisson_ratio)
-            spacings = self.sweep.values if self.sweep is not None and self.sweep.key == "grid.spacing" else [self.grid.spacing]
+            spacings = (self.sweep.values_of("grid.spacing") if self.sweep is not None else None) or [self.grid.spacing]
             coarsest = max(float(v) for v in spacings)
             widest = coarsest * BAND_WIDTH_CELLS
             limit = max_length(shear, mat.fracture_energy, max(mat.cohesion, 1e-9))

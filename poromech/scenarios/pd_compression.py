@@ -65,7 +65,7 @@ from ..stepping import Checkpoint, CutOnFailure, RecordCurve, ShowProgress, Snap
 from ..stepping import every_stop, integrate, remove_checkpoints
 from .material_point import InitialSpec, RetentionSpec, initial_material
 from .material_tables import CamClaySpec, MaterialSpec
-from .schema import IncreasingTimes, PoreAirSpec, StrictModel, SweepSpec
+from .schema import IncreasingTimes, PoreAirSpec, StrictModel, SweepSpec, study_field
 from .sweep import expand_sweep, pretty_label
 from ..resources import MemoryEstimate, sized
 
@@ -163,7 +163,7 @@ class PDCompressionScenario(StrictModel):
     coupling: CouplingSpec | None = None
     numerics: NumericsSpec = NumericsSpec()
     output: PDOutputSpec = PDOutputSpec()
-    sweep: SweepSpec | None = None
+    sweep: SweepSpec | None = study_field()
 
     @model_validator(mode="after")
     def _consistent(self) -> "PDCompressionScenario":

@@ -53,7 +53,7 @@ from .problem_runs import plate_names, run_mpm, run_pd
 from .problem_seepage import PoreFluidSpec, run_coupled, seepage
 from .problem_tables import (FLOW_CONDITIONS, BodySpec, ConditionSpec, DiscretizationSpec, LoadingSpec, PlateSpec,
                              ProblemNumericsSpec, ProblemOutputSpec, RegionSpec)
-from .schema import StrictModel, SweepSpec
+from .schema import StrictModel, SweepSpec, study_field
 from .sweep import expand_sweep, pretty_label
 
 
@@ -78,7 +78,7 @@ class ProblemScenario(StrictModel):
     numerics: ProblemNumericsSpec = ProblemNumericsSpec()
     mpm: MPMNumericsSpec = MPMNumericsSpec()
     output: ProblemOutputSpec = ProblemOutputSpec()
-    sweep: SweepSpec | None = None
+    sweep: SweepSpec | None = study_field()
 
     @model_validator(mode="after")
     def _consistent(self) -> "ProblemScenario":

@@ -19,10 +19,13 @@ work is done:
 
 from __future__ import annotations
 
+import itertools
 import re
 from typing import Annotated, Any, Literal, get_args
 
-from pydantic import AfterValidator, AllowInfNan, BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+import numpy as np
+from pydantic import (AfterValidator, AliasChoices, AllowInfNan, BaseModel, ConfigDict, Field, ValidationInfo, field_validator,
+                      model_validator)
 
 # unit written in a description -> (smallest, largest) magnitude of a non-zero value in that unit
 ADMISSIBLE_MAGNITUDE: dict[str, tuple[float, float]] = {
@@ -125,11 +128,65 @@ IncreasingTimes = Annotated[list[float], AfterValidator(_increasing)]
 NanAllowed = Annotated[float, AllowInfNan(True)]
 
 
-class SweepSpec(StrictModel):
-    """Run the same scenario once per value of one key (e.g. three suctions or three meshes)."""
+class RandomCasesSpec(StrictModel):
+    """A Monte Carlo study: ``count`` cases in which ``key`` takes integers drawn by a generator
+    seeded with ``seed`` (e.g. a packing's random seed), the same on every machine."""
 
-    key: str = Field(description="dotted key of the scenario to vary, e.g. 'state.suction'")
-    values: list[float | int | str] = Field(min_length=1, description="values the key takes, one run each")
+    key: str = Field(description="dotted key that takes the drawn integers, e.g. 'packing.seed'")
+    count: int = Field(ge=1, le=10_000, description="number of cases [-]")
+    seed: int = Field(0, ge=0, description="seed of the generator that draws the key's values [-]")
+
+
+class SweepSpec(StrictModel):
+    """The cases of a study: the scenario once per value of one key (``key``, ``values``: three
+    suctions, three meshes), per combination of several keys' values (``keys``, ``mode =
+    "grid"``: every combination; ``"zip"``: the i-th values together), or per random draw
+    (``random``). Written as ``[sweep]`` or ``[study]``."""
+
+    key: str | None = Field(None, description="dotted key of the scenario to vary, e.g. 'state.suction'")
+    values: list[float | int | str] | None = Field(None, min_length=1, description="values the key takes, one run each")
+    keys: dict[str, Annotated[list[float | int | str], Field(min_length=1)]] | None = Field(
+        None, min_length=1, description="several dotted keys and the values each takes")
+    mode: Literal["grid", "zip"] = Field("grid", description="keys: every combination (grid) or the i-th values together (zip)")
+    random: RandomCasesSpec | None = None
+
+    @model_validator(mode="after")
+    def _one_kind(self) -> "SweepSpec":
+        given = [name for name, present in (("key", self.key is not None or self.values is not None),
+                                            ("keys", self.keys is not None), ("random", self.random is not None)) if present]
+        if len(given) != 1:
+            raise ValueError("give one of key with values (one key), keys (several) or random (a Monte Carlo study)")
+        if given == ["key"] and (self.key is None or self.values is None):
+            raise ValueError("key and values go together")
+        if self.keys is not None and self.mode == "zip" and len({len(v) for v in self.keys.values()}) != 1:
+            lengths = {k: len(v) for k, v in self.keys.items()}
+            raise ValueError(f"mode = 'zip' takes the i-th value of every key: give them as many values (got {lengths})")
+        return self
+
+    def cases(self) -> list[dict[str, float | int | str]]:
+        """Each case's values by dotted key, in the study's order."""
+        if self.key is not None:
+            return [{self.key: v} for v in self.values]
+        if self.random is not None:
+            draws = np.random.default_rng(self.random.seed).integers(0, 2**31 - 1, self.random.count)
+            return [{self.random.key: int(v)} for v in draws]
+        names = list(self.keys)
+        rows = zip(*self.keys.values()) if self.mode == "zip" else itertools.product(*self.keys.values())
+        return [dict(zip(names, row)) for row in rows]
+
+    def values_of(self, key: str) -> list | None:
+        """The values ``key`` takes over the cases (in order, once each), or None if it is not varied."""
+        seen = []
+        for case in self.cases():
+            if key in case and case[key] not in seen:
+                seen.append(case[key])
+        return seen or None
+
+
+def study_field():
+    """The scenario's ``[sweep]`` / ``[study]`` table (:class:`SweepSpec`)."""
+    return Field(None, validation_alias=AliasChoices("sweep", "study"),
+                 description="the cases: one key's values, several keys' (grid or zip) or random draws")
 
 
 class VanGenuchtenSpec(StrictModel):

@@ -144,7 +144,7 @@ def test_every_number_of_every_schema_has_a_unit_with_an_admissible_magnitude():
     seen: set = set()
     for module, cls in loader.KINDS.values():
         _models(getattr(importlib.import_module(module), cls), seen)
-    swept = {"SweepSpec.values"}  # each value is validated as the key it sweeps, with that key's unit
+    swept = {"SweepSpec.values", "SweepSpec.keys"}  # each value is validated as the key it varies, with its unit
     missing = [f"{m.__name__}.{name}" for m in seen for name, field in _float_fields(m)
                if schema.unit_of(field.description) is None and f"{m.__name__}.{name}" not in swept]
     assert not missing, f"fields without a [unit] in their description: {missing}"

@@ -1,0 +1,63 @@
+"""Studies (``[sweep]`` / ``[study]``): one key's values, several keys' as a grid or zipped,
+random draws; their cases, labels and refusals, and a grid study run end to end."""
+
+import json
+
+import pytest
+
+from poromech.cli import main
+from poromech.scenarios.schema import SweepSpec
+from poromech.scenarios.sweep import pretty_label
+
+
+def test_the_cases_of_each_kind_of_study():
+    assert SweepSpec(key="a.b", values=[1, 2]).cases() == [{"a.b": 1}, {"a.b": 2}]
+    grid = SweepSpec(keys={"x.s": [1, 2], "y.t": ["u", "v", "w"]}).cases()
+    assert len(grid) == 6 and grid[0] == {"x.s": 1, "y.t": "u"} and grid[-1] == {"x.s": 2, "y.t": "w"}
+    assert SweepSpec(keys={"x.s": [1, 2], "y.t": [3, 4]}, mode="zip").cases() == [{"x.s": 1, "y.t": 3}, {"x.s": 2, "y.t": 4}]
+    draws = SweepSpec(random={"key": "packing.seed", "count": 5, "seed": 7}).cases()
+    assert draws == SweepSpec(random={"key": "packing.seed", "count": 5, "seed": 7}).cases()  # reproducible
+    assert len({d["packing.seed"] for d in draws}) == 5
+    assert draws != SweepSpec(random={"key": "packing.seed", "count": 5, "seed": 8}).cases()
+    assert SweepSpec(keys={"x.s": [1, 2], "y.t": [3, 4]}).values_of("y.t") == [3, 4]
+    assert SweepSpec(key="a.b", values=[1]).values_of("c.d") is None
+
+
+@pytest.mark.parametrize("table, message", [
+    ({"key": "a.b"}, "key and values go together"),
+    ({"key": "a.b", "values": [1], "keys": {"c.d": [2]}}, "give one of"),
+    ({"keys": {"a.b": [1, 2], "c.d": [3]}, "mode": "zip"}, "as many values"),
+    ({}, "give one of"),
+])
+def test_a_bad_study_is_refused(table, message):
+    with pytest.raises(ValueError, match=message):
+        SweepSpec(**table)
+
+
+def test_labels_of_several_keys():
+    assert pretty_label("confining_pressure=200000,critical_state_slope=1.2") == \
+        "confining pressure 200 kPa, critical state slope 1.2"
+
+
+def test_a_grid_study_runs_every_case_against_critical_state_theory(tmp_path, capsys):
+    """A [study] of the drained triaxial test on normally consolidated clay: two initial
+    pressures times two critical-state slopes, four cases. Each ends on its critical state
+    line, q = 3 M p'0 / (3 - M) (within 1 %, as the example itself at 30 % strain), and a
+    case that does not validate is named."""
+    scenario = tmp_path / "study.toml"
+    from poromech.scenarios.loader import example_path
+
+    text = example_path("mcc-drained-nc").read_text()
+    scenario.write_text(text + '\n[study]\nkeys = { "initial.confining_pressure" = [100.0e3, 200.0e3], '
+                               '"material.critical_state_slope" = [1.0, 1.2] }\n')
+    out = tmp_path / "out"
+    assert main(["run", str(scenario), "--out", str(out), "--quiet"]) == 0
+    cases = {c["case"]: c for c in json.loads((out / "summary.json").read_text())["cases"]}
+    assert len(cases) == 4
+    for p0 in (100.0e3, 200.0e3):
+        for slope in (1.0, 1.2):
+            case = cases[f"confining_pressure={p0:g},critical_state_slope={slope:g}"]
+            assert case["final_q_Pa"] == pytest.approx(3 * slope * p0 / (3 - slope), rel=1e-2)
+    scenario.write_text(text + '\n[study]\nkeys = { "initial.confining_pressure" = [100.0e3, -1.0] }\n')
+    assert main(["run", str(scenario), "--out", str(tmp_path / "refused")]) == 2
+    assert "study case confining_pressure=-1" in capsys.readouterr().err
