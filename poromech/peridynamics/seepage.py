@@ -115,6 +115,7 @@ def assemble_seepage(setup: PDSetup, seepage: Seepage, bond_fraction: float = 0.
     drained = definition.of_type(Drained)
     body = flow_body_beyond(model, [(d.axis, d.coordinate) for d in drained]) if drained else model
     n, size = model.size, body.size
+
     def drains(plane: Symmetry) -> bool:  # a symmetry plane that drains: a drained roller support
         return any(d.axis == plane.axis and np.isclose(d.coordinate, plane.coordinate) for d in drained)
 
@@ -186,8 +187,10 @@ class CoupledProblemStepping(CoupledTimeStepping):
         plate, mask = self.plate
         rate = solver.problem.rate
         rate[mask, plate.axis] = 0.0
-        held = solver.step(u, p, size, 1.0)  # the plate at d = 0
-        rate[mask, plate.axis] = 1.0
+        try:
+            held = solver.step(u, p, size, 1.0)  # the plate at d = 0
+        finally:
+            rate[mask, plate.axis] = 1.0
         unit, unit_force = self._unit_response(size)
         force = float(solver.reaction(held, mask)[plate.axis])
         d = (float(plate.force(t)) - force) / unit_force
