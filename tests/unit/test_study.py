@@ -1,6 +1,7 @@
 """Studies (``[sweep]`` / ``[study]``): one key's values, several keys' as a grid or zipped,
 random draws; their cases, labels and refusals, and a grid study run end to end."""
 
+import csv
 import json
 
 import pytest
@@ -54,6 +55,8 @@ def test_a_grid_study_runs_every_case_against_critical_state_theory(tmp_path, ca
     assert main(["run", str(scenario), "--out", str(out), "--quiet"]) == 0
     cases = {c["case"]: c for c in json.loads((out / "summary.json").read_text())["cases"]}
     assert len(cases) == 4
+    with (out / "material_point.csv").open() as handle:  # the labels' commas are quoted
+        assert {row["case"] for row in csv.DictReader(handle)} == set(cases)
     for p0 in (100.0e3, 200.0e3):
         for slope in (1.0, 1.2):
             case = cases[f"confining_pressure={p0:g},critical_state_slope={slope:g}"]
