@@ -32,6 +32,10 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--overwrite", action="store_true", help="replace files in an existing result directory")
     run.add_argument("--quiet", action="store_true", help="no progress bars")
     run.add_argument("--resume", type=Path, metavar="DIR", help="continue the interrupted run in DIR from its checkpoints")
+    run.add_argument("--workers", type=int, default=1, metavar="N",
+                     help="run a study's cases on a local Dask cluster of N worker processes (needs poromech[cluster])")
+    run.add_argument("--scheduler", metavar="ADDRESS",
+                     help="run a study's cases on the Dask cluster of this scheduler, e.g. tcp://10.0.0.5:8786")
 
     sub.add_parser("examples", help="list the built-in examples", description="List the built-in examples and where their TOML files are.")
 
@@ -115,10 +119,14 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     from .scenarios.run import run_scenario
+    from .studies import execution
 
+    if args.workers < 1:
+        return _error(f"--workers {args.workers}: give at least 1", 2)
     out = resume or args.out or Path("results") / Path(args.scenario).stem
     try:
-        summary = run_scenario(scenario, out, overwrite=args.overwrite, quiet=args.quiet, resume=resume is not None)
+        with execution(args.workers, args.scheduler):
+            summary = run_scenario(scenario, out, overwrite=args.overwrite, quiet=args.quiet, resume=resume is not None)
     except ResultDirectoryError as exc:
         return _error(str(exc), 2)
     except OutputError as exc:

@@ -16,7 +16,7 @@ import pytest
 # other. Their kernels are disjoint, so each is still compiled once, by one worker.
 SECOND_WORKER = ("unit/test_docs.py", "verification/test_memory_estimates.py", "verification/test_dem.py",
                  "verification/test_dem_fluid.py", "verification/test_lsdem.py", "verification/test_gem.py",
-                 "verification/test_image_gem.py", "verification/test_contact_stress.py")
+                 "verification/test_image_gem.py", "verification/test_contact_stress.py", "unit/test_study.py")
 
 
 def pytest_collection_modifyitems(config, items):

@@ -26,6 +26,8 @@ contact stresses and their relative difference, ``grains``, ``node_contacts``,
 
 from __future__ import annotations
 
+from functools import partial
+
 from pathlib import Path
 from typing import Literal
 
@@ -39,6 +41,7 @@ from ..granular.dem import ContactLaw
 from ..io.results import ResultWriter, merge_case_curves
 from ..progress import Progress
 from ..resources import MemoryEstimate, sized
+from ..studies import run_cases
 from .dem_oedometer import (RECORDS_FOR_THE_MODULUS, ContactSpec, OedometerLoadingSpec, compress, constrained_modulus,
                             oedometer_row, require_contacts, top_wall_velocity)
 from .schema import StrictModel, SweepSpec, input_file, study_field
@@ -237,12 +240,16 @@ def run_case(scn: LSDEMOedometerScenario, writer: ResultWriter, progress: Progre
     return rows, contacts, sim, figures
 
 
+def _case_of(label: str, variant, progress: Progress, *, writer: ResultWriter):
+    """One case of the study (:func:`poromech.studies.run_cases`)."""
+    return (label, *run_case(variant, writer, progress, label))
+
 def run(scenario: LSDEMOedometerScenario, writer: ResultWriter, progress: Progress) -> dict:
     """Runs the cases, writes the merged curves, the modulus against the node spacing and the figures;
     returns the summary."""
     from ..plots import granular as plots
 
-    cases = [(label, *run_case(case, writer, progress, label)) for label, case in expand_sweep(scenario)]
+    cases = run_cases(expand_sweep(scenario), partial(_case_of, writer=writer), progress)
     writer.csv("oedometer.csv", merge_case_curves([(label, rows) for label, rows, *_ in cases]))
     label, rows, contacts, sim, figures = cases[-1]
     writer.csv("contacts_final.csv", cs.contact_columns(contacts))

@@ -44,12 +44,12 @@ from ..drivers.material_point import (
     tensor_shear_to_mandel,
     undrained_triaxial_stage,
 )
-from ..errors import SolverError
 from ..io.results import ResultWriter
 from ..materials.law import Law
 from ..materials.tensors import IDENTITY
 from ..progress import Progress
 from ..resources import MemoryEstimate, sized
+from ..studies import run_cases
 from .schema import NanAllowed, StrictModel, SweepSpec, VanGenuchtenSpec, study_field
 from .material_tables import CamClaySpec, MaterialSpec, build_law
 from .sweep import expand_sweep, pretty_label
@@ -250,18 +250,16 @@ def preflight(scn: MaterialPointScenario) -> MemoryEstimate:
     return sized("path[].steps", value=40 * rows)
 
 
+def _material_point_case(label: str, variant: MaterialPointScenario, progress: Progress):
+    return (label, variant, *run_case(variant, progress, label))
+
+
 def run(scenario: MaterialPointScenario, writer: ResultWriter, progress: Progress) -> dict:
     """Runs the cases, writes their curves and the figures (q against strain, e-ln p', stress paths);
     returns the summary."""
     from ..plots import material_point as plots
 
-    cases = []
-    for label, variant in expand_sweep(scenario):
-        try:
-            law, cols = run_case(variant, progress, label)
-        except SolverError as exc:
-            raise SolverError(f"{label + ': ' if label else ''}{exc}") from None
-        cases.append((label, variant, law, cols))
+    cases = run_cases(expand_sweep(scenario), _material_point_case, progress)
 
     merged = {key: np.concatenate([c[3][key] for c in cases]) for key in cases[0][3]}
     if not any(label for label, *_ in cases):

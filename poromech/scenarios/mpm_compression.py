@@ -33,6 +33,8 @@ sweep).
 
 from __future__ import annotations
 
+from functools import partial
+
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -51,6 +53,7 @@ from ..progress import Progress
 from ..resources import MemoryEstimate, sized
 from ..stepping import Checkpoint, RecordCurve, ShowProgress, Snapshots, WholeSteps, WriteFrames
 from ..stepping import integrate, remove_checkpoints
+from ..studies import run_cases
 from .material_tables import DruckerPragerSpec, MaterialSpec, build_law
 from .mpm_tables import GridSpec, MPMNumericsSpec, PoreFluidSpec, explicit_run_size, stable_step_of
 from .schema import IncreasingTimes, StrictModel, SweepSpec, require_whole_cells, study_field
@@ -293,6 +296,10 @@ def run_case(scn: MPMCompressionScenario, writer: ResultWriter, progress: Progre
     return CaseResult(label, data, snapshots.taken, summary)
 
 
+def _case_of(label: str, variant, progress: Progress, *, writer: ResultWriter, resume: bool):
+    """One case of the study (:func:`poromech.studies.run_cases`)."""
+    return run_case(variant, writer, progress, label, resume)
+
 def run(scenario: MPMCompressionScenario, writer: ResultWriter, progress: Progress, resume: bool = False) -> dict:
     """Runs the meshes, writes the merged load-displacement curves and the contour figures; returns the
     summary."""
@@ -300,7 +307,7 @@ def run(scenario: MPMCompressionScenario, writer: ResultWriter, progress: Progre
     from ..plots.peridynamics import contour_panels
 
     cases = expand_sweep(scenario)
-    results = [run_case(variant, writer, progress, label, resume) for label, variant in cases]
+    results = run_cases(cases, partial(_case_of, writer=writer, resume=resume), progress)
     writer.csv("load_curve.csv", merge_case_curves([(r.label, r.curve) for r in results]))
     writer.figure("figures/load_displacement.png",
                   load_displacement([(pretty_label(r.label), r.curve) for r in results], scenario.title))

@@ -46,6 +46,8 @@ end), ``points``, ``bonds``, ``total_iterations``.
 
 from __future__ import annotations
 
+from functools import partial
+
 from dataclasses import dataclass
 from typing import Literal
 
@@ -63,6 +65,7 @@ from ..porous_media import biot_storage
 from ..progress import Progress
 from ..stepping import Checkpoint, CutOnFailure, RecordCurve, ShowProgress, Snapshots, WriteFrames, at_stops
 from ..stepping import every_stop, integrate, remove_checkpoints
+from ..studies import run_cases
 from .material_point import InitialSpec, RetentionSpec, initial_material
 from .material_tables import CamClaySpec, MaterialSpec
 from .schema import IncreasingTimes, PoreAirSpec, StrictModel, SweepSpec, study_field
@@ -273,11 +276,15 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
                       spec.model.families.size, checkpoint.wall_time())
 
 
+def _case_of(label: str, variant, progress: Progress, *, writer: ResultWriter, resume: bool):
+    """One case of the study (:func:`poromech.studies.run_cases`)."""
+    return run_case(variant, writer, progress, label, resume)
+
 def run(scenario: PDCompressionScenario, writer: ResultWriter, progress: Progress, resume: bool = False) -> dict:
     """Runs the cases, writes the merged load curves and the contour figures; returns the summary."""
     from ..plots import peridynamics as plots
 
-    results = [run_case(variant, writer, progress, label, resume) for label, variant in expand_sweep(scenario)]
+    results = run_cases(expand_sweep(scenario), partial(_case_of, writer=writer, resume=resume), progress)
     writer.csv("load_curve.csv", merge_case_curves([(r.label, r.curve) for r in results]))
     writer.figure("figures/load_curve.png", plots.load_curves([(pretty_label(r.label), r.curve) for r in results], scenario.title))
     for name in ("specific_volume", "plastic_volumetric_strain", "effective_preconsolidation_pressure_Pa", "plastic_shear_strain",

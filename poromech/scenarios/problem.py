@@ -35,6 +35,8 @@ load carried (PD) or the last record before the plunge (MPM).
 
 from __future__ import annotations
 
+from functools import partial
+
 from typing import Annotated, Literal, Union
 
 import numpy as np
@@ -46,6 +48,7 @@ from ..io.results import ResultWriter, merge_case_curves
 from ..progress import Progress
 from ..resources import MemoryEstimate, sized
 from ..stepping import remove_checkpoints
+from ..studies import run_cases
 from .material_point import InitialSpec, RetentionSpec, initial_material
 from .material_tables import CamClaySpec, DruckerPragerSpec, ElasticSpec, build_law
 from .mpm_tables import MPMNumericsSpec
@@ -273,12 +276,16 @@ def run_case(scn: ProblemScenario, writer: ResultWriter, progress: Progress, lab
     return run(scn, problem, writer, progress, label, resume)
 
 
+def _case_of(label: str, variant, progress: Progress, *, writer: ResultWriter, resume: bool):
+    """One case of the study (:func:`poromech.studies.run_cases`)."""
+    return run_case(variant, writer, progress, label, resume)
+
 def run(scenario: ProblemScenario, writer: ResultWriter, progress: Progress, resume: bool = False) -> dict:
     """Runs the cases, writes the merged curves and the figures; returns the summary."""
     from ..plots import peridynamics as plots
     from ..plots.problem import plate_curves, pressure_curves, settlement_curves
 
-    results = [run_case(variant, writer, progress, label, resume) for label, variant in expand_sweep(scenario)]
+    results = run_cases(expand_sweep(scenario), partial(_case_of, writer=writer, resume=resume), progress)
     writer.csv("curves.csv", merge_case_curves([(r["label"], r["curve"]) for r in results]))
     plates = plate_names(definition(scenario)) if scenario.conditions else []
     if plates:

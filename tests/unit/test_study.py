@@ -64,3 +64,93 @@ def test_a_grid_study_runs_every_case_against_critical_state_theory(tmp_path, ca
     scenario.write_text(text + '\n[study]\nkeys = { "initial.confining_pressure" = [100.0e3, -1.0] }\n')
     assert main(["run", str(scenario), "--out", str(tmp_path / "refused")]) == 2
     assert "study case confining_pressure=-1" in capsys.readouterr().err
+
+
+def _study(tmp_path):
+    from poromech.scenarios.loader import example_path
+
+    scenario = tmp_path / "study.toml"
+    scenario.write_text(example_path("mcc-drained-nc").read_text() + '\n[study]\nkeys = { "initial.confining_pressure" = '
+                        '[100.0e3, 200.0e3], "material.critical_state_slope" = [1.0, 1.2] }\n')
+    return scenario
+
+
+def _timeless(summary: dict) -> dict:
+    drop = ("wall_time_s", "started_utc")
+    out = {k: v for k, v in summary.items() if k not in drop}
+    out["cases"] = [{k: v for k, v in case.items() if k not in drop} for case in summary.get("cases", [])]
+    return out
+
+
+def test_a_study_on_two_local_workers_writes_what_the_serial_run_writes(tmp_path):
+    """The four-case study on a local Dask cluster of two worker processes: the merged CSV is
+    byte-identical to the serial run's and the summary the same but for the wall times."""
+    pytest.importorskip("distributed")
+    scenario = _study(tmp_path)
+    for name, extra in (("serial", []), ("workers", ["--workers", "2"])):
+        assert main(["run", str(scenario), "--out", str(tmp_path / name), "--quiet", *extra]) == 0
+    assert (tmp_path / "serial" / "material_point.csv").read_bytes() == (tmp_path / "workers" / "material_point.csv").read_bytes()
+    summaries = [json.loads((tmp_path / name / "summary.json").read_text()) for name in ("serial", "workers")]
+    assert _timeless(summaries[0]) == _timeless(summaries[1])
+
+
+def test_a_failing_case_on_the_cluster_is_named_and_the_others_complete():
+    """Of four cases on two workers one raises: the others' results come back (each case was
+    run), and the error names the failing case with its error."""
+    pytest.importorskip("distributed")
+    from poromech.errors import SolverError
+    from poromech.progress import Progress
+    from poromech.studies import execution, run_cases
+
+    def case(label, variant, progress):
+        if label == "c":
+            raise ValueError("did not converge at step 7")
+        return variant * 2
+
+    with execution(workers=2), pytest.raises(SolverError) as failure:
+        run_cases([("a", 1), ("b", 2), ("c", 3), ("d", 4)], case, Progress(quiet=True))
+    assert "1 of 4 cases failed: case c: ValueError: did not converge at step 7" in str(failure.value)
+    with execution(workers=2):
+        assert run_cases([("a", 1), ("b", 2), ("d", 4)], case, Progress(quiet=True)) == [2, 4, 8]
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_a_study_on_a_separate_scheduler_and_two_workers_writes_what_the_serial_run_writes(tmp_path):
+    """A real `dask scheduler` and two `dask worker` processes on localhost (free ports, one
+    thread each), the study submitted with --scheduler: the same merged CSV as the serial run."""
+    pytest.importorskip("distributed")
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from distributed import Client
+
+    dask = str(Path(sys.executable).with_name("dask"))
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    processes = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        for _ in range(2):
+            processes.append(subprocess.Popen([dask, "worker", address, "--nthreads", "1", "--no-dashboard",
+                                               "--local-directory", str(tmp_path / "dask")],
+                                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        with Client(address, timeout=60) as client:
+            client.wait_for_workers(2, timeout=60)
+        scenario = _study(tmp_path)
+        assert main(["run", str(scenario), "--out", str(tmp_path / "serial"), "--quiet"]) == 0
+        assert main(["run", str(scenario), "--out", str(tmp_path / "cluster"), "--quiet", "--scheduler", address]) == 0
+        assert (tmp_path / "serial" / "material_point.csv").read_bytes() == \
+            (tmp_path / "cluster" / "material_point.csv").read_bytes()
+    finally:
+        for process in reversed(processes):
+            process.terminate()
+        for process in processes:
+            process.wait(timeout=30)
