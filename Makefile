@@ -34,6 +34,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/pd_coupled.py
 	$(BIN)/python benchmarks/pd_drained_faces.py
 	$(BIN)/python benchmarks/dem_fluid.py
+	$(BIN)/python benchmarks/scaling.py
 
 clean:
 	rm -rf $(VENV) results build docs/_build *.egg-info

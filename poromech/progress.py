@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import sys
+import threading
 import time
 from typing import Callable, Iterator, TextIO
 
@@ -59,13 +60,52 @@ class _PlainLines:
             if not (self.total and self.done >= self.total):
                 self._line()
 
-    def finish(self) -> None:
-        self._line("done")
+    def finish(self, ok: bool = True) -> None:
+        if ok:
+            self._line("done")
+
+
+class _QuietTask:
+    def advance(self, n: float = 1, info: str | None = None) -> None:
+        pass
+
+    def finish(self, ok: bool = True) -> None:
+        pass
+
+
+class _RichTask:
+    """One row of a :class:`Progress`'s shared rich display."""
+
+    def __init__(self, owner: "Progress", description: str, total: float | None) -> None:
+        self.owner = owner
+        self.bar = owner._display()
+        self.task_id = self.bar.add_task(description, total=total, info="")
+        self.outermost = owner._rows == 1
+
+    def advance(self, n: float = 1, info: str | None = None) -> None:
+        with self.owner._lock:
+            if info is None:
+                self.bar.advance(self.task_id, n)
+            else:
+                self.bar.update(self.task_id, advance=n, info=info)
+
+    def finish(self, ok: bool = True) -> None:
+        with self.owner._lock:
+            if not self.outermost:  # a finished inner row (a case of a study) leaves one line and its place
+                task = next(t for t in self.bar.tasks if t.id == self.task_id)
+                info = f"; {task.fields['info']}" if task.fields.get("info") else ""
+                state = "done" if ok else "stopped"
+                self.bar.console.print(f"{task.description}: {state} after {_clock(task.elapsed or 0.0)}{info}")
+                self.bar.remove_task(self.task_id)
+            self.owner._release()
 
 
 class Progress:
     """Progress of long runs: rich bars on a terminal, plain timestamped lines every ``interval_s``
-    seconds off one (logs, CI), nothing when ``quiet``."""
+    seconds off one (logs, CI), nothing when ``quiet``.
+
+    Tasks may nest and run side by side (a study's total and the bar of each running case): on a
+    terminal they are rows of one display, which lasts as long as the outermost task."""
 
     def __init__(self, quiet: bool = False, plain: bool | None = None, interval_s: float = 10.0,
                  stream: TextIO | None = None) -> None:
@@ -73,43 +113,58 @@ class Progress:
         self.stream = stream or sys.stderr
         self.plain = (not self.stream.isatty()) if plain is None else plain
         self.interval_s = interval_s
+        self._lock = threading.RLock()  # rows may be added from another thread (a cluster's progress events)
+        self._bar = None
+        self._rows = 0
+
+    def start(self, description: str, total: float | None):
+        """A task of ``total`` units (None: unknown) that the caller ends: its ``advance(n=1,
+        info=None)`` moves it on, ``finish(ok=True)`` ends it. :meth:`task` is the context form."""
+        if self.quiet:
+            return _QuietTask()
+        if self.plain:
+            return _PlainLines(description, total, self.stream, self.interval_s)
+        with self._lock:
+            return _RichTask(self, description, total)
 
     @contextlib.contextmanager
     def task(self, description: str, total: float | None) -> Iterator[Callable[..., None]]:
-        """A context giving ``advance(n=1, **fields)`` for a task of ``total`` units (None: unknown),
-        shown as a bar or as plain lines."""
-        if self.quiet:
-            yield lambda n=1, **_: None
-            return
-        if self.plain:
-            lines = _PlainLines(description, total, self.stream, self.interval_s)
-            yield lines.advance
-            lines.finish()
-            return
-        from rich.console import Console
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress as RichProgress
-        from rich.progress import TextColumn, TimeElapsedColumn, TimeRemainingColumn
-        from rich.table import Column
+        """A context giving ``advance(n=1, info=None)`` for a task of ``total`` units (None:
+        unknown), shown as a bar or as plain lines."""
+        task = self.start(description, total)
+        ok = False
+        try:
+            yield task.advance
+            ok = True
+        finally:
+            task.finish(ok)
 
-        columns = (
-            TextColumn("[bold]{task.description}", table_column=Column(no_wrap=True, overflow="ellipsis", max_width=24)),
-            BarColumn(bar_width=16),
-            MofNCompleteColumn(table_column=Column(no_wrap=True)),
-            TimeElapsedColumn(),
-            TextColumn("eta"),
-            TimeRemainingColumn(),
-            TextColumn("{task.fields[info]}", table_column=Column(no_wrap=True, overflow="ellipsis", ratio=1, min_width=0)),
-        )
-        with RichProgress(*columns, transient=False, console=Console(file=self.stream), expand=True) as bar:
-            task_id = bar.add_task(description, total=total, info="")
+    def _display(self):
+        if self._bar is None:
+            from rich.console import Console
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress as RichProgress
+            from rich.progress import TextColumn, TimeElapsedColumn, TimeRemainingColumn
+            from rich.table import Column
 
-            def advance(n: float = 1, info: str | None = None) -> None:
-                if info is None:
-                    bar.advance(task_id, n)
-                else:
-                    bar.update(task_id, advance=n, info=info)
+            columns = (
+                TextColumn("[bold]{task.description}", table_column=Column(no_wrap=True, overflow="ellipsis", max_width=24)),
+                BarColumn(bar_width=16),
+                MofNCompleteColumn(table_column=Column(no_wrap=True)),
+                TimeElapsedColumn(),
+                TextColumn("eta"),
+                TimeRemainingColumn(),
+                TextColumn("{task.fields[info]}", table_column=Column(no_wrap=True, overflow="ellipsis", ratio=1, min_width=0)),
+            )
+            self._bar = RichProgress(*columns, transient=False, console=Console(file=self.stream), expand=True)
+            self._bar.start()
+        self._rows += 1
+        return self._bar
 
-            yield advance
+    def _release(self) -> None:
+        self._rows -= 1
+        if self._rows == 0:
+            self._bar.stop()
+            self._bar = None
 
     def message(self, text: str) -> None:
         """A one-line message beside the bars (or a plain line)."""
@@ -118,6 +173,10 @@ class Progress:
         if self.plain:
             print(f"poromech: {text}", file=self.stream, flush=True)
             return
+        with self._lock:
+            if self._bar is not None:
+                self._bar.console.print(text)
+                return
         from rich.console import Console
 
         Console(file=self.stream).print(text)

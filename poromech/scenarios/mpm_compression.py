@@ -264,7 +264,7 @@ def run_case(scn: MPMCompressionScenario, writer: ResultWriter, progress: Progre
     frames = WriteFrames(writer, lambda run: write_frame(writer, model, series),
                          lambda run: run.stop % frame_every == 0 or run.stop == records, series=[series, f"{series}_fluid"])
     callbacks = [curve, snapshots, frames]
-    checkpoint = Checkpoint.for_case(writer, label, scn.output.checkpoint_every, control, callbacks)
+    checkpoint = Checkpoint.for_case(writer, label, scn.output.checkpoint_every, control, callbacks, keep_final=True)
     info = lambda run: f"{travel() * 1e3:.2f} mm, {-factor * run.state.report.reaction[0, 1] / 1e3:.1f} kN"  # noqa: E731
     callbacks += [checkpoint, ShowProgress(progress, f"MPM compression {label}".strip(), info)]
     run = integrate(stepping, control, callbacks, resume_from=checkpoint if resume else None)

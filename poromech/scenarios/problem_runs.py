@@ -141,7 +141,7 @@ def run_mpm(scn, problem, writer, progress, label, resume) -> dict:
     control = WholeSteps()
     frames = WriteFrames(writer, frame, frame_stops(scn), series=[series])
     callbacks = [curve, frames]
-    checkpoint = Checkpoint.for_case(writer, label, scn.output.checkpoint_every, control, callbacks)
+    checkpoint = Checkpoint.for_case(writer, label, scn.output.checkpoint_every, control, callbacks, keep_final=True)
     info = forces_line(row)
     callbacks += [checkpoint, ShowProgress(progress, f"MPM problem {label}".strip(), info)]
     limit = None

@@ -13,6 +13,7 @@ from .. import __version__
 from ..io.atomic import remove_temporaries
 from ..io.results import ResultDirectoryError, ResultWriter, holds_unfinished_run, prepare_directory, sha256_of_file
 from ..progress import Progress
+from ..studies import one_blas_thread
 from .loader import Scenario, dump_toml
 
 
@@ -26,7 +27,7 @@ def run_scenario(scenario: Scenario, out: str | Path, overwrite: bool = False, q
 
     ``summary.json`` is written last: its presence marks a complete run. With ``resume`` the
     run continues from the checkpoints in ``out`` (kinds whose runner accepts ``resume``).
-    Returns the summary."""
+    BLAS runs on one thread (:func:`~poromech.studies.one_blas_thread`). Returns the summary."""
     if resume:
         root = Path(out)
         if not supports_resume(scenario):
@@ -48,7 +49,8 @@ def run_scenario(scenario: Scenario, out: str | Path, overwrite: bool = False, q
     started = datetime.now(timezone.utc)
     tic = time.perf_counter()
     runner = scenario.runner()
-    figures = runner(scenario.model, writer, progress, resume=True) if resume else runner(scenario.model, writer, progress)
+    with one_blas_thread():
+        figures = runner(scenario.model, writer, progress, resume=True) if resume else runner(scenario.model, writer, progress)
     wall = time.perf_counter() - tic
     summary = {
         "poromech_version": __version__,

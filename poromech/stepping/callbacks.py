@@ -193,22 +193,25 @@ class ShowProgress(Callback):
 
     def __init__(self, progress, description: str, info: Callable[[Run], str] | None = None, every_step: bool = False) -> None:
         self.progress, self.description, self.info, self.every_step = progress, description, info, every_step
-        self._context = None
-        self._advance = None
+        self._task = None
+        self._finished = False
 
     def start(self, run: Run) -> None:
-        self._context = self.progress.task(self.description, total=run.integrator.stops)
-        self._advance = self._context.__enter__()
-        self._advance(run.stop)
+        self._task = self.progress.start(self.description, total=run.integrator.stops)
+        self._finished = False
+        self._task.advance(run.stop)
 
     def step(self, run: Run) -> None:
         if run.at_stop or self.every_step:
-            self._advance(1 if run.at_stop else 0, info=self.info(run) if self.info is not None else None)
+            self._task.advance(1 if run.at_stop else 0, info=self.info(run) if self.info is not None else None)
+
+    def finish(self, run: Run) -> None:
+        self._finished = True
 
     def close(self) -> None:
-        if self._context is not None:
-            self._context.__exit__(None, None, None)
-            self._context = None
+        if self._task is not None:
+            self._task.finish(ok=self._finished)  # a run that stopped on an error is not reported done
+            self._task = None
 
 
 class DivergenceGuard(Callback):

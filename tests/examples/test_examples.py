@@ -9,7 +9,12 @@ of them must say why in its commit and update the value here.
 Their CSV files too are pinned, column by column, to ``reference_csv/NAME/FILE.csv.gz``: the
 files these examples wrote before the general problem kind and the conditions on regions
 (issue 18) entered the kernels they share, at the same tolerance relative to each column's
-largest magnitude."""
+largest magnitude. One exception: ``pd-compression-coarse``'s curve was written again on
+2026-12-22, when a rebuilt environment (NumPy 2.4.6, SciPy 1.17.1, Numba 0.68.1) moved its first
+load steps by up to 2.7e-4 of the column's largest stress: the code that wrote the old file
+gives the new one in that environment, and ADR stopped one or two iterations apart (81 against
+82 in the first step). Both curves lie within 1.7e-4 of the curve converged to 1e-7, so the
+difference is the solver's stopping point, not the code."""
 
 import csv
 import gzip
@@ -56,15 +61,25 @@ def test_example_reproduces_its_pinned_figures(tmp_path, name):
             written = list(csv.reader(handle))
         assert written[0] == pinned[0], f"{reference.name}: columns changed"
         assert len(written) == len(pinned), f"{reference.name}: {len(written) - 1} rows, pinned {len(pinned) - 1}"
+        columns = {}
         for k, column in enumerate(pinned[0]):
             try:
-                old = np.array([float(row[k]) for row in pinned[1:]])
+                columns[column] = (np.array([float(row[k]) for row in pinned[1:]]), np.array([float(row[k]) for row in written[1:]]))
             except ValueError:  # a text column (a case label)
                 assert [row[k] for row in written[1:]] == [row[k] for row in pinned[1:]], f"{reference.name}: {column}"
-                continue
-            new = np.array([float(row[k]) for row in written[1:]])
+        for column, (old, new) in columns.items():
             scale = float(np.max(np.abs(old))) if old.size else 0.0
-            assert new == pytest.approx(old, rel=tolerance, abs=tolerance * scale), f"{reference.name}: {column}"
+            # a column that is zero but for rounding (a plastic volume change without dilatancy, 1e-17)
+            # is held at the rounding of its kind's largest value, not at its own noise
+            kin = max((float(np.max(np.abs(o))) for c, (o, _) in columns.items() if _unit(c) == _unit(column) and o.size),
+                      default=0.0)
+            assert new == pytest.approx(old, rel=tolerance, abs=max(tolerance * scale, 1e-12 * kin)), f"{reference.name}: {column}"
+
+
+def _unit(column: str) -> str:
+    """The unit suffix of a CSV column (``q_Pa`` -> ``Pa``); "" for a dimensionless one."""
+    suffix = column.rsplit("_", 1)[-1]
+    return suffix if suffix in {"Pa", "m", "N", "s"} else ""
 
 
 REFERENCE_CSV = Path(__file__).resolve().parent / "reference_csv"

@@ -103,6 +103,28 @@ def test_progress_off_a_terminal_is_quiet_between_intervals():
     assert len(stream.getvalue().splitlines()) == 2  # started, done: fast tasks do not flood a log
 
 
+def test_progress_bars_nest_in_one_display_and_a_stopped_task_is_not_done():
+    """On a terminal a study's total and its running cases are rows of one display (rich allows
+    one live display at a time); a finished case leaves one line, a stopped one says so."""
+    stream = io.StringIO()
+    progress = Progress(plain=False, stream=stream)
+    with progress.task("study of 2 cases", total=2) as total:
+        with progress.task("case a", total=3) as advance:
+            advance(3, info="eps 1%")
+        total(1)
+        with pytest.raises(RuntimeError), progress.task("case b", total=3) as advance:
+            advance(1)
+            raise RuntimeError("diverged")
+        total(1)
+    text = stream.getvalue()
+    assert "case a: done after 0:00:00; eps 1%" in text and "case b: stopped after" in text
+    assert "study of 2 cases" in text and progress._bar is None  # the display ended with the outermost task
+    plain = io.StringIO()
+    with pytest.raises(RuntimeError), Progress(plain=True, stream=plain).task("case c", total=3):
+        raise RuntimeError("diverged")
+    assert "(done)" not in plain.getvalue()
+
+
 def test_memory_refusal_names_the_estimate_the_key_and_the_memory(monkeypatch, capsys):
     monkeypatch.setenv("POROMECH_MEMORY_LIMIT", "600MB")
     with pytest.raises(loader.ScenarioError) as caught:

@@ -1,8 +1,15 @@
 """Studies (``[sweep]`` / ``[study]``): one key's values, several keys' as a grid or zipped,
 random draws; their cases, labels and refusals, and a grid study run end to end."""
 
+import contextlib
 import csv
+import io
 import json
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
 
 import pytest
 
@@ -122,35 +129,165 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def test_a_study_on_a_separate_scheduler_and_two_workers_writes_what_the_serial_run_writes(tmp_path):
-    """A real `dask scheduler` and two `dask worker` processes on localhost (free ports, one
-    thread each), the study submitted with --scheduler: the same merged CSV as the serial run."""
-    pytest.importorskip("distributed")
-    import subprocess
-    import sys
-    from pathlib import Path
+@contextlib.contextmanager
+def _cluster(tmp_path, *worker_options, path=None):
+    """A real `dask scheduler` and two `dask worker` processes on localhost (a free port, one
+    thread each, ``path`` on their PYTHONPATH); yields the scheduler's address and the workers'
+    processes, and ends them all."""
+    import os
 
     from distributed import Client
+
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [path, os.environ.get("PYTHONPATH")]))}
 
     dask = str(Path(sys.executable).with_name("dask"))
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     processes = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)]
     try:
         for _ in range(2):
             processes.append(subprocess.Popen([dask, "worker", address, "--nthreads", "1", "--no-dashboard",
-                                               "--local-directory", str(tmp_path / "dask")],
-                                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+                                               "--local-directory", str(tmp_path / "dask"), *worker_options],
+                                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env))
         with Client(address, timeout=60) as client:
             client.wait_for_workers(2, timeout=60)
-        scenario = _study(tmp_path)
-        assert main(["run", str(scenario), "--out", str(tmp_path / "serial"), "--quiet"]) == 0
-        assert main(["run", str(scenario), "--out", str(tmp_path / "cluster"), "--quiet", "--scheduler", address]) == 0
-        assert (tmp_path / "serial" / "material_point.csv").read_bytes() == \
-            (tmp_path / "cluster" / "material_point.csv").read_bytes()
+        yield address, processes[1:]
     finally:
         for process in reversed(processes):
             process.terminate()
         for process in processes:
             process.wait(timeout=30)
+
+
+def test_a_study_on_a_separate_scheduler_and_two_workers_writes_what_the_serial_run_writes(tmp_path):
+    """The study submitted with --scheduler to a separate scheduler and two workers: the same
+    merged CSV as the serial run."""
+    pytest.importorskip("distributed")
+    with _cluster(tmp_path) as (address, _):
+        scenario = _study(tmp_path)
+        assert main(["run", str(scenario), "--out", str(tmp_path / "serial"), "--quiet"]) == 0
+        assert main(["run", str(scenario), "--out", str(tmp_path / "cluster"), "--quiet", "--scheduler", address]) == 0
+        assert (tmp_path / "serial" / "material_point.csv").read_bytes() == \
+            (tmp_path / "cluster" / "material_point.csv").read_bytes()
+
+
+SLEEPING_CASE = """
+import os, time
+from pathlib import Path
+
+def case(label, variant, progress):
+    # marks which process runs the case, then takes a while
+    Path(variant["marks"], f"{label}.{os.getpid()}").touch()
+    time.sleep(1.5)
+    return variant["value"] * 2
+"""
+
+
+def test_a_case_whose_worker_is_killed_runs_again_on_the_other_and_the_study_says_so(tmp_path, monkeypatch):
+    """One of two workers is killed (SIGKILL) while it runs a case: every case's result comes
+    back, and the study names the case whose worker was lost."""
+    pytest.importorskip("distributed")
+    import importlib
+
+    from poromech.progress import Progress
+    from poromech.studies import execution, run_cases
+
+    (tmp_path / "sleeping_cases.py").write_text(SLEEPING_CASE)  # a module the workers import
+    monkeypatch.syspath_prepend(str(tmp_path))
+    sleeping = importlib.import_module("sleeping_cases")
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    cases = [(name, {"marks": str(marks), "value": k}) for k, name in enumerate("abcd")]
+    stream = io.StringIO()
+    with _cluster(tmp_path, "--no-nanny", path=str(tmp_path)) as (address, workers):  # no nanny: the worker runs in the process we kill
+        outcome = {}
+
+        def study():
+            with execution(scheduler=address):
+                outcome["results"] = run_cases(cases, sleeping.case, Progress(plain=True, stream=stream))
+
+        runner = threading.Thread(target=study)
+        runner.start()
+        pids = {w.pid: w for w in workers}
+        deadline = time.monotonic() + 60
+        victim = None
+        while victim is None and time.monotonic() < deadline:
+            running = [m.name.split(".") for m in marks.iterdir()]
+            victim = next(((label, int(pid)) for label, pid in running if int(pid) in pids), None)
+            time.sleep(0.05)
+        assert victim is not None, "no case started"
+        pids[victim[1]].kill()
+        runner.join(timeout=120)
+    assert outcome["results"] == [0, 2, 4, 6]
+    assert f"case {victim[0]}: its worker was lost while running it; it ran again on another worker" in stream.getvalue()
+    assert len(list(marks.glob(f"{victim[0]}.*"))) == 2  # it did run twice
+
+
+def test_each_running_case_shows_its_progress_beside_the_total(tmp_path, capsys):
+    """On two local workers, each case's own progress comes back to the calling process (plain
+    lines here, off a terminal) beside the study's total."""
+    pytest.importorskip("distributed")
+    assert main(["run", str(_study(tmp_path)), "--out", str(tmp_path / "workers"), "--workers", "2"]) == 0
+    err = capsys.readouterr().err
+    labels = [c["case"] for c in json.loads((tmp_path / "workers" / "summary.json").read_text())["cases"]]
+    for label in labels:
+        assert f"poromech: material point {label}: started" in err
+        assert any(line.startswith(f"poromech: material point {label}: ") and line.endswith("(done)")
+                   for line in err.splitlines())
+    assert "poromech: study on 2 workers: 4/4 (100%)" in err
+
+
+@pytest.mark.slow
+def test_resume_after_an_interrupted_study_reruns_only_what_is_missing(tmp_path, monkeypatch):
+    """A three-suction study of the coarse PD compression crashes in its second case: --resume
+    solves nothing of the first case, continues the second from its checkpoint and runs the
+    third; the merged curve is the uninterrupted study's, byte for byte."""
+    from poromech.peridynamics import solvers
+    from poromech.scenarios import pd_compression
+    from poromech.scenarios.loader import example_path
+
+    scenario = tmp_path / "study.toml"
+    scenario.write_text(example_path("pd-compression-coarse").read_text() +
+                        '\n[sweep]\nkey = "initial.suction"\nvalues = [20.0e3, 30.0e3, 40.0e3]\n')
+    fast = ["specimen.spacing=0.01", "specimen.horizon=0.03", "loading.steps=12", "output.frame_every=4",
+            "output.checkpoint_every=4"]
+
+    def run(name, *extra):
+        args = ["run", str(scenario), "--out", str(tmp_path / name), "--quiet"]
+        for item in fast:
+            args += ["--set", item]
+        return main(args + list(extra))
+
+    solved: list[str] = []
+    current = {"label": ""}
+    original_solve, original_case = solvers.QuasiStaticSolver.solve, pd_compression.run_case
+
+    def case(scn, writer, progress, label="", resume=False):
+        current["label"] = label
+        return original_case(scn, writer, progress, label, resume)
+
+    def solve(self, *args, **kwargs):
+        if crash_after is not None and crash_after.exists():
+            raise SolverError("simulated crash")
+        solved.append(current["label"])
+        return original_solve(self, *args, **kwargs)
+
+    from poromech.errors import SolverError
+
+    monkeypatch.setattr(pd_compression, "run_case", case)
+    monkeypatch.setattr(solvers.QuasiStaticSolver, "solve", solve)
+    crash_after = None
+    assert run("whole") == 0
+    whole = {label: solved.count(label) for label in dict.fromkeys(solved)}
+    assert list(whole) == ["suction=20000", "suction=30000", "suction=40000"]
+    crash_after = tmp_path / "interrupted" / "checkpoints" / "suction=30000.npz"  # the second case's first checkpoint
+    assert run("interrupted") == 3
+    assert not (tmp_path / "interrupted" / "summary.json").exists()
+    crash_after, solved[:] = None, []
+    assert main(["run", "--resume", str(tmp_path / "interrupted"), "--quiet"]) == 0
+    resumed = {label: solved.count(label) for label in dict.fromkeys(solved)}
+    assert "suction=20000" not in resumed  # complete: its final checkpoint is restored, nothing solved
+    assert 0 < resumed["suction=30000"] < whole["suction=30000"]
+    assert resumed["suction=40000"] == whole["suction=40000"]
+    assert (tmp_path / "interrupted" / "load_curve.csv").read_bytes() == (tmp_path / "whole" / "load_curve.csv").read_bytes()
