@@ -89,16 +89,25 @@ def _timeless(summary: dict) -> dict:
     return out
 
 
-def test_a_study_on_two_local_workers_writes_what_the_serial_run_writes(tmp_path):
+def test_a_study_on_two_local_workers_writes_what_the_serial_run_writes(tmp_path, capsys):
     """The four-case study on a local Dask cluster of two worker processes: the merged CSV is
-    byte-identical to the serial run's and the summary the same but for the wall times."""
+    byte-identical to the serial run's and the summary the same but for the wall times; each
+    case's own progress comes back to the calling process (plain lines here, off a terminal)
+    beside the study's total."""
     pytest.importorskip("distributed")
     scenario = _study(tmp_path)
-    for name, extra in (("serial", []), ("workers", ["--workers", "2"])):
-        assert main(["run", str(scenario), "--out", str(tmp_path / name), "--quiet", *extra]) == 0
+    assert main(["run", str(scenario), "--out", str(tmp_path / "serial"), "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["run", str(scenario), "--out", str(tmp_path / "workers"), "--workers", "2"]) == 0
+    err = capsys.readouterr().err
     assert (tmp_path / "serial" / "material_point.csv").read_bytes() == (tmp_path / "workers" / "material_point.csv").read_bytes()
     summaries = [json.loads((tmp_path / name / "summary.json").read_text()) for name in ("serial", "workers")]
     assert _timeless(summaries[0]) == _timeless(summaries[1])
+    for label in (case["case"] for case in summaries[1]["cases"]):
+        assert f"poromech: material point {label}: started" in err
+        assert any(line.startswith(f"poromech: material point {label}: ") and line.endswith("(done)")
+                   for line in err.splitlines())
+    assert "poromech: study on 2 workers: 4/4 (100%)" in err
 
 
 def test_a_failing_case_on_the_cluster_is_named_and_the_others_complete():
@@ -157,7 +166,11 @@ def _cluster(tmp_path, *worker_options, path=None):
         for process in reversed(processes):
             process.terminate()
         for process in processes:
-            process.wait(timeout=30)
+            try:
+                process.wait(timeout=10)
+            except subprocess.TimeoutExpired:  # a worker still closing gracefully, its scheduler gone
+                process.kill()
+                process.wait(timeout=10)
 
 
 def test_a_study_on_a_separate_scheduler_and_two_workers_writes_what_the_serial_run_writes(tmp_path):
@@ -222,20 +235,6 @@ def test_a_case_whose_worker_is_killed_runs_again_on_the_other_and_the_study_say
     assert outcome["results"] == [0, 2, 4, 6]
     assert f"case {victim[0]}: its worker was lost while running it; it ran again on another worker" in stream.getvalue()
     assert len(list(marks.glob(f"{victim[0]}.*"))) == 2  # it did run twice
-
-
-def test_each_running_case_shows_its_progress_beside_the_total(tmp_path, capsys):
-    """On two local workers, each case's own progress comes back to the calling process (plain
-    lines here, off a terminal) beside the study's total."""
-    pytest.importorskip("distributed")
-    assert main(["run", str(_study(tmp_path)), "--out", str(tmp_path / "workers"), "--workers", "2"]) == 0
-    err = capsys.readouterr().err
-    labels = [c["case"] for c in json.loads((tmp_path / "workers" / "summary.json").read_text())["cases"]]
-    for label in labels:
-        assert f"poromech: material point {label}: started" in err
-        assert any(line.startswith(f"poromech: material point {label}: ") and line.endswith("(done)")
-                   for line in err.splitlines())
-    assert "poromech: study on 2 workers: 4/4 (100%)" in err
 
 
 @pytest.mark.slow
