@@ -12,16 +12,15 @@ import pytest
 
 # `make test` runs the suite on two pytest workers (pytest-xdist, --dist loadgroup): the
 # grain-scale tests (DEM, LS-DEM, GEM, images), the documentation build, the memory
-# measurements of fresh interpreters, the studies, the pinned examples and the command line on
-# one, the continuum tests (PD, MPM, the laws) on the other. The grain-scale kernels are compiled
-# by one worker only; the continuum kernels that both workers use are compiled once and loaded
-# from Numba's cache by the other. The split balances the two: the tests' durations from a
-# fresh clone summed to 533 and 328 s before the examples and the command line moved here, so
-# to about 427 and 434 s after (2026-12-22).
+# measurements of fresh interpreters, the studies, the PD compression example's tests and the
+# command line on one, the other continuum tests (PD, MPM, the laws) on the other. The
+# grain-scale kernels are compiled by one worker only; the PD compression's, which the studies
+# run too, by the other once more. The tests' durations from a fresh clone summed to 533 and 328 s
+# with the compression example and the command line on the first worker (2026-12-22).
 SECOND_WORKER = ("unit/test_docs.py", "verification/test_memory_estimates.py", "verification/test_dem.py",
                  "verification/test_dem_fluid.py", "verification/test_lsdem.py", "verification/test_gem.py",
                  "verification/test_image_gem.py", "verification/test_contact_stress.py", "unit/test_study.py",
-                 "examples/test_examples.py", "unit/test_cli.py")
+                 "examples/test_pd_compression.py", "unit/test_cli.py")
 
 
 def pytest_collection_modifyitems(config, items):

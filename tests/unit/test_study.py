@@ -249,8 +249,8 @@ def test_resume_after_an_interrupted_study_reruns_only_what_is_missing(tmp_path,
     scenario = tmp_path / "study.toml"
     scenario.write_text(example_path("pd-compression-coarse").read_text() +
                         '\n[sweep]\nkey = "initial.suction"\nvalues = [20.0e3, 30.0e3, 40.0e3]\n')
-    fast = ["specimen.spacing=0.01", "specimen.horizon=0.03", "loading.steps=12", "output.frame_every=4",
-            "output.checkpoint_every=4"]
+    fast = ["specimen.spacing=0.01", "specimen.horizon=0.03", "loading.steps=8", "loading.final_axial_strain=0.02",
+            "output.frame_every=4", "output.checkpoint_every=4"]
 
     def run(name, *extra):
         args = ["run", str(scenario), "--out", str(tmp_path / name), "--quiet"]
