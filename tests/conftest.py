@@ -15,8 +15,9 @@ import pytest
 # measurements of fresh interpreters, the studies, the PD compression example's tests and the
 # command line on one, the other continuum tests (PD, MPM, the laws) on the other. The
 # grain-scale kernels are compiled by one worker only; the PD compression's, which the studies
-# run too, by the other once more. The tests' durations from a fresh clone summed to 533 and 328 s
-# with the compression example and the command line on the first worker (2026-12-22).
+# run too, by the other once more. The two longest active-air tests go there by hand
+# (``xdist_group("second")``). The tests' durations from a fresh clone summed to 545 and 398 s
+# before they moved (2026-12-22).
 SECOND_WORKER = ("unit/test_docs.py", "verification/test_memory_estimates.py", "verification/test_dem.py",
                  "verification/test_dem_fluid.py", "verification/test_lsdem.py", "verification/test_gem.py",
                  "verification/test_image_gem.py", "verification/test_contact_stress.py", "unit/test_study.py",
@@ -30,6 +31,8 @@ def pytest_collection_modifyitems(config, items):
         path = Path(item.fspath)
         if examples in path.parents:
             item.add_marker(pytest.mark.example)
+        if item.get_closest_marker("xdist_group") is not None:  # a test placed by hand
+            continue
         second = any(path == root / name for name in SECOND_WORKER)
         item.add_marker(pytest.mark.xdist_group("second" if second else "first"))
 

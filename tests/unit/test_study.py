@@ -173,18 +173,6 @@ def _cluster(tmp_path, *worker_options, path=None):
                 process.wait(timeout=10)
 
 
-def test_a_study_on_a_separate_scheduler_and_two_workers_writes_what_the_serial_run_writes(tmp_path):
-    """The study submitted with --scheduler to a separate scheduler and two workers: the same
-    merged CSV as the serial run."""
-    pytest.importorskip("distributed")
-    with _cluster(tmp_path) as (address, _):
-        scenario = _study(tmp_path)
-        assert main(["run", str(scenario), "--out", str(tmp_path / "serial"), "--quiet"]) == 0
-        assert main(["run", str(scenario), "--out", str(tmp_path / "cluster"), "--quiet", "--scheduler", address]) == 0
-        assert (tmp_path / "serial" / "material_point.csv").read_bytes() == \
-            (tmp_path / "cluster" / "material_point.csv").read_bytes()
-
-
 SLEEPING_CASE = """
 import os, time
 from pathlib import Path
@@ -197,9 +185,11 @@ def case(label, variant, progress):
 """
 
 
-def test_a_case_whose_worker_is_killed_runs_again_on_the_other_and_the_study_says_so(tmp_path, monkeypatch):
-    """One of two workers is killed (SIGKILL) while it runs a case: every case's result comes
-    back, and the study names the case whose worker was lost."""
+def test_on_a_separate_scheduler_a_study_is_the_serial_run_and_survives_a_killed_worker(tmp_path, monkeypatch):
+    """A real `dask scheduler` and two `dask worker` processes (one cluster for both checks, to
+    start it once): the study submitted with --scheduler writes the serial run's merged CSV; then
+    one worker is killed (SIGKILL) while it runs a case of another study, every case's result
+    comes back, and the study names the case whose worker was lost."""
     pytest.importorskip("distributed")
     import importlib
 
@@ -213,7 +203,14 @@ def test_a_case_whose_worker_is_killed_runs_again_on_the_other_and_the_study_say
     marks.mkdir()
     cases = [(name, {"marks": str(marks), "value": k}) for k, name in enumerate("abcd")]
     stream = io.StringIO()
-    with _cluster(tmp_path, "--no-nanny", path=str(tmp_path)) as (address, workers):  # no nanny: the worker runs in the process we kill
+    # no nanny: each worker runs its tasks in the process that the test kills
+    with _cluster(tmp_path, "--no-nanny", path=str(tmp_path)) as (address, workers):
+        scenario = _study(tmp_path)
+        assert main(["run", str(scenario), "--out", str(tmp_path / "serial"), "--quiet"]) == 0
+        assert main(["run", str(scenario), "--out", str(tmp_path / "cluster"), "--quiet", "--scheduler", address]) == 0
+        assert (tmp_path / "serial" / "material_point.csv").read_bytes() == \
+            (tmp_path / "cluster" / "material_point.csv").read_bytes()
+
         outcome = {}
 
         def study():

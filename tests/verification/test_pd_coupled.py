@@ -264,6 +264,7 @@ def test_resume_without_a_checkpoint_says_so_and_runs_from_the_start(tmp_path, m
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("second")  # the longest tests of the first worker (tests/conftest.py)
 def test_active_air_run_resumes_to_the_same_isochrones(tmp_path, monkeypatch):
     """The (N, 2) pressures of active air go through the checkpoint and back."""
     args = ["--quiet", "--set", "column.spacing=0.01", "--set", "column.width=0.04", "--set", "time_factors=[0.0002, 0.001, 0.002]",
@@ -610,6 +611,7 @@ def test_two_phase_flow_conserves_water_and_air():
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("second")  # the longest tests of the first worker (tests/conftest.py)
 def test_pd_active_air_consolidation_follows_the_reference_and_converges(tmp_path):
     """Two-stage consolidation with active air (the air escapes first): PD against the 1-D
     two-phase reference, at dx = 0.5 and 1 cm, to T_v = 0.05."""
