@@ -10,14 +10,14 @@ import numpy as np
 import pytest
 
 
-# `make test` runs the suite on two pytest workers (pytest-xdist, --dist loadgroup): the
-# grain-scale tests (DEM, LS-DEM, GEM, images), the documentation build, the memory
-# measurements of fresh interpreters, the studies, the PD compression example's tests and the
-# command line on one, the other continuum tests (PD, MPM, the laws) on the other. The
-# grain-scale kernels are compiled by one worker only; the PD compression's, which the studies
-# run too, by the other once more. The two longest active-air tests go there by hand
-# (``xdist_group("second")``). The tests' durations from a fresh clone summed to 545 and 398 s
-# before they moved (2026-12-22).
+# `make test` runs the suite on two pytest workers (pytest-xdist, --dist loadgroup), each test
+# pinned to one of them. The second runs the grain-scale tests (DEM, LS-DEM, GEM, images), the
+# documentation build, the memory measurements of fresh interpreters, the studies, the PD
+# compression example's tests, the command line and the two longest active-air tests (placed by
+# hand with ``xdist_group("second")``); the first runs the other continuum tests (PD, MPM, the
+# laws). The grain-scale kernels are compiled by the second worker only; the PD compression's,
+# which the studies run too, by both. On 2026-12-22 the tests' durations from a fresh clone
+# summed to 545 s on the first worker and 398 s on the second before the last moves.
 SECOND_WORKER = ("unit/test_docs.py", "verification/test_memory_estimates.py", "verification/test_dem.py",
                  "verification/test_dem_fluid.py", "verification/test_lsdem.py", "verification/test_gem.py",
                  "verification/test_image_gem.py", "verification/test_contact_stress.py", "unit/test_study.py",
