@@ -88,16 +88,15 @@ def run_cases(cases: Sequence[tuple[str, Any]], call: Case, progress: Progress) 
     current = _current.get()
     if not current.distributed or len(cases) < 2:
         results = []
-        with contextlib.ExitStack() as stack:
-            advance = stack.enter_context(progress.task(f"study of {len(cases)} cases", total=len(cases))) \
-                if len(cases) > 1 else None
+        total = progress.task(f"study of {len(cases)} cases", total=len(cases)) if len(cases) > 1 \
+            else contextlib.nullcontext(lambda n=1, info=None: None)  # one case: its own bar only
+        with total as advance:
             for label, variant in cases:
                 try:
                     results.append(call(label, variant, progress))
                 except SolverError as exc:
                     raise SolverError(f"{label + ': ' if label else ''}{exc}") from None
-                if advance is not None:
-                    advance(1, info=f"{label} done")
+                advance(1, info=f"{label} done")
         return results
     return _on_cluster(cases, call, progress, current)
 
