@@ -5,7 +5,11 @@ Force evaluation: a 37^3 simple-cubic cloud, horizon 3.0002 spacings with the ex
 family (122 neighbours in the interior), linear elasticity, stabilisation on; one evaluation is
 F for every point, the law's update, P K^-1 and the pairwise force assembly. Reported in
 nanoseconds per bond per core (1 thread) and per bond with all threads (medians of the repeats),
-with the machine's parallel ceiling measured in the same command (``ceiling.py``). Where LAMMPS is installed
+with the machine's parallel ceiling measured in the same command (``ceiling.py``). The bytes an
+evaluation must move at the least (every array it reads or writes, once per pass that touches
+it, as if nothing stayed in the caches between passes) over its time give the bandwidth it
+achieves, beside the streaming bandwidth of the same command: how far the loop is from the
+memory limit. Where LAMMPS is installed
 (``lmp`` on the PATH, e.g. Debian's ``lammps`` package), its ``peri/lps`` pair style runs on the
 same cloud in the same command and the ratio is printed.
 
@@ -44,8 +48,23 @@ def rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def poromech_force(size: int, repeats: int) -> tuple[int, float, float, float]:
-    """(bonds, ns/bond on 1 thread, ns/bond on all threads, bytes per bond)."""
+def compulsory_bytes(model: CorrespondenceModel) -> float:
+    """The bytes one force evaluation moves at the least: the bond arrays (neighbours, weights)
+    and the offsets twice (the deformation gradient's pass and the force's), the positions and
+    displacements twice, K^-1 twice (F and P K^-1), F and B written once and read once, and the
+    point loop's other inputs and outputs (strain offset, states, stress, tangent, status,
+    penalty, pore shift, secant ratios, force) once."""
+    n, d = model.size, model.dim
+    n_state = len(model.law.state_names)
+    bonds = 2 * (model.families.neighbors.size * 4 + model.weights.nbytes) + 2 * model.families.offsets.nbytes
+    per_point = 8 * (2 * d + 2 * d + 2 * d * d + 2 * d * d + 2 * d * d  # x, u, K^-1, F, B
+                     + 6 + 2 * n_state + 6 + 36 + 1 + 1 + 1 + 1 + 1 + d)  # eps0, states, stress, tangent, status, c, shift, ratios, f
+    return float(bonds + n * per_point)
+
+
+def poromech_force(size: int, repeats: int) -> tuple[int, float, float, float, float]:
+    """(bonds, ns/bond on 1 thread, ns/bond on all threads, bytes per bond, compulsory bytes
+    per bond moved by an evaluation)."""
     rss0 = rss_mb()
     cloud = box_grid([0.0] * 3, [float(size)] * 3, 1.0)
     families = build_families(cloud, 3.0002, exact_horizon=True)
@@ -70,7 +89,7 @@ def poromech_force(size: int, repeats: int) -> tuple[int, float, float, float]:
             times.append(time.perf_counter() - tic)
         timings.append(float(np.median(times)) / families.size * 1e9)
     numba.set_num_threads(threads)
-    return families.size, timings[0], timings[1], bytes_per_bond
+    return families.size, timings[0], timings[1], bytes_per_bond, compulsory_bytes(model) / families.size
 
 
 LAMMPS_INPUT = """units si
@@ -124,11 +143,15 @@ def main() -> None:
     parser.add_argument("--lammps-steps", type=int, default=200)
     parser.add_argument("--solution", action="store_true", help="also time the 7,500-point seed example (one suction)")
     args = parser.parse_args()
-    bonds, one, alln, per_bond = poromech_force(args.size, args.repeats)
+    bonds, one, alln, per_bond, moved = poromech_force(args.size, args.repeats)
     threads = numba.config.NUMBA_NUM_THREADS
     print(f"poromech correspondence + stabilisation: {one:6.2f} ns/bond on 1 thread, {alln:6.2f} ns/bond on {threads} threads "
           f"(speed-up {one / alln:.2f}x)")
-    print(describe(parallel_ceiling()))
+    ceiling = parallel_ceiling()
+    print(describe(ceiling))
+    print(f"bytes moved: at least {moved:.1f} per bond per evaluation, so {moved / one:.2f} GB/s on 1 thread "
+          f"({moved / one / ceiling['stream_gb_per_s_1_thread']:.0%} of its streaming bandwidth) and {moved / alln:.2f} GB/s "
+          f"on {threads} ({moved / alln / ceiling['stream_gb_per_s_all_threads']:.0%})")
     print(f"memory: {per_bond:.0f} bytes per bond (peak resident growth while building and evaluating)")
     ref = lammps_force(args.size, args.lammps_steps)
     if ref is None:

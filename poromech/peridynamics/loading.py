@@ -1,7 +1,8 @@
 """Quasi-static load stepping of a peridynamic body, as an integrator of the stepping loop
 (:mod:`poromech.stepping`): each load step is solved by adaptive dynamic relaxation
-(:class:`poromech.peridynamics.solvers.QuasiStaticSolver`), or, coupled, by the fixed-stress
-split around it (:class:`poromech.peridynamics.coupling.FixedStressSplit`) with the flow
+(:class:`poromech.peridynamics.solvers.QuasiStaticSolver`) or Newton-Krylov
+(:class:`poromech.peridynamics.newton.NewtonSolver`), or, coupled, by the fixed-stress split
+around either (:class:`poromech.peridynamics.coupling.FixedStressSplit`) with the flow
 advanced over the step's time ``increment / load_rate``.
 
 The load is the parameter of :class:`~poromech.peridynamics.solvers.Problem` (prescribed
@@ -17,7 +18,7 @@ import numpy as np
 
 from ..stepping.loop import Integrator, Trial
 from .coupling import FixedStressSplit
-from .solvers import Problem, QuasiStaticSolver
+from .solvers import LoadStepSolver, Problem
 
 
 @dataclass
@@ -35,7 +36,7 @@ class LoadingState:
     stress: np.ndarray | None = None
     force: np.ndarray | None = None
     deformation_gradient: np.ndarray | None = None
-    iterations: int = 0  # ADR iterations of the last step
+    iterations: int = 0  # the solver's iterations (ADR or Newton) of the last step
     total_iterations: int = 0
     pressure: np.ndarray | None = None
     volumetric_strain: np.ndarray | None = None
@@ -66,7 +67,7 @@ class QuasiStaticLoading(EqualSteps, Integrator[LoadingState]):
     s]) couples the flow. With the specimen's ``length`` [m] messages name a step by its axial
     strain (load / length)."""
 
-    def __init__(self, problem: Problem, solver: QuasiStaticSolver, initial_state: np.ndarray, final_load: float,
+    def __init__(self, problem: Problem, solver: LoadStepSolver, initial_state: np.ndarray, final_load: float,
                  steps: int, split: FixedStressSplit | None = None, initial_pressure: np.ndarray | None = None,
                  load_rate: float | None = None, length: float | None = None) -> None:
         if split is not None and (initial_pressure is None or not load_rate):
@@ -114,11 +115,11 @@ class QuasiStaticLoading(EqualSteps, Integrator[LoadingState]):
     def arrays(self, state: LoadingState) -> dict:
         out = {f.name: getattr(state, f.name) for f in fields(state) if f.name not in _TRANSIENT}
         out = {k: v for k, v in out.items() if v is not None}
-        out["fictitious_density"] = self.solver.fictitious_density
+        out.update(self.solver.checkpoint_arrays())
         return out
 
     def restore(self, arrays) -> LoadingState:
-        self.solver.fictitious_density = float(arrays["fictitious_density"])
+        self.solver.restore_arrays(arrays)
         get = lambda k: arrays[k] if k in arrays else None  # noqa: E731
         return LoadingState(int(arrays["stop"]), float(arrays["load"]), arrays["u"], arrays["u_prev"], arrays["material"],
                             iterations=int(arrays["iterations"]), total_iterations=int(arrays["total_iterations"]),

@@ -22,6 +22,7 @@ from ..geometry.families import Families
 from ..materials.law import Law
 from ..materials.tensors import mean_stress_and_q
 from . import kernels
+from .tangent import TangentOperator
 
 Influence = Literal["constant", "inverse", "gaussian"]
 
@@ -64,6 +65,9 @@ class Evaluation:
     stress: np.ndarray  # (N, 6) effective stress (Mandel, tension positive) [Pa]
     state: np.ndarray  # (N, n_state) trial material state
     status: np.ndarray  # (N,) law status codes
+    law_tangent: np.ndarray  # (N, 6, 6) the law's consistent tangent d sigma / d eps (Mandel) [Pa]
+    penalty: np.ndarray  # (N,) the zero-energy penalty c_i the force used [Pa/m^5]
+    pore_shift: np.ndarray  # (N,) the pore shift the force used [Pa]
 
 
 class CorrespondenceModel:
@@ -168,7 +172,13 @@ class CorrespondenceModel:
                                    buf["stab"])
             stab = buf["stab"]
         kernels.force_density(fam.offsets, self._neighbors, self._x, self.weights, buf["b_mat"], stab, u, buf["force"])
-        return Evaluation(buf["force"], buf["f_grad"], buf["stress"], buf["state"], buf["status"])
+        return Evaluation(buf["force"], buf["f_grad"], buf["stress"], buf["state"], buf["status"], buf["tangent"], stab, shift)
+
+    def tangent(self, ev: Evaluation) -> TangentOperator:
+        """The consistent tangent d f / d u at the evaluation ``ev`` (the last one: its buffers
+        are reused by the next), with the law's committed state, the pore shift and the penalty
+        held, as within a load step (:class:`~poromech.peridynamics.tangent.TangentOperator`)."""
+        return TangentOperator(self, ev.deformation_gradient, ev.stress, ev.law_tangent, ev.pore_shift, ev.penalty)
 
     def commit_secant_ratio(self) -> None:
         """Freeze the secant ratios of the last evaluation (a converged step) for the next steps'

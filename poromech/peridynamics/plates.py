@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .poroelastic import CoupledStep, PoroelasticSolver
-from .solvers import QuasiStaticSolver, StepResult
+from .solvers import LoadStepSolver, StepResult
 
 _LIMIT_STIFFNESS = 1e-3  # a secant stiffness below this fraction of the first one: the limit load
 
@@ -33,7 +33,7 @@ class ForceControl:
     equilibrium whose plate reaction (the force the plate exerts on the body along ``axis``)
     matches the target to ``tolerance`` of its magnitude."""
 
-    solver: QuasiStaticSolver
+    solver: LoadStepSolver
     plate: np.ndarray
     axis: int
     tolerance: float = 1e-4
@@ -59,14 +59,13 @@ class ForceControl:
         """The displacement-controlled problem the plate belongs to."""
         return self.solver.problem
 
-    @property
-    def fictitious_density(self) -> float:
-        """The inner solver's ADR density (saved in checkpoints by the loading)."""
-        return self.solver.fictitious_density
+    def checkpoint_arrays(self) -> dict:
+        """The inner solver's (saved in checkpoints by the loading)."""
+        return self.solver.checkpoint_arrays()
 
-    @fictitious_density.setter
-    def fictitious_density(self, value: float) -> None:
-        self.solver.fictitious_density = value
+    def restore_arrays(self, arrays) -> None:
+        """The inner solver's, from a checkpoint."""
+        self.solver.restore_arrays(arrays)
 
     def reaction(self, result: StepResult) -> float:
         """The force the plate exerts on the body along its axis [N]."""

@@ -55,7 +55,7 @@ from ..stepping.loop import Integrator, Trial
 from .loading import EqualSteps, LoadingState
 from .model import CorrespondenceModel, Influence, stress_fields
 from .plates import ForceControl
-from .solvers import Problem, QuasiStaticSolver
+from .solvers import LoadStepSolver, Problem
 
 
 @dataclass(frozen=True)
@@ -106,7 +106,7 @@ class PDSetup:
         for f, pattern in self._forces:
             prob.body_force += float(f(t)) * pattern
 
-    def force_control(self, solver: QuasiStaticSolver, tolerance: float = 1e-4) -> ForceControl | None:
+    def force_control(self, solver: LoadStepSolver, tolerance: float = 1e-4) -> ForceControl | None:
         """The load control of the load-controlled plate, or None."""
         for plate, mask in self.plates:
             if plate.load_controlled:
@@ -283,7 +283,7 @@ class ProblemLoading(EqualSteps, Integrator[LoadingState]):
     ``load`` in the state is the time. A step that does not converge is reported to the control
     (:class:`poromech.stepping.CutOnFailure` halves it)."""
 
-    def __init__(self, setup: PDSetup, solver: QuasiStaticSolver, duration: float, steps: int) -> None:
+    def __init__(self, setup: PDSetup, solver: LoadStepSolver, duration: float, steps: int) -> None:
         self.setup, self.solver = setup, solver
         self.duration, self.stops = duration, steps
         self.increment = duration / steps
@@ -326,10 +326,10 @@ class ProblemLoading(EqualSteps, Integrator[LoadingState]):
     def arrays(self, state: LoadingState) -> dict:
         return {"stop": state.stop, "load": state.load, "u": state.u, "u_prev": state.u_prev, "material": state.material,
                 "iterations": state.iterations, "total_iterations": state.total_iterations,
-                "fictitious_density": self.solver.fictitious_density, "secant_ratio": self.setup.model.secant_ratio}
+                "secant_ratio": self.setup.model.secant_ratio, **self.solver.checkpoint_arrays()}
 
     def restore(self, arrays) -> LoadingState:
-        self.solver.fictitious_density = float(arrays["fictitious_density"])
+        self.solver.restore_arrays(arrays)
         self.setup.model.secant_ratio[...] = arrays["secant_ratio"]
         state = LoadingState(int(arrays["stop"]), float(arrays["load"]), arrays["u"], arrays["u_prev"], arrays["material"],
                              iterations=int(arrays["iterations"]), total_iterations=int(arrays["total_iterations"]))

@@ -8,10 +8,11 @@
   ``c = 2 sqrt(u^T K_1 u / u^T u)`` from the local diagonal stiffness
   ``K_1,ii = -(f_i^n - f_i^(n-1)) / (Lambda u_dot_i^(n-1/2))``.
 
-ADR was chosen over a Newton-Krylov solver because it needs nothing but the force evaluation that
-explicit dynamics uses, keeps the per-point material update local and history-safe (every
-iteration restarts the return map from the committed state), and parallelises like the explicit
-kernel; the benchmark reports what it costs.
+ADR needs nothing but the force evaluation that explicit dynamics uses, keeps the per-point
+material update local and history-safe (every iteration restarts the return map from the
+committed state), and parallelises like the explicit kernel. The implicit alternative with the
+same interface (:class:`LoadStepSolver`) is :class:`poromech.peridynamics.newton.NewtonSolver`;
+``benchmarks/newton.py`` compares the two.
 
 A load step that does not reach the residual tolerance is reported to the caller, which cuts it;
 NaN or runaway displacements raise :class:`poromech.errors.SolverError` naming the worst point.
@@ -20,6 +21,7 @@ NaN or runaway displacements raise :class:`poromech.errors.SolverError` naming t
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -142,7 +144,7 @@ def largest_stiffness_eigenvalue(problem: Problem, state: np.ndarray, u0: np.nda
     return abs(lam) * 1.05  # the Rayleigh quotient approaches from below
 
 
-def _check_finite(u: np.ndarray, r: np.ndarray, where: str, model: CorrespondenceModel) -> None:
+def check_finite(u: np.ndarray, r: np.ndarray, where: str, model: CorrespondenceModel) -> None:
     """Stop on NaN/inf, or on a runaway displacement larger than the body itself."""
     pos = model.cloud.positions
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(r))):
@@ -152,6 +154,21 @@ def _check_finite(u: np.ndarray, r: np.ndarray, where: str, model: Correspondenc
     worst = int(np.argmax(np.max(np.abs(u), axis=1)))
     if np.max(np.abs(u[worst])) > size:
         raise SolverError(f"{where}: runaway displacement {np.max(np.abs(u[worst])):.3g} m (body size {size:.3g} m) at x = {pos[worst]}")
+
+
+def force_floor(problem: Problem) -> float:
+    """The force [N] of a strain of 1e-8 across the body: far below any load, far above the
+    force evaluation's round-off (the floor of :func:`reference_force`)."""
+    cloud = problem.model.cloud
+    return 1e-8 * problem.model.p_wave_modulus * float(cloud.volumes.sum()) / float(np.ptp(cloud.positions, axis=0).max())
+
+
+def reference_force(problem: Problem, force: np.ndarray, vol: np.ndarray, floor: float) -> float:
+    """The force [N] a step's residual is measured against: the larger of the support
+    reactions and the body forces, and at least ``floor`` (:func:`force_floor`), so that an
+    unloaded body is in equilibrium at once instead of chasing round-off."""
+    reactions = np.linalg.norm((force * vol)[problem.constrained])
+    return max(reactions, np.linalg.norm(problem.body_force * vol), floor)
 
 
 @dataclass
@@ -165,6 +182,24 @@ class StepResult:
     residual: float
     converged: bool
     worst_point: int = -1
+
+
+class LoadStepSolver(Protocol):
+    """What the load stepping needs of a quasi-static solver: equilibrium at a load from the
+    committed state, and what of itself a checkpoint must hold. :class:`QuasiStaticSolver`
+    (ADR) and :class:`poromech.peridynamics.newton.NewtonSolver` provide it."""
+
+    problem: Problem
+
+    def solve(self, u_guess: np.ndarray, state: np.ndarray, load: float, where: str = "") -> StepResult:
+        """Equilibrium at ``load`` from the committed material ``state`` (not modified); a
+        result that did not converge is returned, not raised (the caller cuts the step)."""
+
+    def checkpoint_arrays(self) -> dict:
+        """The solver's own arrays a checkpoint must hold (may be empty)."""
+
+    def restore_arrays(self, arrays) -> None:
+        """Set the solver from a checkpoint's arrays (those of :meth:`checkpoint_arrays`)."""
 
 
 @dataclass
@@ -182,18 +217,19 @@ class QuasiStaticSolver:
         lam = largest_stiffness_eigenvalue(self.problem, state, u0)
         self.fictitious_density = 0.25 * lam * self.density_safety
 
+    def checkpoint_arrays(self) -> dict:
+        """What a checkpoint must hold for this solver: the fictitious density."""
+        return {"fictitious_density": self.fictitious_density}
+
+    def restore_arrays(self, arrays) -> None:
+        """The fictitious density from a checkpoint's arrays (0, set again on the next solve,
+        when it has none)."""
+        self.fictitious_density = float(arrays["fictitious_density"]) if "fictitious_density" in arrays else 0.0
+
     def _force_scale(self, force: np.ndarray, vol: np.ndarray) -> float:
-        """Reference force [N]: the larger of the support reactions and the body forces, and at
-        least the force of a strain of 1e-8 across the body (far below any load, far above the
-        force evaluation's round-off), so that an unloaded body is in equilibrium at once
-        instead of chasing round-off."""
-        prob = self.problem
-        reactions = np.linalg.norm((force * vol)[prob.constrained])
         if self._force_floor is None:  # the body's, fixed: computed once
-            cloud = prob.model.cloud
-            self._force_floor = (1e-8 * prob.model.p_wave_modulus * float(cloud.volumes.sum())
-                                 / float(np.ptp(cloud.positions, axis=0).max()))
-        return max(reactions, np.linalg.norm(prob.body_force * vol), self._force_floor)
+            self._force_floor = force_floor(self.problem)
+        return reference_force(self.problem, force, vol, self._force_floor)
 
     def solve(self, u_guess: np.ndarray, state: np.ndarray, load: float, where: str = "") -> StepResult:
         """Equilibrium at ``load`` from the committed material ``state`` (not modified)."""
@@ -219,7 +255,7 @@ class QuasiStaticSolver:
             r, ev = prob.residual(u, state)
             it += 1
             if it % 200 == 0:
-                _check_finite(u, r, where, prob.model)
+                check_finite(u, r, where, prob.model)
             du = u - u_start
             denom = float(np.vdot(du, du))
             k_local = np.zeros_like(v)
@@ -233,7 +269,7 @@ class QuasiStaticSolver:
             norm = np.linalg.norm(r * vol)
             if it % 50 == 0:
                 scale = self._force_scale(ev.force, vol)
-        _check_finite(u, r, where, prob.model)
+        check_finite(u, r, where, prob.model)
         converged = norm <= self.tolerance * scale
         worst = int(np.argmax(np.linalg.norm(r, axis=1)))
         return StepResult(u, ev.state.copy(), ev.stress.copy(), ev.force.copy(), ev.deformation_gradient.copy(),
@@ -281,7 +317,7 @@ class ExplicitSolver:
             v = v + 0.5 * dt * a
             v[prob.constrained] = (prob.rate * load_rate)[prob.constrained]
             if step % 100 == 0:
-                _check_finite(u, r, f"explicit step {step} (t = {(step + 1) * dt:.4g} s)", prob.model)
+                check_finite(u, r, f"explicit step {step} (t = {(step + 1) * dt:.4g} s)", prob.model)
             if callback is not None:
                 callback(step, (step + 1) * dt, u, v, ev)
         return u, v, state, load

@@ -59,7 +59,8 @@ from ..peridynamics.coupling import FixedStressFlow, FixedStressSplit, TwoPhaseF
 from ..peridynamics.flow import volumetric_operator
 from ..peridynamics.loading import QuasiStaticLoading
 from ..peridynamics.observers import CompressionRecord
-from ..peridynamics.solvers import QuasiStaticSolver
+from ..peridynamics.newton import NewtonSolver
+from ..peridynamics.solvers import LoadStepSolver, Problem, QuasiStaticSolver
 from ..peridynamics.specimen import Specimen, compression_specimen, compression_specimen_size
 from ..porous_media import biot_storage
 from ..progress import Progress
@@ -110,13 +111,23 @@ class ImperfectionSpec(StrictModel):
 
 
 class NumericsSpec(StrictModel):
-    """The PD numerics: stabilisation, influence function, ADR tolerance and iterations, load-step cuts."""
+    """The PD numerics: stabilisation, influence function, the load step's solver (adaptive
+    dynamic relaxation or Newton-Krylov), its tolerance and iterations, load-step cuts."""
 
     stabilization: float = Field(0.1, ge=0, description="zero-energy-mode penalty G_s (dimensionless) [-]")
     influence: Literal["constant", "inverse", "gaussian"] = Field("constant", description="influence function omega")
-    tolerance: float = Field(1e-4, gt=0, lt=1, description="ADR residual tolerance relative to the reactions [-]")
-    max_iterations: int = Field(20_000, ge=10, description="ADR iterations per load step before it is cut")
-    max_cuts: int = Field(4, ge=0, description="halvings of a load step that does not converge")
+    solver: Literal["adr", "newton"] = Field(
+        "adr", description="load-step solver: adaptive dynamic relaxation, or Newton-Krylov with the consistent tangent")
+    tolerance: float = Field(1e-4, gt=0, lt=1, description="residual tolerance of a load step relative to the reactions [-]")
+    max_iterations: int = Field(20_000, ge=10, description="ADR iterations per load step before it is cut [-]")
+    newton_iterations: int = Field(30, ge=1, description="Newton iterations per load step before it is cut [-]")
+    max_cuts: int = Field(4, ge=0, description="halvings of a load step that does not converge [-]")
+
+    def build_solver(self, problem: Problem) -> LoadStepSolver:
+        """The load-step solver these numerics name, for ``problem``."""
+        if self.solver == "newton":
+            return NewtonSolver(problem, self.tolerance, self.newton_iterations)
+        return QuasiStaticSolver(problem, self.tolerance, self.max_iterations)
 
 
 class CouplingSpec(PoreAirSpec):
@@ -257,7 +268,7 @@ def run_case(scn: PDCompressionScenario, writer: ResultWriter, progress: Progres
     ld, out = scn.loading, scn.output
     split = flow_split(scn, spec) if scn.coupling is not None else None
     loading = QuasiStaticLoading(
-        spec.problem, QuasiStaticSolver(spec.problem, scn.numerics.tolerance, scn.numerics.max_iterations), spec.state0,
+        spec.problem, scn.numerics.build_solver(spec.problem), spec.state0,
         ld.final_axial_strain * spec.height, ld.steps, split=split,
         initial_pressure=split.flow.at_suction(scn.initial.suction) if split else None, load_rate=ld.platen_velocity,
         length=spec.height)

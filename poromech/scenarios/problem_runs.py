@@ -40,17 +40,16 @@ def plate_names(problem: cp.ProblemDefinition) -> list[str]:
 
 
 def run_pd(scn, problem, writer, progress, label, resume) -> dict:
-    """One case by correspondence peridynamics: load steps by ADR (a plate's force control
-    under load control), cut on failure."""
+    """One case by correspondence peridynamics: load steps by ADR or Newton-Krylov
+    (``numerics.solver``; a plate's force control around it under load control), cut on failure."""
     from ..peridynamics.setup import ProblemLoading, assemble
-    from ..peridynamics.solvers import QuasiStaticSolver
     from .problem import initial_stress
 
     dis, num = scn.discretization, scn.numerics
     started = time.perf_counter()
     setup = assemble(problem, dis.horizon_factor * dis.spacing, num.stabilization, num.influence, num.stabilization_scaling,
                      initial_stress(scn))
-    solver = QuasiStaticSolver(setup.problem, num.tolerance, num.max_iterations)
+    solver = num.build_solver(setup.problem)
     loading = ProblemLoading(setup, solver, scn.loading.duration, scn.loading.steps)
     reactions = {name: setup.mask(name) for name in problem.reactions}
     series = label or "single"
