@@ -28,6 +28,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/ceiling.py
 	$(BIN)/python benchmarks/materials.py
 	$(BIN)/python benchmarks/peridynamics.py
+	$(BIN)/python benchmarks/newton.py
 	$(BIN)/python benchmarks/dem.py
 	$(BIN)/python benchmarks/lsdem.py
 	$(BIN)/python benchmarks/mpm.py

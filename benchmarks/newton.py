@@ -2,12 +2,14 @@
 relaxation on the same runs, in the same command.
 
 1. The seed 000 specimen (``pd-unsaturated-compression`` at 30 kPa: 3-D, 7,500 points plus the
-   platen layers, 80 load steps to 7.5 %), as ``poromech run`` runs it (frames and figures
-   off), once with ``numerics.solver = "adr"`` and once with ``"newton"``: wall time, iterations
+   platen layers, 80 load steps to 7.5 %), as ``poromech run`` runs it (snapshots off, a
+   frame only at the last step), once with ``numerics.solver = "adr"`` and once with ``"newton"``: wall time, iterations
    per load step (ADR iterations; Newton iterations and their GMRES iterations), the residual
-   and tangent evaluations, and the largest difference of the load curves (relative to the ADR
-   stress at each step) and of the peaks.
-2. With ``--fine``: the finest cloud of ``pd-mesh-sensitivity`` (2-D, 17,688 points), the same
+   evaluations, the largest difference of the load curves (relative to the ADR stress at each
+   step) and of the peaks, and the bands: the plastic shear strain of the last step's frame
+   (relative L2 difference and correlation).
+2. With ``--fine``: the finest cloud of ``pd-mesh-sensitivity`` (3-D, spacing 3 mm at the same
+   12 mm horizon), the same
    figures.
 3. The products that Newton's GMRES makes (the tangent applied, two passes over the bonds)
    against a force evaluation (three passes and the law), and the optional bond-based AMG
@@ -25,6 +27,9 @@ import statistics
 import tempfile
 import time
 from pathlib import Path
+
+import meshio
+import numpy as np
 
 
 def _run(name: str, overrides: list[str], solver: str) -> dict:
@@ -61,17 +66,22 @@ def _run(name: str, overrides: list[str], solver: str) -> dict:
             wall = time.perf_counter() - tic
             with open(Path(tmp) / "out" / "load_curve.csv") as fh:
                 rows = list(csv.DictReader(fh))
+            last = sorted((Path(tmp) / "out" / "fields").glob("*/*.vtu"))[-1]  # the last load step's frame
+            band = meshio.read(last).point_data["plastic_shear_strain"]
     finally:
         solvers.Problem.residual = evaluate
         solvers.QuasiStaticSolver.solve, newton.NewtonSolver.solve = adr_solve, newton_solve
     stress = [float(r["axial_stress_Pa"]) for r in rows]
-    return {"wall_s": wall, "stress": stress, "summary": summary, **counts}
+    return {"wall_s": wall, "stress": stress, "summary": summary, "band": band, **counts}
 
 
 def compare(title: str, name: str, overrides: list[str]) -> dict:
     adr = _run(name, overrides, "adr")
     nk = _run(name, overrides, "newton")
     worst = max(abs(a - b) / abs(a) for a, b in zip(adr["stress"][1:], nk["stress"][1:]))
+    band_a, band_n = adr["band"], nk["band"]
+    band_difference = float(np.linalg.norm(band_n - band_a) / np.linalg.norm(band_a))
+    band_correlation = float(np.corrcoef(band_a, band_n)[0, 1])
     steps = len(adr["stress"]) - 1
     print(f"\n{title}: {steps} load steps")
     print(f"  {'':8} {'wall':>8} {'solves':>7} {'iterations/step':>16} {'GMRES/step':>11} {'residuals':>10} {'peak [kPa]':>11}")
@@ -80,14 +90,15 @@ def compare(title: str, name: str, overrides: list[str]) -> dict:
               f"{r['residuals']:10d} {max(r['stress']) / 1e3:11.2f}")
     print(f"  speed-up {adr['wall_s'] / nk['wall_s']:.2f}x; load curves within {worst:.2e} of the ADR stress at every step; "
           f"peaks differ by {abs(max(nk['stress']) / max(adr['stress']) - 1):.2e}")
+    print(f"  bands at the last step: plastic shear strain differs by {band_difference:.2%} (relative L2), "
+          f"correlation {band_correlation:.4f}")
     return {"adr_s": adr["wall_s"], "newton_s": nk["wall_s"], "largest_difference": worst,
+            "band_difference": band_difference, "band_correlation": band_correlation,
             "adr_iterations": adr["iterations"], "newton_iterations": nk["iterations"], "gmres_iterations": nk["linear"]}
 
 
 def products(repeats: int) -> dict:
     """Median times of a force evaluation, a tangent product and an AMG V-cycle on the seed specimen."""
-    import numpy as np
-
     from poromech.peridynamics.newton import NewtonSolver
     from poromech.scenarios import loader
     from poromech.scenarios.pd_compression import build_specimen
