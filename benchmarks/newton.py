@@ -38,7 +38,7 @@ def _run(name: str, overrides: list[str], solver: str) -> dict:
     from poromech.scenarios import loader
     from poromech.scenarios.run import run_scenario
 
-    counts = {"solves": 0, "iterations": 0, "linear": 0, "residuals": 0}
+    counts = {"solves": 0, "iterations": 0, "linear": 0, "residuals": 0, "fallbacks": 0}
     adr_solve, newton_solve = solvers.QuasiStaticSolver.solve, newton.NewtonSolver.solve
     evaluate = solvers.Problem.residual
 
@@ -46,12 +46,20 @@ def _run(name: str, overrides: list[str], solver: str) -> dict:
         counts["residuals"] += 1
         return evaluate(self, *args, **kwargs)
 
+    depth = [0]  # a fallback's solve inside Newton's is counted in Newton's
+
     def counted(solve):
         def wrapper(self, *args, **kwargs):
-            res = solve(self, *args, **kwargs)
-            counts["solves"] += 1
-            counts["iterations"] += res.iterations
-            counts["linear"] += getattr(self, "linear_iterations", 0)
+            depth[0] += 1
+            try:
+                res = solve(self, *args, **kwargs)
+            finally:
+                depth[0] -= 1
+            if depth[0] == 0:
+                counts["solves"] += 1
+                counts["iterations"] += res.iterations
+                counts["linear"] += getattr(self, "linear_iterations", 0)
+                counts["fallbacks"] = getattr(self, "fallback_steps", 0)
             return res
         return wrapper
 
@@ -88,6 +96,7 @@ def compare(title: str, name: str, overrides: list[str]) -> dict:
     for label, r in (("ADR", adr), ("Newton", nk)):
         print(f"  {label:8} {r['wall_s']:7.1f}s {r['solves']:7d} {r['iterations'] / steps:16.1f} {r['linear'] / steps:11.1f} "
               f"{r['residuals']:10d} {max(r['stress']) / 1e3:11.2f}")
+    print(f"  Newton handed {nk['fallbacks']} of its solves to ADR")
     print(f"  speed-up {adr['wall_s'] / nk['wall_s']:.2f}x; load curves within {worst:.2e} of the ADR stress at every step; "
           f"peaks differ by {abs(max(nk['stress']) / max(adr['stress']) - 1):.2e}")
     print(f"  bands at the last step: plastic shear strain differs by {band_difference:.2%} (relative L2), "

@@ -27,9 +27,15 @@ V-cycle costs about three tangent products: its springs are stiff exactly on the
 modes that the tangent leaves soft. ``benchmarks/newton.py`` measures both.
 
 Line search: the full step is cut by halves while the residual norm does not fall (Armijo,
-1e-4); a step that cannot lower it, or that reaches ``max_iterations``, is reported as not
-converged and the load stepping cuts it, as it does for ADR. Every iteration restarts the
-law's return map from the committed state, so the history is safe.
+1e-4). Newton on an elastic-plastic body can stall: the residual is only piecewise smooth
+where points cross the yield surface, and a softening, dilating specimen (the coupled example
+at OCR 8) had a tangent exact to 4e-9 and still crept from 1e-2 to 9e-3 of the reactions over
+four iterations. A step whose line search cannot lower the residual, whose residual falls by
+less than 10 % in four iterations running, or that reaches ``max_iterations`` is handed to
+``fallback`` from Newton's last iterate (ADR in the scenarios: it only needs the force, and
+relaxes through such states); without one it is reported as not converged, and the load
+stepping cuts it as it does for ADR. Every iteration restarts the law's return map from the
+committed state, so the history is safe.
 """
 
 from __future__ import annotations
@@ -41,7 +47,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import LinearOperator, gmres
 
-from .solvers import Problem, StepResult, check_finite, force_floor, reference_force
+from .solvers import LoadStepSolver, Problem, StepResult, check_finite, force_floor, reference_force
 
 
 def _free_dof_map(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
@@ -101,7 +107,8 @@ class NewtonSolver:
     :class:`~poromech.peridynamics.solvers.QuasiStaticSolver` (``solve``, ``checkpoint_arrays``,
     ``restore_arrays``). ``tolerance`` is the residual norm relative to the reactions and body
     forces (the ADR's measure); ``max_iterations`` Newton iterations per step; GMRES runs at most
-    ``max_krylov`` iterations per Newton iteration."""
+    ``max_krylov`` iterations per Newton iteration; ``fallback`` solves a step on which Newton
+    stalls (see the module docstring)."""
 
     problem: Problem
     tolerance: float = 1e-4
@@ -109,7 +116,9 @@ class NewtonSolver:
     max_krylov: int = 150
     krylov_tolerance: float = 0.1  # the first forcing term, and the loosest
     preconditioning: Literal["none", "bond-amg"] = "none"  # see the module docstring
+    fallback: LoadStepSolver | None = None
     linear_iterations: int = field(default=0, init=False)  # GMRES iterations of the last solve
+    fallback_steps: int = field(default=0, init=False)  # solves handed to the fallback, all told
     residual_history: list[float] = field(default_factory=list, init=False)  # of the last solve, relative
     _preconditioner: LinearOperator | None = field(default=None, init=False, repr=False)
     _floor: float | None = field(default=None, init=False, repr=False)
@@ -121,11 +130,14 @@ class NewtonSolver:
             raise ValueError(f"krylov_tolerance must lie in (0, 1), got {self.krylov_tolerance!r}")
 
     def checkpoint_arrays(self) -> dict:
-        """What a checkpoint must hold for this solver: nothing (the preconditioner is rebuilt)."""
-        return {}
+        """What a checkpoint must hold for this solver: its fallback's (the preconditioner is
+        rebuilt)."""
+        return self.fallback.checkpoint_arrays() if self.fallback is not None else {}
 
     def restore_arrays(self, arrays) -> None:
-        """Nothing to restore (see :meth:`checkpoint_arrays`)."""
+        """The fallback's arrays (see :meth:`checkpoint_arrays`)."""
+        if self.fallback is not None:
+            self.fallback.restore_arrays(arrays)
 
     def preconditioner(self) -> LinearOperator:
         """The multigrid V-cycle of :func:`bond_preconditioner`, built on first use."""
@@ -156,6 +168,12 @@ class NewtonSolver:
             self._floor = force_floor(prob)
         precondition = self.preconditioner()
         u = prob.apply(u_guess, load)
+        density = getattr(self.fallback, "fictitious_density", None)
+        if density is not None and density <= 0.0:
+            # ADR's density from the first solve's (elastic) state, as ADR alone sets it (and a
+            # checkpoint keeps it): from a yielded state its stiffness bound is too low, and ADR
+            # diverges once points unload
+            self.fallback.prepare(state, u)
         r, ev = prob.residual(u, state)
         norm = np.linalg.norm(r * vol)
         scale = reference_force(prob, ev.force, vol, self._floor)
@@ -163,7 +181,7 @@ class NewtonSolver:
         self.residual_history = [norm / scale]
         eta = self.krylov_tolerance
         norm_prev = None
-        it, failed = 0, False
+        it, failed, slow = 0, False, 0
         while it < self.max_iterations and norm > self.tolerance * scale:
             tangent = model.tangent(ev)
             full = np.zeros_like(u)
@@ -207,10 +225,19 @@ class NewtonSolver:
             norm_prev, norm = norm, norm_trial
             scale = reference_force(prob, ev.force, vol, self._floor)
             self.residual_history.append(norm / scale)
+            slow = slow + 1 if norm > 0.9 * norm_prev else 0
+            if slow >= 4 and norm > self.tolerance * scale:  # stalled
+                failed = True
+                break
         if failed:  # the state of ev is the last trial's: evaluate the iterate that stands
             r, ev = prob.residual(u, state)
         check_finite(u, r, where, model)
         converged = bool(norm <= self.tolerance * scale)
+        if not converged and self.fallback is not None:
+            self.fallback_steps += 1
+            result = self.fallback.solve(u, state, load, where)
+            result.iterations += it
+            return result
         worst = int(np.argmax(np.linalg.norm(r, axis=1)))
         return StepResult(u, ev.state.copy(), ev.stress.copy(), ev.force.copy(), ev.deformation_gradient.copy(),
                           it, norm / scale, converged, worst)

@@ -125,8 +125,9 @@ class NumericsSpec(StrictModel):
 
     def build_solver(self, problem: Problem) -> LoadStepSolver:
         """The load-step solver these numerics name, for ``problem``."""
-        if self.solver == "newton":
-            return NewtonSolver(problem, self.tolerance, self.newton_iterations)
+        if self.solver == "newton":  # ADR takes a step on which Newton stalls
+            return NewtonSolver(problem, self.tolerance, self.newton_iterations,
+                                fallback=QuasiStaticSolver(problem, self.tolerance, self.max_iterations))
         return QuasiStaticSolver(problem, self.tolerance, self.max_iterations)
 
 

@@ -133,6 +133,19 @@ def test_the_bond_preconditioner_is_positive_definite_and_newton_reaches_the_sam
     assert multigrid.linear_iterations < plain.linear_iterations
 
 
+def test_a_step_newton_does_not_finish_goes_to_its_fallback_from_its_last_iterate():
+    law = plastic_law()
+    prob, state, height = compressed_block(law)
+    adr = QuasiStaticSolver(prob, 1e-6, 200_000)
+    newton = NewtonSolver(prob, 1e-6, max_iterations=1, fallback=adr)
+    res = newton.solve(np.zeros((prob.model.size, 2)), state, 0.01 * height)
+    assert res.converged and newton.fallback_steps == 1
+    assert adr.fictitious_density > 0  # set from the first solve's state, before Newton yielded it
+    alone = QuasiStaticSolver(prob, 1e-6, 200_000).solve(np.zeros((prob.model.size, 2)), state, 0.01 * height)
+    assert np.max(np.abs(res.u - alone.u)) < 1e-4 * np.max(np.abs(alone.u))
+    assert newton.checkpoint_arrays() == {"fictitious_density": adr.fictitious_density}
+
+
 def test_newton_converges_quadratically_on_a_plastic_step():
     law = plastic_law()
     prob, state, height = compressed_block(law)
