@@ -30,10 +30,12 @@ Line search: the full step is cut by halves while the residual norm does not fal
 1e-4). Newton on an elastic-plastic body can stall: the residual is only piecewise smooth
 where points cross the yield surface, and a softening, dilating specimen (the coupled example
 at OCR 8) had a tangent exact to 4e-9 and still crept from 1e-2 to 9e-3 of the reactions over
-four iterations. A step whose line search cannot lower the residual, whose residual falls by
-less than 10 % in four iterations running, or that reaches ``max_iterations`` is handed to
-``fallback`` from Newton's last iterate (ADR in the scenarios: it only needs the force, and
-relaxes through such states); without one it is reported as not converged, and the load
+four iterations, until the line search found no lower residual. A step whose line search
+cannot lower the residual, or that reaches ``max_iterations``, is handed to ``fallback`` from
+Newton's last iterate (ADR in the scenarios: it only needs the force, and
+relaxes through such states; handing a crawling step over earlier, after four iterations
+that each gained less than 10 %, made the coupled example slower, 20.5 s against 18.6 s, and
+the finest seed cloud too); without one it is reported as not converged, and the load
 stepping cuts it as it does for ADR. Every iteration restarts the law's return map from the
 committed state, so the history is safe.
 """
@@ -181,7 +183,7 @@ class NewtonSolver:
         self.residual_history = [norm / scale]
         eta = self.krylov_tolerance
         norm_prev = None
-        it, failed, slow = 0, False, 0
+        it, failed = 0, False
         while it < self.max_iterations and norm > self.tolerance * scale:
             tangent = model.tangent(ev)
             full = np.zeros_like(u)
@@ -225,10 +227,6 @@ class NewtonSolver:
             norm_prev, norm = norm, norm_trial
             scale = reference_force(prob, ev.force, vol, self._floor)
             self.residual_history.append(norm / scale)
-            slow = slow + 1 if norm > 0.9 * norm_prev else 0
-            if slow >= 4 and norm > self.tolerance * scale:  # stalled
-                failed = True
-                break
         if failed:  # the state of ev is the last trial's: evaluate the iterate that stands
             r, ev = prob.residual(u, state)
         check_finite(u, r, where, model)
