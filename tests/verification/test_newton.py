@@ -1,8 +1,9 @@
 """Newton-Krylov for quasi-static peridynamics: the analytic consistent tangent of the
 correspondence force against central differences (elastic and plastic, 2-D and 3-D,
 stabilisation and a pore shift on), Newton against adaptive dynamic relaxation on elastic and
-plastic steps, Newton's quadratic rate near the solution, and the coarse seed example's load
-curve against the pinned ADR result."""
+plastic steps, Newton's quadratic rate near the solution, the hand-over of an unfinished step
+to ADR, the coarse seed example's load curve against the pinned ADR result, and Newton inside
+the fixed-stress split and under a rigid plate."""
 
 import gzip
 from pathlib import Path
