@@ -58,12 +58,14 @@ def test_result_contract(tmp_path):
     assert not (out / "checkpoints" / "single.npz").exists()  # removed once complete
 
 
-def test_resume_continues_to_the_same_result(tmp_path, monkeypatch):
-    reference = run(tmp_path, "reference", *FAST)
+@pytest.mark.parametrize("solver", ["adr", "newton"])
+def test_resume_continues_to_the_same_result(tmp_path, monkeypatch, solver):
+    reference = run(tmp_path, "reference", *FAST, f"numerics.solver={solver!r}".replace("'", '"'))
     from poromech.errors import SolverError
-    from poromech.peridynamics import solvers
+    from poromech.peridynamics import newton, solvers
 
-    original = solvers.QuasiStaticSolver.solve
+    solver_class = newton.NewtonSolver if solver == "newton" else solvers.QuasiStaticSolver
+    original = solver_class.solve
     calls = {"n": 0}
 
     def dying_solve(self, *args, **kwargs):
@@ -72,11 +74,11 @@ def test_resume_continues_to_the_same_result(tmp_path, monkeypatch):
             raise SolverError("simulated crash")
         return original(self, *args, **kwargs)
 
-    monkeypatch.setattr(solvers.QuasiStaticSolver, "solve", dying_solve)
-    out = run(tmp_path, "interrupted", *FAST, status=3)
+    monkeypatch.setattr(solver_class, "solve", dying_solve)
+    out = run(tmp_path, "interrupted", *FAST, f"numerics.solver={solver!r}".replace("'", '"'), status=3)
     assert not (out / "summary.json").exists()
     assert (out / "checkpoints" / "single.npz").exists()
-    monkeypatch.setattr(solvers.QuasiStaticSolver, "solve", original)
+    monkeypatch.setattr(solver_class, "solve", original)
     assert main(["run", "--resume", str(out), "--quiet"]) == 0
     assert (out / "load_curve.csv").read_text() == (reference / "load_curve.csv").read_text()
     assert main(["run", "--resume", str(out), "--quiet"]) == 2  # complete: nothing to resume
