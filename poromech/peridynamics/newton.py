@@ -32,11 +32,11 @@ where points cross the yield surface, and a softening, dilating specimen (the co
 at OCR 8) had a tangent exact to 4e-9 and still crept from 1e-2 to 9e-3 of the reactions over
 four iterations, until the line search found no lower residual. A step whose line search
 cannot lower the residual, or that reaches ``max_iterations``, is handed to ``fallback`` from
-Newton's last iterate (ADR in the scenarios: it only needs the force, and
-relaxes through such states; handing a crawling step over earlier, after four iterations
-that each gained less than 10 %, made the coupled example slower, 20.5 s against 18.6 s, and
-the finest seed cloud too); without one it is reported as not converged, and the load
-stepping cuts it as it does for ADR. Every iteration restarts the law's return map from the
+Newton's last iterate (ADR in the scenarios: it only needs the force, and relaxes through
+such states). Handing a crawling step over earlier, after four iterations that each gained
+less than 10 %, gained nothing (0.61 against 0.62 times the speed of ADR in the same command
+on the coupled example). Without a fallback the step is reported as not converged, and the
+load stepping cuts it as it does for ADR. Every iteration restarts the law's return map from the
 committed state, so the history is safe.
 """
 

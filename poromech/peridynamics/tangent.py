@@ -18,8 +18,8 @@ with ``D`` the law's consistent tangent (Mandel, as every law returns it). The 4
 ``dB/dF`` of each point is formed once per Newton iteration (:func:`point_moduli`); each product
 is then two passes over the bonds, like a force evaluation but without the law. The stencil of
 ``K`` reaches two horizons, so an assembled matrix would hold about eight times the bonds'
-entries in 3-D: applied, it costs what a force evaluation costs and stores one small tensor per
-point. Plane strain in 2-D: the strain's out-of-plane components are zero, as in the force.
+entries in 3-D: applied, it costs about 0.85 of a force evaluation (seed specimen,
+``benchmarks/newton.py``) and stores one small tensor per point. Plane strain in 2-D: the strain's out-of-plane components are zero, as in the force.
 """
 
 from __future__ import annotations
