@@ -1,5 +1,6 @@
 """State-based correspondence peridynamics of porous media (seed 000): the body and its force
-state, boundary-value problems, quasi-static and explicit solvers, peridynamic flow, the coupled
+state and its consistent tangent, boundary-value problems, quasi-static (adaptive dynamic
+relaxation, Newton-Krylov) and explicit solvers, peridynamic flow, the coupled
 hydro-mechanical solvers, and the seed's specimen, the consolidation column and the
 plate-compressed block as builders.
 
@@ -13,16 +14,19 @@ from .coupling import (
 from .flow import FlowSolver, FlowStepping, UnsaturatedFlowSolver, flow_body_beyond, mirror_ghosts, path_mean
 from .loading import LoadingState, QuasiStaticLoading
 from .model import CorrespondenceModel, pore_shift
+from .newton import NewtonSolver
 from .observers import ColumnRecord, CompressionRecord
 from .poroelastic import CoupledState, CoupledTimeStepping, PoroelasticSolver
-from .solvers import ExplicitSolver, Problem, QuasiStaticSolver
+from .solvers import ExplicitSolver, LoadStepSolver, Problem, QuasiStaticSolver
 from .specimen import Specimen, compression_specimen
+from .tangent import TangentOperator
 
 __all__ = [
     "AitkenFixedStress", "Column", "ColumnRecord", "CompressionRecord", "CorrespondenceModel", "CoupledState",
     "CoupledTimeStepping", "ExplicitSolver", "FixedStressFlow", "FixedStressIteration", "FixedStressSplit", "FlowSolver",
-    "FlowSplit", "FlowStepping", "LoadingState", "PlainFixedStress", "PlateBlock", "PoroelasticSolver", "Problem",
-    "QuasiStaticLoading", "QuasiStaticSolver", "Specimen", "TwoPhaseFixedStressFlow", "UnsaturatedFlowSolver",
+    "FlowSplit", "FlowStepping", "LoadStepSolver", "LoadingState", "NewtonSolver", "PlainFixedStress", "PlateBlock",
+    "PoroelasticSolver", "Problem", "QuasiStaticLoading", "QuasiStaticSolver", "Specimen", "TangentOperator",
+    "TwoPhaseFixedStressFlow", "UnsaturatedFlowSolver",
     "air_flow_like", "compression_specimen", "consolidation_column", "flow_body_beyond", "mirror_ghosts", "path_mean",
     "plate_block", "pore_shift",
 ]
