@@ -88,10 +88,12 @@ def shape_tensors(offsets, neighbors, x, weights, k_out, kinv_out, det_out):
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def deformation_gradients(offsets, neighbors, x, weights, kinv, u, f_out):
-    """The nonlocal deformation gradients F_i = (sum_b w_b (xi + eta) (x) xi) K_i^-1 (seed 000 Eq. 14)
-    of the displacement ``u`` [m], with eta = u_j - u_i. The bond sums are scalar locals, which
-    stay in registers (summed into an array they ran about 1.7 times slower)."""
+def deformation_gradients(offsets, neighbors, x, weights, kinv, u, f_out, reference=1.0):
+    """The nonlocal deformation gradients F_i = (sum_b w_b (reference xi + eta) (x) xi) K_i^-1
+    (seed 000 Eq. 14) of the displacement ``u`` [m], with eta = u_j - u_i; ``reference = 0``
+    gives the gradient dF of a displacement increment alone (the tangent's). The bond sums are
+    scalar locals, which stay in registers (summed into an array they ran about 1.7 times
+    slower)."""
     n = offsets.shape[0] - 1
     d = x.shape[1]
     for i in prange(n):
@@ -103,8 +105,8 @@ def deformation_gradients(offsets, neighbors, x, weights, kinv, u, f_out):
                 w = weights[b]
                 x0 = x[j, 0] - x[i, 0]
                 x1 = x[j, 1] - x[i, 1]
-                y0 = w * (x0 + u[j, 0] - u[i, 0])
-                y1 = w * (x1 + u[j, 1] - u[i, 1])
+                y0 = w * (reference * x0 + u[j, 0] - u[i, 0])
+                y1 = w * (reference * x1 + u[j, 1] - u[i, 1])
                 a00 += y0 * x0
                 a01 += y0 * x1
                 a10 += y1 * x0
@@ -120,9 +122,9 @@ def deformation_gradients(offsets, neighbors, x, weights, kinv, u, f_out):
                 x0 = x[j, 0] - x[i, 0]
                 x1 = x[j, 1] - x[i, 1]
                 x2 = x[j, 2] - x[i, 2]
-                y0 = w * (x0 + u[j, 0] - u[i, 0])
-                y1 = w * (x1 + u[j, 1] - u[i, 1])
-                y2 = w * (x2 + u[j, 2] - u[i, 2])
+                y0 = w * (reference * x0 + u[j, 0] - u[i, 0])
+                y1 = w * (reference * x1 + u[j, 1] - u[i, 1])
+                y2 = w * (reference * x2 + u[j, 2] - u[i, 2])
                 a00 += y0 * x0
                 a01 += y0 * x1
                 a02 += y0 * x2

@@ -94,72 +94,20 @@ def point_moduli(f_grad, kinv, stress, law_tangent, shift, penalty, out):
                         out[i, a, c, e, g] = s
 
 
-@njit(cache=True, error_model="numpy")
-def _contract(moduli_i, kinv_i, acc, d_f, db_i):
-    """``db_i = moduli_i : (acc K_i^-1)``."""
-    d = acc.shape[0]
-    for a in range(d):
-        for c in range(d):
-            s = 0.0
-            for e in range(d):
-                s += acc[a, e] * kinv_i[e, c]
-            d_f[a, c] = s
-    for a in range(d):
-        for c in range(d):
-            s = 0.0
-            for e in range(d):
-                for g in range(d):
-                    s += moduli_i[a, c, e, g] * d_f[e, g]
-            db_i[a, c] = s
-
-
 @njit(parallel=True, cache=True, error_model="numpy")
-def stress_increment(offsets, neighbors, x, weights, kinv, moduli, v, work, db_out):
-    """``dB_i = (dB/dF)_i : dF_i`` with ``dF_i = (sum_b w_b (v_j - v_i) (x) xi) K_i^-1``;
-    ``work`` (N, 2, d, d) is scratch. The bond sums are scalar locals, as in
-    :func:`~poromech.peridynamics.kernels.force_density`, so that they stay in registers."""
-    n = offsets.shape[0] - 1
-    d = x.shape[1]
+def stress_increment(moduli, d_f, db_out):
+    """``dB_i = (dB/dF)_i : dF_i`` at each point, ``dF`` the increment's deformation gradient
+    (:func:`~poromech.peridynamics.kernels.deformation_gradients` with ``reference = 0``)."""
+    n = d_f.shape[0]
+    d = d_f.shape[1]
     for i in prange(n):
-        acc = work[i, 0]
-        if d == 2:
-            a00 = a01 = a10 = a11 = 0.0
-            for b in range(offsets[i], offsets[i + 1]):
-                j = neighbors[b]
-                w = weights[b]
-                x0 = x[j, 0] - x[i, 0]
-                x1 = x[j, 1] - x[i, 1]
-                e0 = w * (v[j, 0] - v[i, 0])
-                e1 = w * (v[j, 1] - v[i, 1])
-                a00 += e0 * x0
-                a01 += e0 * x1
-                a10 += e1 * x0
-                a11 += e1 * x1
-            acc[0, 0], acc[0, 1], acc[1, 0], acc[1, 1] = a00, a01, a10, a11
-        else:
-            a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = 0.0
-            for b in range(offsets[i], offsets[i + 1]):
-                j = neighbors[b]
-                w = weights[b]
-                x0 = x[j, 0] - x[i, 0]
-                x1 = x[j, 1] - x[i, 1]
-                x2 = x[j, 2] - x[i, 2]
-                e0 = w * (v[j, 0] - v[i, 0])
-                e1 = w * (v[j, 1] - v[i, 1])
-                e2 = w * (v[j, 2] - v[i, 2])
-                a00 += e0 * x0
-                a01 += e0 * x1
-                a02 += e0 * x2
-                a10 += e1 * x0
-                a11 += e1 * x1
-                a12 += e1 * x2
-                a20 += e2 * x0
-                a21 += e2 * x1
-                a22 += e2 * x2
-            acc[0, 0], acc[0, 1], acc[0, 2] = a00, a01, a02
-            acc[1, 0], acc[1, 1], acc[1, 2] = a10, a11, a12
-            acc[2, 0], acc[2, 1], acc[2, 2] = a20, a21, a22
-        _contract(moduli[i], kinv[i], acc, work[i, 1], db_out[i])
+        for a in range(d):
+            for c in range(d):
+                s = 0.0
+                for e in range(d):
+                    for g in range(d):
+                        s += moduli[i, a, c, e, g] * d_f[i, e, g]
+                db_out[i, a, c] = s
 
 
 class TangentOperator:
@@ -177,7 +125,7 @@ class TangentOperator:
         point_moduli(f_grad, model.shape_tensor_inverse, stress, law_tangent,
                      np.ascontiguousarray(np.broadcast_to(shift, (n,)), dtype=float), self.penalty, self.moduli)
         self._db = np.empty((n, d, d))
-        self._work = np.empty((n, 2, d, d))
+        self._d_f = np.empty((n, d, d))
 
     def apply(self, v: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """d f / d u applied to the displacement increment ``v`` (N, d) [m]: (N, d) [N/m^3]."""
@@ -185,6 +133,7 @@ class TangentOperator:
         fam = m.families
         v = np.ascontiguousarray(v, dtype=float)
         out = np.empty_like(v) if out is None else out
-        stress_increment(fam.offsets, m._neighbors, m._x, m.weights, m.shape_tensor_inverse, self.moduli, v, self._work, self._db)
+        kernels.deformation_gradients(fam.offsets, m._neighbors, m._x, m.weights, m.shape_tensor_inverse, v, self._d_f, 0.0)
+        stress_increment(self.moduli, self._d_f, self._db)
         kernels.force_density(fam.offsets, m._neighbors, m._x, m.weights, self._db, self.penalty, v, out, 0.0)
         return out
