@@ -14,7 +14,7 @@ from .coupling import (
 from .flow import FlowSolver, FlowStepping, UnsaturatedFlowSolver, flow_body_beyond, mirror_ghosts, path_mean
 from .loading import LoadingState, QuasiStaticLoading
 from .model import CorrespondenceModel, pore_shift
-from .newton import NewtonSolver
+from .newton import NewtonSolver, load_step_solver
 from .observers import ColumnRecord, CompressionRecord
 from .poroelastic import CoupledState, CoupledTimeStepping, PoroelasticSolver
 from .solvers import ExplicitSolver, LoadStepSolver, Problem, QuasiStaticSolver
@@ -26,7 +26,6 @@ __all__ = [
     "CoupledTimeStepping", "ExplicitSolver", "FixedStressFlow", "FixedStressIteration", "FixedStressSplit", "FlowSolver",
     "FlowSplit", "FlowStepping", "LoadStepSolver", "LoadingState", "NewtonSolver", "PlainFixedStress", "PlateBlock",
     "PoroelasticSolver", "Problem", "QuasiStaticLoading", "QuasiStaticSolver", "Specimen", "TangentOperator",
-    "TwoPhaseFixedStressFlow", "UnsaturatedFlowSolver",
-    "air_flow_like", "compression_specimen", "consolidation_column", "flow_body_beyond", "mirror_ghosts", "path_mean",
-    "plate_block", "pore_shift",
+    "TwoPhaseFixedStressFlow", "UnsaturatedFlowSolver", "air_flow_like", "compression_specimen", "consolidation_column",
+    "flow_body_beyond", "load_step_solver", "mirror_ghosts", "path_mean", "plate_block", "pore_shift",
 ]

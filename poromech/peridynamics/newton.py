@@ -49,7 +49,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import LinearOperator, gmres
 
-from .solvers import LoadStepSolver, Problem, StepResult, check_finite, force_floor, reference_force
+from .solvers import LoadStepSolver, Problem, QuasiStaticSolver, StepResult, check_finite, force_floor, reference_force
 
 
 def _free_dof_map(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
@@ -239,3 +239,16 @@ class NewtonSolver:
         worst = int(np.argmax(np.linalg.norm(r, axis=1)))
         return StepResult(u, ev.state.copy(), ev.stress.copy(), ev.force.copy(), ev.deformation_gradient.copy(),
                           it, norm / scale, converged, worst)
+
+
+def load_step_solver(problem: Problem, method: Literal["adr", "newton"], tolerance: float, adr_iterations: int,
+                     newton_iterations: int) -> LoadStepSolver:
+    """The load-step solver ``method`` names for ``problem``: ADR, or Newton with ADR as the
+    fallback for a step on which it stalls; both to the residual ``tolerance`` relative to the
+    reactions, within their iteration limits."""
+    adr = QuasiStaticSolver(problem, tolerance, adr_iterations)
+    if method == "adr":
+        return adr
+    if method == "newton":
+        return NewtonSolver(problem, tolerance, newton_iterations, fallback=adr)
+    raise ValueError(f"the load-step solver must be 'adr' or 'newton', got {method!r}")

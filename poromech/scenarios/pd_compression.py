@@ -59,8 +59,8 @@ from ..peridynamics.coupling import FixedStressFlow, FixedStressSplit, TwoPhaseF
 from ..peridynamics.flow import volumetric_operator
 from ..peridynamics.loading import QuasiStaticLoading
 from ..peridynamics.observers import CompressionRecord
-from ..peridynamics.newton import NewtonSolver
-from ..peridynamics.solvers import LoadStepSolver, Problem, QuasiStaticSolver
+from ..peridynamics.newton import load_step_solver
+from ..peridynamics.solvers import LoadStepSolver, Problem
 from ..peridynamics.specimen import Specimen, compression_specimen, compression_specimen_size
 from ..porous_media import biot_storage
 from ..progress import Progress
@@ -124,11 +124,9 @@ class NumericsSpec(StrictModel):
     max_cuts: int = Field(4, ge=0, description="halvings of a load step that does not converge [-]")
 
     def build_solver(self, problem: Problem) -> LoadStepSolver:
-        """The load-step solver these numerics name, for ``problem``."""
-        if self.solver == "newton":  # ADR takes a step on which Newton stalls
-            return NewtonSolver(problem, self.tolerance, self.newton_iterations,
-                                fallback=QuasiStaticSolver(problem, self.tolerance, self.max_iterations))
-        return QuasiStaticSolver(problem, self.tolerance, self.max_iterations)
+        """The load-step solver these numerics name, for ``problem``
+        (:func:`~poromech.peridynamics.newton.load_step_solver`)."""
+        return load_step_solver(problem, self.solver, self.tolerance, self.max_iterations, self.newton_iterations)
 
 
 class CouplingSpec(PoreAirSpec):
