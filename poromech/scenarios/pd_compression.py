@@ -11,8 +11,9 @@ initial total stress (``CorrespondenceModel.force_of_uniform_stress``), so the i
 exact equilibrium. Without [coupling] the matric suction is constant, passive air (seed 000 Eq. 124): the law sees
 ``sigma_bar = sigma + B S_r s 1``.
 
-Quasi-static load stepping with adaptive dynamic relaxation; a step that does not converge is
-halved (``numerics.max_cuts`` times) before the run stops with a message naming the step, the
+Quasi-static load stepping with adaptive dynamic relaxation, or with Newton-Krylov
+(``numerics.solver = "newton"``, ADR taking the steps on which it stalls); a step that does not
+converge is halved (``numerics.max_cuts`` times) before the run stops with a message naming the step, the
 axial strain and the worst point. Checkpoints every ``output.checkpoint_every`` steps let
 ``poromech run --resume DIR`` continue a killed run to the same result.
 
@@ -21,7 +22,7 @@ enters the force state (Eq. 78: ``alpha p``, or ``alpha S_r p_w`` for an unsatur
 with passive air, whose points' suction and degree of saturation also feed Cam-Clay's apparent
 preconsolidation pressure), and the water balance (Eqs. 43, 118-123, with the retention curve
 and Mualem relative permeability when unsaturated) is solved by backward Euler in a
-fixed-stress split around the ADR mechanics (Aitken-relaxed, iterated per load step to
+fixed-stress split around the mechanics (Aitken-relaxed, iterated per load step to
 ``coupling.tolerance``). ``coupling.drained_faces`` names the faces held at ``p_w = -s_b``
 (``s_b = coupling.boundary_suction``, by default the initial suction; 0 wets the specimen from
 those faces); the others are closed. The time axis then matters: ``platen_velocity`` sets how
@@ -137,7 +138,7 @@ class CouplingSpec(PoreAirSpec):
     faces at atmospheric pressure; Bishop's mean pressure in the force state). The
     pore pressure enters the force state (Eq. 78) and, for Cam-Clay, the suction and degree of
     saturation of each point's state (the apparent preconsolidation pressure, Eq. 129); the water
-    balance (Eqs. 43, 123) is solved by backward Euler in a fixed-stress split around the ADR
+    balance (Eqs. 43, 123) is solved by backward Euler in a fixed-stress split around the
     mechanics, iterated per load step to ``tolerance``."""
 
     permeability: float = Field(gt=0, description="intrinsic permeability k [m^2]")
