@@ -9,11 +9,13 @@ with the machine's parallel ceiling measured in the same command (``ceiling.py``
 evaluation must move at the least (every array it reads or writes, once per pass that touches
 it, as if nothing stayed in the caches between passes) over its time give the bandwidth it
 achieves, beside the streaming bandwidth of the same command: how far the loop is from the
-memory limit. Where LAMMPS is installed
+memory limit. With bond damage on (5 % of the bonds broken at random, pairs from both ends) the
+same evaluation is timed against the intact body's, alternating in one process, with the cost of
+the critical-stretch check that a fracture run adds. Where LAMMPS is installed
 (``lmp`` on the PATH, e.g. Debian's ``lammps`` package), its ``peri/lps`` pair style runs on the
 same cloud in the same command and the ratio is printed.
 
-    python benchmarks/peridynamics.py [--size 37] [--repeats 5] [--solution]
+    python benchmarks/peridynamics.py [--size 37] [--repeats 5] [--solution] [--no-damage]
 
 ``--solution`` also runs the 7,500-point seed 000 example for one suction (30 kPa) and prints its
 wall time.
@@ -92,6 +94,35 @@ def poromech_force(size: int, repeats: int) -> tuple[int, float, float, float, f
     return families.size, timings[0], timings[1], bytes_per_bond, compulsory_bytes(model) / families.size
 
 
+def damage_cost(size: int, repeats: int) -> tuple[float, float, float]:
+    """(ns/bond of an intact evaluation, of one with 5 % of the bonds broken, of the stretch
+    check), medians of ``repeats`` alternating runs on all threads."""
+    from poromech.peridynamics.damage import BondDamage
+
+    cloud = box_grid([0.0] * 3, [float(size)] * 3, 1.0)
+    families = build_families(cloud, 3.0002, exact_horizon=True)
+    k, g = moduli_from_young(E, NU)
+    law = elastic_law(young_modulus=E, poisson_ratio=NU)
+    intact, damaged = (CorrespondenceModel(cloud, families, law, k + 4 * g / 3, stabilization=0.005) for _ in range(2))
+    damage = BondDamage(damaged, 1.0)
+    damage.break_bonds(np.random.default_rng(1).random(families.size) < 0.025)  # 2.5 % from each end
+    u = np.random.default_rng(0).normal(0.0, 1e-4, (cloud.size, 3))
+    state = np.zeros((cloud.size, 0))
+    print(f"damaged body: {damage.broken_pairs:,} of {families.size // 2:,} pairs broken, "
+          f"{int(damaged.detached.sum())} points detached")
+    runs = {"intact": lambda: intact.evaluate(u, state), "damaged": lambda: damaged.evaluate(u, state),
+            "check": lambda: damage.stretch_ratios(u)}
+    times = {name: [] for name in runs}
+    for run in runs.values():
+        run()  # compile
+    for _ in range(repeats):
+        for name, run in runs.items():
+            tic = time.perf_counter()
+            run()
+            times[name].append(time.perf_counter() - tic)
+    return tuple(float(np.median(times[name])) / families.size * 1e9 for name in runs)
+
+
 LAMMPS_INPUT = """units si
 atom_style peri
 atom_modify map array
@@ -142,6 +173,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--lammps-steps", type=int, default=200)
     parser.add_argument("--solution", action="store_true", help="also time the 7,500-point seed example (one suction)")
+    parser.add_argument("--no-damage", action="store_true", help="skip the evaluation with broken bonds")
     args = parser.parse_args()
     bonds, one, alln, per_bond, moved = poromech_force(args.size, args.repeats)
     threads = numba.config.NUMBA_NUM_THREADS
@@ -153,6 +185,11 @@ def main() -> None:
           f"({moved / one / ceiling['stream_gb_per_s_1_thread']:.0%} of its streaming bandwidth) and {moved / alln:.2f} GB/s "
           f"on {threads} ({moved / alln / ceiling['stream_gb_per_s_all_threads']:.0%})")
     print(f"memory: {per_bond:.0f} bytes per bond (peak resident growth while building and evaluating)")
+    if not args.no_damage:
+        intact, damaged, check = damage_cost(args.size, max(args.repeats, 7))
+        print(f"bond damage on {threads} threads: {damaged:6.2f} ns/bond with 5 % of the bonds broken against "
+              f"{intact:6.2f} intact ({damaged / intact:.2f}x); the critical-stretch check {check:5.2f} ns/bond "
+              f"({check / intact:.0%} of an evaluation)")
     ref = lammps_force(args.size, args.lammps_steps)
     if ref is None:
         print("LAMMPS (lmp) not found: install Debian's 'lammps' package for the peer comparison")

@@ -1,16 +1,18 @@
 """State-based correspondence peridynamics of porous media (seed 000): the body and its force
-state and its consistent tangent, boundary-value problems, quasi-static (adaptive dynamic
-relaxation, Newton-Krylov) and explicit solvers, peridynamic flow, the coupled
+state and its consistent tangent, bond damage, boundary-value problems, quasi-static (adaptive
+dynamic relaxation, Newton-Krylov) and explicit solvers, peridynamic flow, the coupled
 hydro-mechanical solvers, and the seed's specimen, the consolidation column and the
 plate-compressed block as builders.
 
 Stress positive in tension; pore pressures positive in compression; suction s = p_a - p_w."""
 
 from .column import Column, PlateBlock, consolidation_column, plate_block
+from .fracture_specimens import CrackedPlate, CrackedStrip, center_cracked_plate, pure_shear_strip
 from .coupling import (
     AitkenFixedStress, FixedStressFlow, FixedStressIteration, FixedStressSplit, FlowSplit, PlainFixedStress,
     TwoPhaseFixedStressFlow, air_flow_like,
 )
+from .damage import BondDamage, FractureSolver, bonds_crossing, critical_stretch
 from .flow import FlowSolver, FlowStepping, UnsaturatedFlowSolver, flow_body_beyond, mirror_ghosts, path_mean
 from .loading import LoadingState, QuasiStaticLoading
 from .model import CorrespondenceModel, pore_shift
@@ -22,10 +24,11 @@ from .specimen import Specimen, compression_specimen
 from .tangent import TangentOperator
 
 __all__ = [
-    "AitkenFixedStress", "Column", "ColumnRecord", "CompressionRecord", "CorrespondenceModel", "CoupledState",
-    "CoupledTimeStepping", "ExplicitSolver", "FixedStressFlow", "FixedStressIteration", "FixedStressSplit", "FlowSolver",
+    "AitkenFixedStress", "BondDamage", "Column", "ColumnRecord", "CompressionRecord", "CorrespondenceModel", "CoupledState", "CrackedPlate", "CrackedStrip",
+    "CoupledTimeStepping", "ExplicitSolver", "FixedStressFlow", "FixedStressIteration", "FixedStressSplit", "FlowSolver", "FractureSolver",
     "FlowSplit", "FlowStepping", "LoadStepSolver", "LoadingState", "NewtonSolver", "PlainFixedStress", "PlateBlock",
     "PoroelasticSolver", "Problem", "QuasiStaticLoading", "QuasiStaticSolver", "Specimen", "TangentOperator",
-    "TwoPhaseFixedStressFlow", "UnsaturatedFlowSolver", "air_flow_like", "compression_specimen", "consolidation_column",
+    "TwoPhaseFixedStressFlow", "UnsaturatedFlowSolver", "air_flow_like", "bonds_crossing", "center_cracked_plate",
+    "compression_specimen", "consolidation_column", "critical_stretch", "pure_shear_strip",
     "flow_body_beyond", "load_step_solver", "mirror_ghosts", "path_mean", "plate_block", "pore_shift",
 ]

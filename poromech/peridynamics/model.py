@@ -123,7 +123,9 @@ class CorrespondenceModel:
         weighted_volume = np.trace(self.shape_tensor, axis1=1, axis2=2)
         self.stabilization = stabilization
         self.p_wave_modulus = float(np.max(p_wave_modulus))  # the stiffest point's, for the relaxation's density
-        self.stab = stabilization * np.asarray(p_wave_modulus, dtype=float) * d / weighted_volume
+        self._penalty_modulus = np.broadcast_to(stabilization * np.asarray(p_wave_modulus, dtype=float) * d, (n,)).copy()
+        self.stab = self._penalty_modulus / weighted_volume
+        self.detached = np.zeros(n, dtype=bool)  # points that broken bonds have cut loose (no stress, no force)
         self.stabilization_scaling = stabilization_scaling
         self._secant = stabilization_scaling == "secant"
         self._secant_shear = (np.broadcast_to(np.asarray(shear_modulus, dtype=float), (n,)).copy() if self._secant
@@ -146,6 +148,23 @@ class CorrespondenceModel:
         """The number of points."""
         return self.cloud.size
 
+    def set_bond_weights(self, weights: np.ndarray, detached: np.ndarray) -> None:
+        """Replace the bond weights (a broken bond's is 0, from both ends) and recompute what they
+        set: the shape tensors, their inverses and the zero-energy penalty. The points of
+        ``detached`` (N,) bool, whose remaining bonds no longer span a shape tensor that can be
+        inverted, carry no stress and exert no force; every bond of theirs must be broken
+        (:class:`poromech.peridynamics.damage.BondDamage` keeps both rules)."""
+        fam = self.families
+        self.weights = np.ascontiguousarray(weights, dtype=float)
+        self.detached = np.asarray(detached, dtype=bool).copy()
+        det = np.zeros(self.size)
+        kernels.shape_tensors(fam.offsets, self._neighbors, self._x, self.weights,
+                              self.shape_tensor, self.shape_tensor_inverse, det)
+        weighted_volume = np.trace(self.shape_tensor, axis1=1, axis2=2)
+        self.shape_tensor_inverse[self.detached] = 0.0  # F is then 0; evaluate sets it to I
+        with np.errstate(divide="ignore"):
+            self.stab = np.where(self.detached, 0.0, self._penalty_modulus / weighted_volume)
+
     def deformation_gradient(self, u: np.ndarray) -> np.ndarray:
         """The nonlocal deformation gradient F (N, d, d) of the displacement ``u`` [m] (seed 000 Eq. 14)."""
         out = np.zeros((self.size, self.dim, self.dim))
@@ -162,10 +181,17 @@ class CorrespondenceModel:
         buf = self._buffers
         u = np.ascontiguousarray(u, dtype=float)
         kernels.deformation_gradients(fam.offsets, self._neighbors, self._x, self.weights, self.shape_tensor_inverse, u, buf["f_grad"])
+        cut_loose = self.detached.any()
+        if cut_loose:  # a detached point's F would be 0: give it I, and below neither stress nor force
+            buf["f_grad"][self.detached] = np.eye(self.dim)
         shift = self._no_shift if pore_shift is None else np.ascontiguousarray(np.broadcast_to(pore_shift, (self.size,)), dtype=float)
         self._stress_kernel(self.law.params, buf["f_grad"], self.shape_tensor_inverse, self.stab, self._secant_shear,
                             self.initial_strain, state_old, shift, buf["stress"], buf["state"], buf["tangent"], buf["status"],
                             buf["b_mat"], buf["ratio"])
+        if cut_loose:
+            for name in ("b_mat", "stress", "tangent"):
+                buf[name][self.detached] = 0.0
+            buf["ratio"][self.detached] = 1.0
         stab = self.stab
         if self._secant:
             kernels.secant_penalty(fam.offsets, self._neighbors, self.stab, self.secant_ratio, buf["f_grad"], buf["b_mat"],

@@ -141,6 +141,12 @@ class NewtonSolver:
         if self.fallback is not None:
             self.fallback.restore_arrays(arrays)
 
+    def bonds_changed(self, state: np.ndarray, u: np.ndarray) -> None:
+        """Bonds broke: the preconditioner is rebuilt on its next use, and the fallback told."""
+        self._preconditioner = None
+        if self.fallback is not None:
+            self.fallback.bonds_changed(state, u)
+
     def preconditioner(self) -> LinearOperator:
         """The multigrid V-cycle of :func:`bond_preconditioner`, built on first use."""
         if self.preconditioning == "none":

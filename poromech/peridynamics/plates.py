@@ -67,6 +67,10 @@ class ForceControl:
         """The inner solver's, from a checkpoint."""
         self.solver.restore_arrays(arrays)
 
+    def bonds_changed(self, state: np.ndarray, u: np.ndarray) -> None:
+        """Passed on to the inner solver."""
+        self.solver.bonds_changed(state, u)
+
     def reaction(self, result: StepResult) -> float:
         """The force the plate exerts on the body along its axis [N]."""
         return float(self.problem.reaction(result.force, self.plate)[self.axis])

@@ -21,12 +21,15 @@ NaN or runaway displacements raise :class:`poromech.errors.SolverError` naming t
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from ..errors import SolverError
 from .model import CorrespondenceModel
+
+if TYPE_CHECKING:
+    from .damage import BondDamage
 
 
 @dataclass
@@ -120,12 +123,13 @@ class Problem:
         return -np.sum(force[mask] * vol, axis=0)
 
 
-def largest_stiffness_eigenvalue(problem: Problem, state: np.ndarray, u0: np.ndarray, iterations: int = 30, seed: int = 0) -> float:
+def largest_stiffness_eigenvalue(problem: Problem, state: np.ndarray, u0: np.ndarray, iterations: int = 30, seed: int = 0,
+                                 start: np.ndarray | None = None) -> float:
     """Largest eigenvalue of d(force density)/du on the free DOFs [N/m^4], by power iteration
-    with finite-difference directional derivatives about ``u0``."""
-    rng = np.random.default_rng(seed)
+    with finite-difference directional derivatives about ``u0``, from a random vector or from
+    ``start`` (overwritten with the last iterate, so that the next estimate starts there)."""
     free = ~problem.constrained
-    v = rng.standard_normal(u0.shape) * free
+    v = np.random.default_rng(seed).standard_normal(u0.shape) * free if start is None else start * free
     base_r, _ = problem.residual(u0, state)
     base_r = base_r.copy()
     scale = max(problem.model.cloud.spacing * 1e-7, 1e-12)
@@ -141,6 +145,8 @@ def largest_stiffness_eigenvalue(problem: Problem, state: np.ndarray, u0: np.nda
             lam = lam_new
             break
         lam = lam_new
+    if start is not None:
+        start[...] = v / np.linalg.norm(v)
     return abs(lam) * 1.05  # the Rayleigh quotient approaches from below
 
 
@@ -201,6 +207,10 @@ class LoadStepSolver(Protocol):
     def restore_arrays(self, arrays) -> None:
         """Set the solver from a checkpoint's arrays (those of :meth:`checkpoint_arrays`)."""
 
+    def bonds_changed(self, state: np.ndarray, u: np.ndarray) -> None:
+        """The body's bonds broke at ``u`` (material ``state``): re-derive what rests on its
+        stiffness."""
+
 
 @dataclass
 class QuasiStaticSolver:
@@ -225,6 +235,16 @@ class QuasiStaticSolver:
         """The fictitious density from a checkpoint's arrays (0, set again on the next solve,
         when it has none)."""
         self.fictitious_density = float(arrays["fictitious_density"]) if "fictitious_density" in arrays else 0.0
+
+    def bonds_changed(self, state: np.ndarray, u: np.ndarray) -> None:
+        """Bonds broke: the fictitious density is estimated again at ``u`` and kept if larger.
+        A point that loses bonds stiffens the ones left (its shape tensor shrinks, K^-1 grows),
+        so the largest eigenvalue can rise above the intact body's; a density set for the
+        intact body then lets ADR diverge."""
+        if self.fictitious_density > 0.0:
+            previous = self.fictitious_density
+            self.prepare(state, u)
+            self.fictitious_density = max(previous, self.fictitious_density)
 
     def _force_scale(self, force: np.ndarray, vol: np.ndarray) -> float:
         if self._force_floor is None:  # the body's, fixed: computed once
@@ -279,17 +299,27 @@ class QuasiStaticSolver:
 @dataclass
 class ExplicitSolver:
     """Velocity Verlet for ``rho u_tt = f_int + b`` with constrained DOFs moving at
-    ``rate * load_rate`` (load = load_rate * t)."""
+    ``rate * load_rate`` (load = load_rate * t). With ``damage``
+    (:class:`poromech.peridynamics.damage.BondDamage`) every bond beyond its critical stretch
+    at the end of a step breaks before the next step's force: a crack then runs at
+    the speed the dynamics give it. A point that loses bonds stiffens the ones it keeps, so the
+    stable step is estimated again (power iteration from the last estimate's vector) at most
+    every ``recheck`` steps while bonds break, and the step only shrinks."""
 
     problem: Problem
     density: np.ndarray | float  # [kg/m^3]
     safety: float = 0.8
     time_step: float = 0.0
+    damage: "BondDamage | None" = None
+    recheck: int = 10
+    _mode: np.ndarray | None = field(default=None, init=False, repr=False)
 
     def prepare(self, state: np.ndarray, u0: np.ndarray) -> float:
         """Sets and returns the stable explicit time step [s] from the largest stiffness eigenvalue and
         the smallest density (times ``safety``)."""
-        lam = largest_stiffness_eigenvalue(self.problem, state, u0)
+        if self._mode is None:
+            self._mode = np.random.default_rng(0).standard_normal(u0.shape)
+        lam = largest_stiffness_eigenvalue(self.problem, state, u0, start=self._mode)
         rho_min = float(np.min(self.density))
         self.time_step = self.safety * 2.0 / np.sqrt(lam / rho_min)
         return self.time_step
@@ -305,13 +335,20 @@ class ExplicitSolver:
         state = ev.state.copy()
         a = r / rho
         load = load0
+        last_check, broken_then = 0, 0 if self.damage is None else self.damage.broken_pairs
         for step in range(steps):
+            if self.damage is not None and self.damage.broken_pairs > broken_then and step - last_check >= self.recheck:
+                dt = min(dt, self.prepare(state, u))
+                self.time_step = dt
+                last_check, broken_then = step, self.damage.broken_pairs
             v = v + 0.5 * dt * a
             load = load0 + (step + 1) * dt * load_rate
             u = u + dt * v
             u[prob.constrained] = prob.prescribed(load)[prob.constrained]
             v[prob.constrained] = (prob.rate * load_rate)[prob.constrained]
             r, ev = prob.residual(u, state)
+            if self.damage is not None:  # at the force just evaluated; the next step's force goes without them
+                self.damage.break_overstretched(u)
             state = ev.state.copy()
             a = r / rho
             v = v + 0.5 * dt * a

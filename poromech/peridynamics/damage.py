@@ -1,0 +1,280 @@
+"""Bond damage of correspondence peridynamics: bonds that break, irreversibly, at a critical
+stretch, and the load-step solver that re-equilibrates a body after they break.
+
+A broken bond leaves the body entirely: its weight ``w_b`` (:mod:`poromech.peridynamics.kernels`)
+becomes 0 from both ends, so it drops out of the shape tensors K_i, the deformation gradients,
+the force state, the zero-energy penalty and every flow operator built from the model's
+weights. The kernels are the same with damage on or off; only the weights change.
+
+**Criterion.** A bond breaks when its stretch ``s = |Y| / |xi| - 1`` exceeds the critical
+stretch ``s_c`` (:func:`critical_stretch`). ``s_c`` comes from the fracture energy G_c as in
+Silling & Askari (2005, Comput. Struct. 83, 1526): G_c is the energy of the bonds that cross a
+unit area of crack surface, each at its breaking point. A correspondence bond has no energy of
+its own, so the energy of a pair at stretch ``s`` is taken as that of the isotropic stretch
+``s`` of the material, W(s), shared among each end's bonds in proportion to their share of the
+weighted volume, ``omega |xi|^2 / m`` (the split that the correspondence force itself uses). The
+crossing integral then gives
+
+* 3-D: ``G_c = (9/4) K s_c^2 R_5 / R_4``;
+* 2-D, plane strain: ``G_c = (4/pi) (lambda + mu) s_c^2 R_4 / R_3``,
+
+with ``R_k = int_0^delta omega(xi) xi^k d xi``; for a constant influence function these are
+``(15/8) K s_c^2 delta`` and ``(16/(5 pi)) (lambda + mu) s_c^2 delta``.
+
+**Detachment.** A point whose remaining bonds can no longer carry a shape tensor is cut loose
+rather than left to make K singular: when its damage reaches ``max_damage`` or the smallest
+eigenvalue of its K falls below ``min_shape_ratio`` of the intact one (a family that is
+left on one line or in one thin sliver). All its bonds then break, it carries no stress and
+exerts no force (:meth:`CorrespondenceModel.set_bond_weights`); the rule is applied again to
+its neighbours until no point qualifies.
+
+**Damage** of a point: ``phi_i = 1 - (sum of beta V_j over intact bonds) / (sum over all)``,
+between 0 (intact) and 1 (every bond broken); it never decreases.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+from scipy.integrate import quad
+
+from .model import CorrespondenceModel, Influence, influence_function
+from .solvers import LoadStepSolver, StepResult
+
+
+def critical_stretch(fracture_energy: float, bulk_modulus: float, shear_modulus: float, horizon: float, dim: int,
+                     influence: Influence = "constant") -> float:
+    """The critical stretch [-] of a bond for the fracture energy G_c [J/m^2] of a material with
+    bulk and shear moduli K, G [Pa], at the horizon delta [m], in ``dim`` = 3 or 2 (plane
+    strain) dimensions; see the module docstring for the relation and its source."""
+    if not fracture_energy > 0:
+        raise ValueError(f"the fracture energy must be positive, got {fracture_energy!r} J/m^2")
+    if not (bulk_modulus > 0 and shear_modulus > 0 and horizon > 0):
+        raise ValueError("the moduli and the horizon must be positive")
+
+    def moment(k: int) -> float:
+        return quad(lambda xi: float(influence_function(np.array([xi]), horizon, influence)[0]) * xi ** k, 0.0, horizon)[0]
+
+    if dim == 3:
+        coefficient = 2.25 * bulk_modulus * moment(5) / moment(4)
+    elif dim == 2:
+        coefficient = 4.0 / np.pi * (bulk_modulus + shear_modulus / 3.0) * moment(4) / moment(3)
+    else:
+        raise ValueError(f"dim must be 2 or 3, got {dim!r}")
+    return float(np.sqrt(fracture_energy / coefficient))
+
+
+def reverse_bonds(offsets: np.ndarray, neighbors: np.ndarray) -> np.ndarray:
+    """For each bond i -> j (CSR families) the index of its partner j -> i."""
+    n = offsets.size - 1
+    owners = np.repeat(np.arange(n, dtype=np.int64), np.diff(offsets))
+    keys = owners * n + neighbors
+    order = np.argsort(keys, kind="stable")
+    partner = np.searchsorted(keys[order], neighbors.astype(np.int64) * n + owners)
+    reverse = order[partner]
+    if not np.array_equal(owners[reverse], neighbors):
+        raise ValueError("the families are not symmetric: some bond i -> j has no j -> i")
+    return reverse
+
+
+def bonds_crossing(positions: np.ndarray, offsets: np.ndarray, neighbors: np.ndarray, corner, edges) -> np.ndarray:
+    """The bonds (B,) bool whose segment x_i -- x_j crosses a crack: in 2-D the segment from
+    ``corner`` along the one vector in ``edges``, in 3-D the parallelogram spanned at ``corner``
+    by the two vectors in ``edges`` [m]. A notch is made by breaking these bonds."""
+    corner = np.asarray(corner, dtype=float)
+    edges = np.atleast_2d(np.asarray(edges, dtype=float))
+    d = positions.shape[1]
+    if corner.shape != (d,) or edges.shape != (d - 1, d):
+        raise ValueError(f"a crack in {d}-D takes a corner of {d} coordinates and {d - 1} edge vector(s)")
+    if d == 2:
+        normal = np.array([-edges[0, 1], edges[0, 0]])
+    else:
+        normal = np.cross(edges[0], edges[1])
+    if not np.linalg.norm(normal) > 0:
+        raise ValueError("the crack's edges are degenerate")
+    owners = np.repeat(np.arange(offsets.size - 1), np.diff(offsets))
+    xi, xj = positions[owners], positions[neighbors]
+    side_i, side_j = (xi - corner) @ normal, (xj - corner) @ normal
+    crossing = side_i * side_j < 0.0
+    t = np.where(crossing, side_i / np.where(crossing, side_i - side_j, 1.0), 0.0)
+    hit = xi + t[:, None] * (xj - xi) - corner
+    # the hit's coordinates along the edges (least squares: the edges span the crack's plane)
+    local = np.linalg.lstsq(edges.T, hit.T, rcond=None)[0].T
+    inside = np.all((local >= 0.0) & (local <= 1.0), axis=1)
+    return crossing & inside
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def stretch_ratios(offsets, neighbors, x, u, weights, critical, out):
+    """Each intact bond's stretch over its critical stretch, ``(|Y| / |xi| - 1) / s_c`` (0 for a
+    broken bond), into ``out`` (B,)."""
+    n = offsets.shape[0] - 1
+    d = x.shape[1]
+    for i in prange(n):
+        for b in range(offsets[i], offsets[i + 1]):
+            if weights[b] == 0.0:
+                out[b] = 0.0
+                continue
+            j = neighbors[b]
+            ref = 0.0
+            cur = 0.0
+            for a in range(d):
+                xi = x[j, a] - x[i, a]
+                y = xi + u[j, a] - u[i, a]
+                ref += xi * xi
+                cur += y * y
+            out[b] = (np.sqrt(cur / ref) - 1.0) / critical[b]
+
+
+class BondDamage:
+    """The intact and broken bonds of ``model``, which it updates in place.
+
+    ``critical_stretch`` [-] is one value or one per point (a bond takes the mean of its ends');
+    ``max_damage`` and ``min_shape_ratio`` set the detachment rule (module docstring)."""
+
+    def __init__(self, model: CorrespondenceModel, critical_stretch: float | np.ndarray, max_damage: float = 0.9,
+                 min_shape_ratio: float = 0.05) -> None:
+        s_c = np.broadcast_to(np.asarray(critical_stretch, dtype=float), (model.size,))
+        if not np.all(s_c > 0):
+            raise ValueError("the critical stretch must be positive")
+        if not (0 < max_damage <= 1 and 0 <= min_shape_ratio < 1):
+            raise ValueError("max_damage must lie in (0, 1] and min_shape_ratio in [0, 1)")
+        fam = model.families
+        self.model = model
+        self.max_damage, self.min_shape_ratio = max_damage, min_shape_ratio
+        owners = fam.owners()
+        self._owners = owners
+        self.critical = 0.5 * (s_c[owners] + s_c[fam.neighbors])
+        self.reverse = reverse_bonds(fam.offsets, fam.neighbors)
+        self.intact = model.weights > 0.0
+        self._initial_weights = model.weights.copy()
+        self._bond_volume = fam.volume_fraction * model.cloud.volumes[fam.neighbors]
+        self._family_volume = np.bincount(owners, self._bond_volume, minlength=model.size)
+        self._intact_shape_eigenvalue = np.linalg.eigvalsh(model.shape_tensor)[:, 0].copy()
+        self._ratios = np.zeros(fam.size)
+
+    @property
+    def broken_pairs(self) -> int:
+        """The number of broken bonds (each pair counted once)."""
+        return int(np.count_nonzero(~self.intact)) // 2
+
+    def damage(self) -> np.ndarray:
+        """phi_i (N,) [-]: the share of each point's family volume whose bonds are broken."""
+        intact = np.bincount(self._owners, self._bond_volume * self.intact, minlength=self.model.size)
+        return 1.0 - intact / self._family_volume
+
+    def stretch_ratios(self, u: np.ndarray) -> np.ndarray:
+        """Each bond's stretch over its critical stretch at the displacement ``u`` [m] (0 when
+        broken); a buffer that the next call reuses."""
+        m = self.model
+        stretch_ratios(m.families.offsets, m._neighbors, m._x, np.ascontiguousarray(u, dtype=float), m.weights,
+                       self.critical, self._ratios)
+        return self._ratios
+
+    def break_bonds(self, bonds: np.ndarray) -> int:
+        """Break ``bonds`` (bool (B,) or indices) from both ends, cut loose the points that then
+        fail the detachment rule, and update the model. Returns the number of pairs newly broken."""
+        before = self.broken_pairs
+        cut = np.zeros(self.intact.size, dtype=bool)
+        cut[bonds] = True
+        cut |= cut[self.reverse]
+        self.intact &= ~cut
+        detached = self.model.detached.copy()
+        while True:
+            self._apply(detached)
+            newly = self._failing() & ~detached
+            if not newly.any():
+                break
+            detached |= newly
+            at_detached = detached[self._owners] | detached[self.model.families.neighbors]
+            self.intact &= ~at_detached
+        return self.broken_pairs - before
+
+    def _apply(self, detached: np.ndarray) -> None:
+        self.model.set_bond_weights(self._initial_weights * self.intact, detached)
+
+    def _failing(self) -> np.ndarray:
+        smallest = np.linalg.eigvalsh(self.model.shape_tensor)[:, 0]
+        return (self.damage() >= self.max_damage - 1e-12) | (smallest < self.min_shape_ratio * self._intact_shape_eigenvalue)
+
+    def break_overstretched(self, u: np.ndarray, limit: int | None = None) -> int:
+        """Break the intact bonds stretched beyond their critical stretch at ``u`` [m]: all of
+        them, or with ``limit`` only the ``limit`` pairs stretched most. Returns the number of
+        pairs newly broken (detachments included)."""
+        ratios = self.stretch_ratios(u)
+        over = np.nonzero(ratios > 1.0)[0]
+        if over.size == 0:
+            return 0
+        if limit is not None and over.size > 2 * limit:  # each pair appears from both ends
+            over = over[np.argsort(ratios[over])[::-1][: 2 * limit]]
+        return self.break_bonds(over)
+
+    def restore(self, intact: np.ndarray, detached: np.ndarray) -> None:
+        """Set the intact bonds and the detached points back (a checkpoint, or a load step that
+        is cut after its bonds broke)."""
+        self.intact = np.asarray(intact, dtype=bool).copy()
+        self._apply(np.asarray(detached, dtype=bool))
+
+    def checkpoint_arrays(self) -> dict:
+        """The arrays a checkpoint must hold: the intact bonds and the detached points."""
+        return {"intact_bonds": self.intact.copy(), "detached_points": self.model.detached.copy()}
+
+
+@dataclass
+class FractureSolver:
+    """A load-step solver with bond breaking (:class:`LoadStepSolver`): ``solver`` brings the
+    body to equilibrium at the load, then the bonds overstretched there break (at most
+    ``breaks_per_pass`` pairs, the most stretched first; all with None) and the body is brought
+    to equilibrium again at the same load, until no bond is overstretched. A crack therefore
+    runs as far as the load drives it within one step, through a sequence of equilibria, and the
+    load-displacement curve follows the unloading that it causes. A step that does not reach
+    equilibrium (or needs more than ``max_passes`` passes) gets its broken bonds back before it
+    is reported, so that the caller can cut it from the committed damage."""
+
+    solver: LoadStepSolver
+    damage: BondDamage
+    breaks_per_pass: int | None = None
+    max_passes: int = 500
+    passes: int = 0  # re-equilibrations of the last step
+
+    @property
+    def problem(self):
+        """The problem of the inner solver."""
+        return self.solver.problem
+
+    def solve(self, u_guess: np.ndarray, state: np.ndarray, load: float, where: str = "") -> StepResult:
+        """Equilibrium at ``load`` with every overstretched bond broken; see the class docstring."""
+        committed = self.damage.checkpoint_arrays()
+        result = self.solver.solve(u_guess, state, load, where)
+        iterations = result.iterations
+        self.passes = 0
+        while result.converged:
+            if self.damage.break_overstretched(result.u, self.breaks_per_pass) == 0:
+                break
+            self.passes += 1
+            if self.passes > self.max_passes:
+                result.converged = False
+                break
+            self.solver.bonds_changed(state, result.u)
+            result = self.solver.solve(result.u, state, load, where)
+            iterations += result.iterations
+        result.iterations = iterations
+        if not result.converged:
+            self.damage.restore(committed["intact_bonds"], committed["detached_points"])
+        return result
+
+    def checkpoint_arrays(self) -> dict:
+        """The inner solver's arrays and the damage's."""
+        return {**self.solver.checkpoint_arrays(), **self.damage.checkpoint_arrays()}
+
+    def bonds_changed(self, state: np.ndarray, u: np.ndarray) -> None:
+        """Passed on to the inner solver."""
+        self.solver.bonds_changed(state, u)
+
+    def restore_arrays(self, arrays) -> None:
+        """Set the inner solver and the damage from a checkpoint's arrays."""
+        self.solver.restore_arrays(arrays)
+        if "intact_bonds" in arrays:
+            self.damage.restore(arrays["intact_bonds"], arrays["detached_points"])

@@ -1,0 +1,210 @@
+"""Bond damage of correspondence peridynamics: the critical stretch against the fracture energy
+(closed forms, and the energy of the bonds that cross a plane of a real lattice), the bond
+bookkeeping (partners, crossings, both ends, detachment), an intact body left unchanged, the
+load step that is cut getting its bonds back, momentum and monotone damage in explicit
+dynamics, and the centre-cracked plate against linear elastic fracture mechanics."""
+
+import numpy as np
+import pytest
+
+from poromech.geometry.cloud import box_grid
+from poromech.geometry.families import build_families
+from poromech.materials import elastic_law
+from poromech.materials.elastic import moduli_from_young
+from poromech.peridynamics.fracture_specimens import center_cracked_plate, load_until_the_crack_runs
+from poromech.peridynamics.damage import (
+    BondDamage, FractureSolver, bonds_crossing, critical_stretch, reverse_bonds,
+)
+from poromech.peridynamics.model import CorrespondenceModel
+from poromech.peridynamics.solvers import ExplicitSolver, Problem, QuasiStaticSolver
+
+E, NU, GC = 10e9, 0.25, 100.0
+K, G = moduli_from_young(E, NU)
+
+
+def elastic_body(dim, cells, dx=1e-3, horizon_factor=3.0, influence="constant"):
+    cloud = box_grid([0.0] * dim, [cells * dx] * dim, dx, thickness=1.0 if dim == 2 else None)
+    law = elastic_law(young_modulus=E, poisson_ratio=NU)
+    return CorrespondenceModel(cloud, build_families(cloud, horizon_factor * dx), law, K + 4 * G / 3,
+                               influence=influence)
+
+
+def test_critical_stretch_has_the_closed_forms_of_a_constant_influence_function():
+    delta = 3e-3
+    assert critical_stretch(GC, K, G, delta, 3) == pytest.approx(np.sqrt(GC / (15 / 8 * K * delta)), rel=1e-10)
+    plane_strain_bulk = K + G / 3  # lambda + mu
+    assert critical_stretch(GC, K, G, delta, 2) == pytest.approx(
+        np.sqrt(GC / (16 / (5 * np.pi) * plane_strain_bulk * delta)), rel=1e-10)
+    with pytest.raises(ValueError, match="fracture energy"):
+        critical_stretch(-1.0, K, G, delta, 2)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("influence", ["constant", "inverse", "gaussian"])
+def test_the_bonds_crossing_a_plane_of_a_lattice_hold_the_fracture_energy_at_the_critical_stretch(dim, influence):
+    """The relation's integral against a sum over a real lattice's bonds: each pair that crosses
+    a patch of an interior plane, at the critical stretch, holds the isotropic stretch's energy
+    shared by omega |xi|^2 / m_i from each end. The lattice's partial volumes make the sum
+    0.3-8.4 % larger than the integral at three spacings per horizon."""
+    dx = 1e-3
+    cells = 24 if dim == 2 else 14
+    model = elastic_body(dim, cells, dx, influence=influence)
+    fam, cloud = model.families, model.cloud
+    s_c = critical_stretch(GC, K, G, 3 * dx, dim, influence)
+    energy = (2 * (K + G / 3) if dim == 2 else 4.5 * K) * s_c ** 2  # of the isotropic stretch [J/m^3]
+    centre = cells * dx / 2
+    if dim == 2:
+        crack, area = ([centre - 4 * dx, centre], [[8 * dx, 0.0]]), 8 * dx * cloud.thickness
+    else:
+        crack, area = ([centre - 3 * dx, centre - 3 * dx, centre], [[6 * dx, 0, 0], [0, 6 * dx, 0]]), 36 * dx * dx
+    crossing = bonds_crossing(cloud.positions, fam.offsets, fam.neighbors, *crack)
+    owners = fam.owners()
+    m = np.trace(model.shape_tensor, axis1=1, axis2=2)
+    share = energy * model.weights * fam.lengths ** 2 / m[owners] * cloud.volumes[owners]  # each end's [J]
+    lattice = share[crossing].sum()  # a pair is listed from both ends: each end its own share
+    assert lattice / (GC * area) == pytest.approx(1.0, abs=0.10)
+
+
+def test_partners_and_crossing_bonds():
+    model = elastic_body(2, 12)
+    fam, pos = model.families, model.cloud.positions
+    reverse = reverse_bonds(fam.offsets, fam.neighbors)
+    owners = fam.owners()
+    assert np.array_equal(reverse[reverse], np.arange(fam.size))
+    assert np.array_equal(owners[reverse], fam.neighbors) and np.array_equal(fam.neighbors[reverse], owners)
+    crossing = bonds_crossing(pos, fam.offsets, fam.neighbors, [0.003, 0.006], [[0.004, 0.0]])
+    assert crossing.any() and np.array_equal(crossing, crossing[reverse])
+    yi, yj = pos[owners, 1], pos[fam.neighbors, 1]
+    assert np.all(((yi - 0.006) * (yj - 0.006))[crossing] < 0)  # every one straddles the line ...
+    xi, xj = pos[owners, 0], pos[fam.neighbors, 0]
+    level = yj != yi
+    hit = np.full(fam.size, np.nan)
+    hit[level] = xi[level] + (0.006 - yi[level]) / (yj[level] - yi[level]) * (xj[level] - xi[level])
+    assert np.all((hit[crossing] >= 0.003) & (hit[crossing] <= 0.007))  # ... within the segment
+    straddling = ((yi - 0.006) * (yj - 0.006) < 0) & (hit >= 0.003 + 1e-12) & (hit <= 0.007 - 1e-12)
+    assert np.all(crossing[straddling])
+    with pytest.raises(ValueError, match="edge vector"):
+        bonds_crossing(pos, fam.offsets, fam.neighbors, [0.0, 0.0], [[1.0, 0.0], [0.0, 1.0]])
+
+
+def test_a_broken_bond_leaves_both_ends_and_the_damage_counts_its_volume():
+    model = elastic_body(2, 10)
+    damage = BondDamage(model, 1e-3)
+    fam = model.families
+    bond = fam.offsets[45] + 3
+    i, j = 45, fam.neighbors[bond]
+    assert damage.break_bonds(np.array([bond])) == 1
+    back = reverse_bonds(fam.offsets, fam.neighbors)[bond]
+    assert model.weights[bond] == 0.0 and model.weights[back] == 0.0 and damage.broken_pairs == 1
+    phi = damage.damage()
+    share = fam.volume_fraction * model.cloud.volumes[fam.neighbors]
+    assert phi[i] == pytest.approx(share[bond] / share[fam.offsets[i]:fam.offsets[i + 1]].sum(), rel=1e-12)
+    assert phi[j] > 0 and np.count_nonzero(phi) == 2
+    # the shape tensor no longer holds the bond
+    xi = fam.bonds[bond]
+    intact = elastic_body(2, 10).shape_tensor[i]
+    assert np.allclose(intact - model.shape_tensor[i], model.families.volume_fraction[bond]
+                       * model.cloud.volumes[j] * np.outer(xi, xi), rtol=1e-12, atol=0)
+
+
+def test_a_point_whose_family_is_cut_to_a_line_is_detached_and_the_force_stays_finite():
+    model = elastic_body(2, 10)
+    damage = BondDamage(model, 1e-3)
+    fam, pos = model.families, model.cloud.positions
+    point = 44
+    bonds = np.arange(fam.offsets[point], fam.offsets[point + 1])
+    off_the_line = bonds[np.abs(fam.bonds[bonds, 1]) > 1e-9]  # keep only the bonds along x
+    damage.break_bonds(off_the_line)
+    assert model.detached[point] and np.count_nonzero(model.detached) == 1
+    assert np.all(model.weights[bonds] == 0.0) and damage.damage()[point] == 1.0
+    u = np.random.default_rng(0).standard_normal((model.size, 2)) * 1e-6
+    ev = model.evaluate(u, np.zeros((model.size, len(model.law.state_names))))
+    assert np.all(np.isfinite(ev.force)) and np.all(ev.stress[point] == 0.0) and np.all(ev.force[point] == 0.0)
+    assert not model.detached[np.argmin(np.hypot(*(pos - pos[point] - [1e-3, 0]).T))]
+
+
+def tension_bar(cells=20):
+    model = elastic_body(2, cells)
+    pos = model.cloud.positions
+    length = cells * 1e-3
+    ends = (pos[:, 0] < 3e-3) | (pos[:, 0] > length - 3e-3)
+    constrained = np.zeros((model.size, 2), dtype=bool)
+    constrained[ends, 0] = True
+    constrained[np.argmin(np.hypot(*pos.T)), 1] = True
+    rate = np.zeros((model.size, 2))
+    rate[pos[:, 0] > length - 3e-3, 0] = 1.0
+    return model, Problem(model, constrained, np.zeros_like(rate), rate, np.zeros_like(rate))
+
+
+def test_with_every_bond_intact_the_fracture_solver_gives_the_plain_solvers_result_bit_for_bit():
+    model, prob = tension_bar()
+    state = np.zeros((model.size, len(model.law.state_names)))
+    plain = QuasiStaticSolver(prob, 1e-6).solve(np.zeros((model.size, 2)), state, 1e-6)
+    weights = model.weights.copy()
+    fracture = FractureSolver(QuasiStaticSolver(prob, 1e-6), BondDamage(model, 1.0))
+    damaged = fracture.solve(np.zeros((model.size, 2)), state, 1e-6)
+    assert np.array_equal(plain.u, damaged.u) and np.array_equal(plain.force, damaged.force)
+    assert np.array_equal(model.weights, weights) and fracture.passes == 0
+
+
+def test_a_step_that_is_cut_gets_its_broken_bonds_back_and_a_checkpoint_restores_them():
+    model, prob = tension_bar()
+    state = np.zeros((model.size, len(model.law.state_names)))
+    damage = BondDamage(model, 1e-3)
+    fracture = FractureSolver(QuasiStaticSolver(prob, 1e-6), damage, max_passes=0)
+    result = fracture.solve(np.zeros((model.size, 2)), state, 5e-5)  # 2.5e-3 strain: bonds break
+    assert not result.converged and damage.broken_pairs == 0 and np.all(model.weights > 0)
+    fracture.max_passes = 500
+    result = fracture.solve(np.zeros((model.size, 2)), state, 5e-5)
+    assert result.converged and damage.broken_pairs > 0
+    saved = fracture.checkpoint_arrays()
+    other_model, other_prob = tension_bar()
+    other = FractureSolver(QuasiStaticSolver(other_prob, 1e-6), BondDamage(other_model, 1e-3))
+    other.restore_arrays(saved)
+    assert np.array_equal(other_model.weights, model.weights)
+    assert np.array_equal(other_model.detached, model.detached)
+
+
+def test_explicit_dynamics_with_damage_conserves_momentum_and_damage_never_decreases():
+    """A free bar whose halves fly apart: the bonds across its middle break, the total momentum
+    stays zero to round-off (a pair breaks from both ends at once) and each point's damage only
+    grows; the halves separate."""
+    model = elastic_body(2, 20)
+    pos = model.cloud.positions
+    prob = Problem(model, np.zeros((model.size, 2), dtype=bool), np.zeros((model.size, 2)),
+                   np.zeros((model.size, 2)), np.zeros((model.size, 2)))
+    density = 2000.0
+    damage = BondDamage(model, 1e-3)
+    solver = ExplicitSolver(prob, density, damage=damage)
+    v = np.zeros((model.size, 2))
+    v[:, 0] = np.where(pos[:, 0] > 0.01, 5.0, -5.0)  # 5 m/s apart: strains of about 1e-3 per microsecond
+    history = []
+    state = np.zeros((model.size, len(model.law.state_names)))
+    u, v, _, _ = solver.run(np.zeros((model.size, 2)), v, state, 0.0, 400,
+                            callback=lambda step, t, u, v, ev: history.append(damage.damage().copy()))
+    momentum = density * np.sum(model.cloud.volumes[:, None] * v, axis=0)
+    scale = density * np.sum(model.cloud.volumes) * 5.0
+    assert np.all(np.abs(momentum) < 1e-12 * scale)
+    assert all(np.all(b >= a) for a, b in zip(history, history[1:]))
+    assert damage.broken_pairs > 0
+    left, right = pos[:, 0] < 0.005, pos[:, 0] > 0.015
+    assert np.mean(v[right, 0]) - np.mean(v[left, 0]) > 1.0  # the halves still fly apart
+
+
+def test_the_centre_cracked_plate_starts_to_run_near_the_stress_of_fracture_mechanics():
+    """The coarse plate (delta = a / 2, 30 points across the width): the largest stress of the
+    load curve against K_Ic = sqrt(E' G_c); the crack runs straight along its own line and the
+    damage never decreases. The finer plates of ``benchmarks/fracture.py`` converge towards
+    the fracture-mechanics stress as the horizon shrinks."""
+    plate = center_cracked_plate(30)
+    model = plate.problem.model
+    run = load_until_the_crack_runs(plate, QuasiStaticSolver(plate.problem, 1e-6), 1.2e-4, 48, through_passes=2000)
+    assert run.running_separation is not None
+    ratio = run.peak_stress / plate.critical_stress
+    assert 0.5 < ratio < 1.1
+    assert all(np.all(b >= a - 1e-15) for a, b in zip(run.damage, run.damage[1:]))
+    pos = model.cloud.positions
+    assert run.stresses[-1] < 0.02 * run.peak_stress  # broken through
+    cracked = run.damage[-1] > 0.3
+    assert np.ptp(pos[cracked, 0]) > 0.95 * plate.width - 2 * model.families.horizon
+    assert np.max(np.abs(pos[cracked, 1])) <= model.families.horizon
