@@ -153,6 +153,7 @@ class BondDamage:
         self._bond_volume = fam.volume_fraction * model.cloud.volumes[fam.neighbors]
         self._family_volume = np.bincount(owners, self._bond_volume, minlength=model.size)
         self._intact_shape_eigenvalue = np.linalg.eigvalsh(model.shape_tensor)[:, 0].copy()
+        self._shape_ratio = np.ones(model.size)
         self._ratios = np.zeros(fam.size)
 
     @property
@@ -196,8 +197,16 @@ class BondDamage:
         self.model.set_bond_weights(self._initial_weights * self.intact, detached)
 
     def _failing(self) -> np.ndarray:
-        smallest = np.linalg.eigvalsh(self.model.shape_tensor)[:, 0]
-        return (self.damage() >= self.max_damage - 1e-12) | (smallest < self.min_shape_ratio * self._intact_shape_eigenvalue)
+        self._shape_ratio = np.linalg.eigvalsh(self.model.shape_tensor)[:, 0] / self._intact_shape_eigenvalue
+        return (self.damage() >= self.max_damage - 1e-12) | (self._shape_ratio < self.min_shape_ratio)
+
+    def smallest_shape_ratio(self) -> float:
+        """The smallest eigenvalue of a remaining point's shape tensor over its intact one's (1
+        while intact, at least ``min_shape_ratio``). A point's stiffness grows about as its
+        inverse (its K^-1 enters both F and P K^-1), so an explicit step stable for the intact
+        body is stable after the bonds broke when scaled by its square root."""
+        remaining = ~self.model.detached
+        return float(self._shape_ratio[remaining].min()) if remaining.any() else 1.0
 
     def break_overstretched(self, u: np.ndarray, limit: int | None = None) -> int:
         """Break the intact bonds stretched beyond their critical stretch at ``u`` [m]: all of

@@ -123,13 +123,12 @@ class Problem:
         return -np.sum(force[mask] * vol, axis=0)
 
 
-def largest_stiffness_eigenvalue(problem: Problem, state: np.ndarray, u0: np.ndarray, iterations: int = 30, seed: int = 0,
-                                 start: np.ndarray | None = None) -> float:
+def largest_stiffness_eigenvalue(problem: Problem, state: np.ndarray, u0: np.ndarray, iterations: int = 30, seed: int = 0) -> float:
     """Largest eigenvalue of d(force density)/du on the free DOFs [N/m^4], by power iteration
-    with finite-difference directional derivatives about ``u0``, from a random vector or from
-    ``start`` (overwritten with the last iterate, so that the next estimate starts there)."""
+    with finite-difference directional derivatives about ``u0``."""
+    rng = np.random.default_rng(seed)
     free = ~problem.constrained
-    v = np.random.default_rng(seed).standard_normal(u0.shape) * free if start is None else start * free
+    v = rng.standard_normal(u0.shape) * free
     base_r, _ = problem.residual(u0, state)
     base_r = base_r.copy()
     scale = max(problem.model.cloud.spacing * 1e-7, 1e-12)
@@ -145,8 +144,6 @@ def largest_stiffness_eigenvalue(problem: Problem, state: np.ndarray, u0: np.nda
             lam = lam_new
             break
         lam = lam_new
-    if start is not None:
-        start[...] = v / np.linalg.norm(v)
     return abs(lam) * 1.05  # the Rayleigh quotient approaches from below
 
 
@@ -303,23 +300,19 @@ class ExplicitSolver:
     (:class:`poromech.peridynamics.damage.BondDamage`) every bond beyond its critical stretch
     at the end of a step breaks before the next step's force: a crack then runs at
     the speed the dynamics give it. A point that loses bonds stiffens the ones it keeps, so the
-    stable step is estimated again (power iteration from the last estimate's vector) at most
-    every ``recheck`` steps while bonds break, and the step only shrinks."""
+    step then shrinks to the intact body's stable step times the square root of
+    :meth:`~poromech.peridynamics.damage.BondDamage.smallest_shape_ratio`."""
 
     problem: Problem
     density: np.ndarray | float  # [kg/m^3]
     safety: float = 0.8
     time_step: float = 0.0
     damage: "BondDamage | None" = None
-    recheck: int = 10
-    _mode: np.ndarray | None = field(default=None, init=False, repr=False)
 
     def prepare(self, state: np.ndarray, u0: np.ndarray) -> float:
         """Sets and returns the stable explicit time step [s] from the largest stiffness eigenvalue and
         the smallest density (times ``safety``)."""
-        if self._mode is None:
-            self._mode = np.random.default_rng(0).standard_normal(u0.shape)
-        lam = largest_stiffness_eigenvalue(self.problem, state, u0, start=self._mode)
+        lam = largest_stiffness_eigenvalue(self.problem, state, u0)
         rho_min = float(np.min(self.density))
         self.time_step = self.safety * 2.0 / np.sqrt(lam / rho_min)
         return self.time_step
@@ -334,15 +327,15 @@ class ExplicitSolver:
         r, ev = prob.residual(u, state)
         state = ev.state.copy()
         a = r / rho
-        load = load0
-        last_check, broken_then = 0, 0 if self.damage is None else self.damage.broken_pairs
+        load, t = load0, 0.0
+        intact_step, broken_then = dt, 0 if self.damage is None else self.damage.broken_pairs
         for step in range(steps):
-            if self.damage is not None and self.damage.broken_pairs > broken_then and step - last_check >= self.recheck:
-                dt = min(dt, self.prepare(state, u))
-                self.time_step = dt
-                last_check, broken_then = step, self.damage.broken_pairs
+            if self.damage is not None and self.damage.broken_pairs > broken_then:
+                dt = self.time_step = min(dt, intact_step * np.sqrt(self.damage.smallest_shape_ratio()))
+                broken_then = self.damage.broken_pairs
             v = v + 0.5 * dt * a
-            load = load0 + (step + 1) * dt * load_rate
+            t += dt
+            load = load0 + t * load_rate
             u = u + dt * v
             u[prob.constrained] = prob.prescribed(load)[prob.constrained]
             v[prob.constrained] = (prob.rate * load_rate)[prob.constrained]
@@ -354,7 +347,7 @@ class ExplicitSolver:
             v = v + 0.5 * dt * a
             v[prob.constrained] = (prob.rate * load_rate)[prob.constrained]
             if step % 100 == 0:
-                check_finite(u, r, f"explicit step {step} (t = {(step + 1) * dt:.4g} s)", prob.model)
+                check_finite(u, r, f"explicit step {step} (t = {t:.4g} s)", prob.model)
             if callback is not None:
-                callback(step, (step + 1) * dt, u, v, ev)
+                callback(step, t, u, v, ev)
         return u, v, state, load
