@@ -29,6 +29,9 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/materials.py
 	$(BIN)/python benchmarks/peridynamics.py
 	$(BIN)/python benchmarks/newton.py
+	$(BIN)/python benchmarks/fracture.py
+	$(BIN)/python benchmarks/dynamic_fracture.py
+	$(BIN)/python benchmarks/desiccation.py
 	$(BIN)/python benchmarks/dem.py
 	$(BIN)/python benchmarks/lsdem.py
 	$(BIN)/python benchmarks/mpm.py

@@ -111,7 +111,7 @@ def damage_cost(size: int, repeats: int) -> tuple[float, float, float]:
     print(f"damaged body: {damage.broken_pairs:,} of {families.size // 2:,} pairs broken, "
           f"{int(damaged.detached.sum())} points detached")
     runs = {"intact": lambda: intact.evaluate(u, state), "damaged": lambda: damaged.evaluate(u, state),
-            "check": lambda: damage.stretch_ratios(u)}
+            "check": lambda: damage.overstretched(u)}
     times = {name: [] for name in runs}
     for run in runs.values():
         run()  # compile

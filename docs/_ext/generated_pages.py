@@ -26,6 +26,7 @@ EXAMPLE_FIGURES = {
     "pd-unsaturated-consolidation": ["pd_unsaturated_consolidation.png"],
     "pd-active-air-consolidation": ["pd_active_air_consolidation.png"],
     "pd-unsaturated-drying": ["pd_unsaturated_drying.png"],
+    "pd-desiccation-cracking": ["pd_desiccation_damage.png"],
     "pd-unsaturated-drainage": ["pd_gravity_drainage.png"],
     "pd-coupled-compression": ["pd_fast_slow_load_curves.png"],
     "pd-coupled-unsaturated-compression": ["pd_wetting_plastic_shear.png"],

@@ -7,7 +7,9 @@ plate-compressed block as builders.
 Stress positive in tension; pore pressures positive in compression; suction s = p_a - p_w."""
 
 from .column import Column, PlateBlock, consolidation_column, plate_block
-from .fracture_specimens import CrackedPlate, CrackedStrip, center_cracked_plate, pure_shear_strip
+from .fracture_specimens import (
+    CrackedPlate, CrackedStrip, ImpactedPlate, center_cracked_plate, kalthoff_winkler_plate, pure_shear_strip,
+)
 from .coupling import (
     AitkenFixedStress, FixedStressFlow, FixedStressIteration, FixedStressSplit, FlowSplit, PlainFixedStress,
     TwoPhaseFixedStressFlow, air_flow_like,
@@ -24,11 +26,11 @@ from .specimen import Specimen, compression_specimen
 from .tangent import TangentOperator
 
 __all__ = [
-    "AitkenFixedStress", "BondDamage", "Column", "ColumnRecord", "CompressionRecord", "CorrespondenceModel", "CoupledState", "CrackedPlate", "CrackedStrip",
+    "AitkenFixedStress", "BondDamage", "Column", "ColumnRecord", "CompressionRecord", "CorrespondenceModel", "CoupledState", "CrackedPlate", "CrackedStrip", "ImpactedPlate",
     "CoupledTimeStepping", "ExplicitSolver", "FixedStressFlow", "FixedStressIteration", "FixedStressSplit", "FlowSolver", "FractureSolver",
     "FlowSplit", "FlowStepping", "LoadStepSolver", "LoadingState", "NewtonSolver", "PlainFixedStress", "PlateBlock",
     "PoroelasticSolver", "Problem", "QuasiStaticLoading", "QuasiStaticSolver", "Specimen", "TangentOperator",
     "TwoPhaseFixedStressFlow", "UnsaturatedFlowSolver", "air_flow_like", "bonds_crossing", "center_cracked_plate",
-    "compression_specimen", "consolidation_column", "critical_stretch", "pure_shear_strip",
+    "compression_specimen", "consolidation_column", "critical_stretch", "kalthoff_winkler_plate", "pure_shear_strip",
     "flow_body_beyond", "load_step_solver", "mirror_ghosts", "path_mean", "plate_block", "pore_shift",
 ]

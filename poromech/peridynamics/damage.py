@@ -28,6 +28,11 @@ left on one line or in one thin sliver). All its bonds then break, it carries no
 exerts no force (:meth:`CorrespondenceModel.set_bond_weights`); the rule is applied again to
 its neighbours until no point qualifies.
 
+**Flow.** The matrix's Darcy flow runs through the intact bonds only: a flow operator built on
+the damaged model (:mod:`poromech.peridynamics.flow`) sees the crack as a discontinuity. An
+open crack carries flow of its own by the cubic law (:class:`CrackFlow`): each broken bond
+conducts as much as a parallel-plate crack of its opening.
+
 **Damage** of a point: ``phi_i = 1 - (sum of beta V_j over intact bonds) / (sum over all)``,
 between 0 (intact) and 1 (every bond broken); it never decreases.
 """
@@ -37,6 +42,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 from numba import njit, prange
 from scipy.integrate import quad
 
@@ -107,9 +113,9 @@ def bonds_crossing(positions: np.ndarray, offsets: np.ndarray, neighbors: np.nda
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def stretch_ratios(offsets, neighbors, x, u, weights, critical, out):
-    """Each intact bond's stretch over its critical stretch, ``(|Y| / |xi| - 1) / s_c`` (0 for a
-    broken bond), into ``out`` (B,)."""
+def stretch_ratios(offsets, neighbors, x, u, weights, critical, free_strain, out):
+    """Each intact bond's stretch beyond its free strain over its critical stretch,
+    ``(|Y| / |xi| - 1 - e_f) / s_c`` (0 for a broken bond), into ``out`` (B,)."""
     n = offsets.shape[0] - 1
     d = x.shape[1]
     for i in prange(n):
@@ -125,7 +131,47 @@ def stretch_ratios(offsets, neighbors, x, u, weights, critical, out):
                 y = xi + u[j, a] - u[i, a]
                 ref += xi * xi
                 cur += y * y
-            out[b] = (np.sqrt(cur / ref) - 1.0) / critical[b]
+            out[b] = (np.sqrt(cur / ref) - 1.0 - free_strain[b]) / critical[b]
+
+
+@njit(parallel=True, cache=True)
+def _overstretched_counts(offsets, neighbors, y, limit_sq, counts):
+    """counts[i]: the bonds of i whose current length squared |y_j - y_i|^2 exceeds ``limit_sq``
+    (each bond's breaking length squared, infinite once broken). Called on one bond of each
+    pair (a pair's stretch is the same from both ends), it reads 12 bytes a pair besides the
+    positions and writes nothing per bond, so that the check every explicit step costs a
+    fraction of the force evaluation."""
+    n = offsets.shape[0] - 1
+    d = y.shape[1]
+    for i in prange(n):
+        c = 0
+        for b in range(offsets[i], offsets[i + 1]):
+            j = neighbors[b]
+            s = 0.0
+            for a in range(d):
+                dy = y[j, a] - y[i, a]
+                s += dy * dy
+            if s > limit_sq[b]:
+                c += 1
+        counts[i] = c
+
+
+@njit(parallel=True, cache=True)
+def _overstretched_bonds(offsets, neighbors, y, limit_sq, starts, out):
+    """The indices of the bonds :func:`_overstretched_counts` counted, point i's from ``starts[i]``."""
+    n = offsets.shape[0] - 1
+    d = y.shape[1]
+    for i in prange(n):
+        k = starts[i]
+        for b in range(offsets[i], offsets[i + 1]):
+            j = neighbors[b]
+            s = 0.0
+            for a in range(d):
+                dy = y[j, a] - y[i, a]
+                s += dy * dy
+            if s > limit_sq[b]:
+                out[k] = b
+                k += 1
 
 
 class BondDamage:
@@ -155,6 +201,17 @@ class BondDamage:
         self._intact_shape_eigenvalue = np.linalg.eigvalsh(model.shape_tensor)[:, 0].copy()
         self._shape_ratio = np.ones(model.size)
         self._ratios = np.zeros(fam.size)
+        # the check runs over one bond of each pair (i -> j with j > i), in CSR order
+        upper = np.nonzero(fam.neighbors > owners)[0]
+        self._upper = upper
+        self._upper_offsets = np.concatenate([[0], np.cumsum(np.bincount(owners[upper], minlength=model.size))]).astype(np.int64)
+        self._upper_neighbors = fam.neighbors[upper].astype(np.int32)
+        self._upper_lengths = np.linalg.norm(fam.bonds[upper], axis=1)
+        self._protected = np.zeros(upper.size, dtype=bool)
+        self._free_strain = np.zeros(upper.size)
+        self._bond_free_strain = np.zeros(fam.size)
+        self._set_breaking_lengths()
+        self._counts = np.zeros(model.size, dtype=np.int64)
 
     @property
     def broken_pairs(self) -> int:
@@ -167,12 +224,49 @@ class BondDamage:
         return 1.0 - intact / self._family_volume
 
     def stretch_ratios(self, u: np.ndarray) -> np.ndarray:
-        """Each bond's stretch over its critical stretch at the displacement ``u`` [m] (0 when
+        """Each bond's stretch beyond its free strain over its critical stretch at ``u`` [m] (0 when
         broken); a buffer that the next call reuses."""
         m = self.model
         stretch_ratios(m.families.offsets, m._neighbors, m._x, np.ascontiguousarray(u, dtype=float), m.weights,
-                       self.critical, self._ratios)
+                       self.critical, self._bond_free_strain, self._ratios)
         return self._ratios
+
+    def protect(self, points: np.ndarray) -> None:
+        """The bonds of ``points`` (bool (N,) or indices) no longer break by stretch (a no-fail
+        zone, e.g. where a load is applied: a bond there would fail from the loading's own
+        concentration rather than from a crack). :meth:`break_bonds` still breaks them."""
+        mask = np.zeros(self.model.size, dtype=bool)
+        mask[points] = True
+        owners, neighbors = self._owners[self._upper], self.model.families.neighbors[self._upper]
+        self._protected |= mask[owners] | mask[neighbors]
+        self._set_breaking_lengths()
+
+    def set_free_strain(self, strain: np.ndarray) -> None:
+        """A free (stress-free) strain per point [-], e.g. a drying soil's shrinkage: a bond then
+        breaks when its stretch exceeds the mean of its ends' free strains by its critical
+        stretch, i.e. at the stretch that stress, not the free strain, causes."""
+        strain = np.broadcast_to(np.asarray(strain, dtype=float), (self.model.size,))
+        self._bond_free_strain = 0.5 * (strain[self._owners] + strain[self.model.families.neighbors])
+        self._free_strain = self._bond_free_strain[self._upper]
+        self._set_breaking_lengths()
+
+    def _set_breaking_lengths(self) -> None:
+        length = self._upper_lengths * (1.0 + self._free_strain + self.critical[self._upper])
+        self._breaking_length_sq = np.where(self._protected, np.inf, length ** 2)
+        self._limit_sq = np.where(self.intact[self._upper], self._breaking_length_sq, np.inf)
+
+    def overstretched(self, u: np.ndarray) -> np.ndarray:
+        """The intact bonds stretched beyond their critical stretch at ``u`` [m], one index per
+        pair (the bond i -> j with j > i; :meth:`break_bonds` breaks both)."""
+        y = self.model._x + np.asarray(u, dtype=float)
+        _overstretched_counts(self._upper_offsets, self._upper_neighbors, y, self._limit_sq, self._counts)
+        total = int(self._counts.sum())
+        if total == 0:
+            return np.zeros(0, dtype=np.int64)
+        starts = np.concatenate([[0], np.cumsum(self._counts)[:-1]]).astype(np.int64)
+        out = np.empty(total, dtype=np.int64)
+        _overstretched_bonds(self._upper_offsets, self._upper_neighbors, y, self._limit_sq, starts, out)
+        return self._upper[out]
 
     def break_bonds(self, bonds: np.ndarray) -> int:
         """Break ``bonds`` (bool (B,) or indices) from both ends, cut loose the points that then
@@ -195,6 +289,7 @@ class BondDamage:
 
     def _apply(self, detached: np.ndarray) -> None:
         self.model.set_bond_weights(self._initial_weights * self.intact, detached)
+        self._limit_sq = np.where(self.intact[self._upper], self._breaking_length_sq, np.inf)
 
     def _failing(self) -> np.ndarray:
         self._shape_ratio = np.linalg.eigvalsh(self.model.shape_tensor)[:, 0] / self._intact_shape_eigenvalue
@@ -212,12 +307,12 @@ class BondDamage:
         """Break the intact bonds stretched beyond their critical stretch at ``u`` [m]: all of
         them, or with ``limit`` only the ``limit`` pairs stretched most. Returns the number of
         pairs newly broken (detachments included)."""
-        ratios = self.stretch_ratios(u)
-        over = np.nonzero(ratios > 1.0)[0]
+        over = self.overstretched(u)
         if over.size == 0:
             return 0
-        if limit is not None and over.size > 2 * limit:  # each pair appears from both ends
-            over = over[np.argsort(ratios[over])[::-1][: 2 * limit]]
+        if limit is not None and over.size > limit:
+            ratios = self.stretch_ratios(u)
+            over = over[np.argsort(ratios[over])[::-1][:limit]]
         return self.break_bonds(over)
 
     def restore(self, intact: np.ndarray, detached: np.ndarray) -> None:
@@ -287,3 +382,72 @@ class FractureSolver:
         self.solver.restore_arrays(arrays)
         if "intact_bonds" in arrays:
             self.damage.restore(arrays["intact_bonds"], arrays["detached_points"])
+
+
+def _influence_moment(horizon: float, influence: Influence, k: int) -> float:
+    """R_k = int_0^delta omega(r) r^k dr."""
+    return quad(lambda r: float(influence_function(np.array([r]), horizon, influence)[0]) * r ** k, 0.0, horizon)[0]
+
+
+class CrackFlow:
+    """Flow through the cracks of a damaged body by the cubic law: a crack of aperture w carries
+    the volume flux ``w^3 / (12 mu) * (-grad p)`` per unit width along its plane (Witherspoon
+    et al. 1980, Water Resour. Res. 16, 1016), ``mu`` the fluid's viscosity [Pa s].
+
+    Each broken bond b = (i, j) conducts in the bond-based form ``V_i w_b kappa_b (p_j - p_i)``
+    (w_b its intact weight omega beta V_j, so that the pair's flow is symmetric and mass is
+    conserved pairwise), with ``kappa_b = a_b^3 / (12 mu J)``: ``a_b`` the bond's opening, the
+    length of the relative displacement of its ends (0 if the bond is shorter than it was: a
+    closed crack carries nothing), and J the integral that the bonds crossing a unit area of a
+    plane crack give to a flux along it,
+
+    * 3-D: ``J = (pi / 4) R_5``,   2-D: ``J = (2 / 3) T R_4`` (T the thickness),
+
+    ``R_k = int_0^delta omega(r) r^k dr``. A straight crack of uniform opening a therefore
+    carries a^3 / (12 mu) times the gradient along it (tested on a lattice). The flow is the
+    matrix's too: :meth:`laplacian` adds to a flow solver's operator
+    (:meth:`poromech.peridynamics.flow.FlowSolver.add_conductance`)."""
+
+    def __init__(self, damage: BondDamage, viscosity: float) -> None:
+        if not viscosity > 0:
+            raise ValueError(f"the viscosity must be positive, got {viscosity!r} Pa s")
+        model = damage.model
+        horizon = model.families.horizon
+        if model.dim == 3:
+            integral = np.pi / 4 * _influence_moment(horizon, model.influence, 5)
+        else:
+            integral = 2.0 / 3.0 * model.cloud.thickness * _influence_moment(horizon, model.influence, 4)
+        self.damage, self.viscosity = damage, viscosity
+        self._scale = 1.0 / (12.0 * viscosity * integral)
+
+    def openings(self, u: np.ndarray) -> np.ndarray:
+        """Each broken bond's opening a_b [m] at the displacement ``u`` [m], in the order of
+        ``np.nonzero(~damage.intact)``."""
+        fam = self.damage.model.families
+        broken = np.nonzero(~self.damage.intact)[0]
+        i, j = self.damage._owners[broken], fam.neighbors[broken]
+        relative = u[j] - u[i]
+        longer = np.linalg.norm(fam.bonds[broken] + relative, axis=1) > fam.lengths[broken]
+        return np.where(longer, np.linalg.norm(relative, axis=1), 0.0)
+
+    def bond_coefficients(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(owner, neighbour, w_b kappa_b [1/(Pa s)]) of every broken bond at ``u``."""
+        broken = np.nonzero(~self.damage.intact)[0]
+        coefficient = self.damage._initial_weights[broken] * self._scale * self.openings(u) ** 3
+        return self.damage._owners[broken], self.damage.model.families.neighbors[broken], coefficient
+
+    def laplacian(self, u: np.ndarray) -> sp.csr_matrix:
+        """L_c with ``(L_c p)_i = sum_b w_b kappa_b (p_i - p_j)`` over i's broken bonds [1/(Pa s)]:
+        the cracks' share of -div q (N, N)."""
+        n = self.damage.model.size
+        owner, neighbour, coefficient = self.bond_coefficients(u)
+        off = sp.coo_matrix((-coefficient, (owner, neighbour)), shape=(n, n))
+        return (off + sp.diags(np.bincount(owner, coefficient, minlength=n))).tocsr()
+
+    def flow_across(self, u: np.ndarray, p: np.ndarray, region: np.ndarray) -> float:
+        """The fluid volume per unit time [m^3/s] leaving ``region`` (N,) bool along the broken
+        bonds that cross its boundary, summed pair by pair."""
+        owner, neighbour, coefficient = self.bond_coefficients(u)
+        leaving = region[owner] & ~region[neighbour]
+        volumes = self.damage.model.cloud.volumes
+        return float(np.sum(volumes[owner[leaving]] * coefficient[leaving] * (p[owner[leaving]] - p[neighbour[leaving]])))

@@ -114,6 +114,13 @@ def _point_blocks(matrix: sp.csr_matrix, dim: int, by_rows: bool):
     return indptr, (keys % n).astype(np.int64), values
 
 
+def _structure(matrix: sp.csr_matrix) -> sp.csr_matrix:
+    """The matrix with every stored entry, zeros included, set to 1."""
+    ones = matrix.tocsr(copy=True)
+    ones.data = np.ones_like(ones.data)
+    return ones
+
+
 @njit(cache=True)
 def _correspondence_data(indptr, indices, d_indptr, d_point, d_values, g_indptr, g_point, g_values, conductivity, scale,
                          out):
@@ -160,7 +167,9 @@ class ConductivityLaplacian:
         self._operands = (*_point_blocks(div, self.dim, by_rows=False), *_point_blocks(grad, self.dim, by_rows=True))
         self._owner, self._neighbour, self._base = _bond_pairs(model)
         bonds = sp.coo_matrix((np.ones(self._owner.size), (self._owner, self._neighbour)), shape=(n, n))
-        pattern = (abs(div) @ abs(grad) + bonds + sp.identity(n)).tocsr()
+        # the pattern from the operators' structure, not their values: a broken bond's entries
+        # are zeros that the product would drop, yet the kernel visits them
+        pattern = (_structure(div) @ _structure(grad) + bonds + sp.identity(n)).tocsr()
         pattern.sort_indices()
         self._indptr, self._indices = pattern.indptr.astype(np.int64), pattern.indices.astype(np.int64)
         keys = np.repeat(np.arange(n, dtype=np.int64), np.diff(self._indptr)) * n + self._indices
@@ -269,6 +278,13 @@ class FlowSolver:
         self._dt = None
         self._lu = None
         self._bond_ends = None  # of bond_conductivity, found on its first call
+
+    def add_conductance(self, operator: sp.csr_matrix) -> None:
+        """Add a conductance operator (N, N) [1/(Pa s)] to the body's L p, e.g. the flow along
+        its cracks (:meth:`poromech.peridynamics.damage.CrackFlow.laplacian`); the next step
+        factorises the system again."""
+        self.laplacian = (self.laplacian + operator).tocsr()
+        self._dt = None
 
     def laplacian_of(self, conductivity: np.ndarray, bond_conductivity: np.ndarray | None = None) -> sp.csr_matrix:
         """The blended operator L(c) of this body for another conductivity per point (e.g. the

@@ -17,6 +17,14 @@ elastic, both loaded by separating their grips (the load of their problems [m]):
   the energy release rate is W H whatever the crack's length, and the crack runs through the
   strip at the separation D_c = H sqrt(2 G_c / (M H)). At that separation the energy the crack
   dissipates per unit area is G_c: no geometry factor enters.
+
+A third, dynamic specimen has no closed-form answer but a measured one:
+
+* **The Kalthoff-Winkler plate** (:func:`kalthoff_winkler_plate`; Kalthoff & Winkler 1988,
+  Kalthoff 2000, Int. J. Fract. 101, 1): a maraging-steel plate, 100 mm by 200 mm, with two
+  parallel edge notches 50 mm long and 50 mm apart, struck between them at 32 m/s. The notch
+  tips are loaded mostly in shear, and brittle cracks leave them at about 70 degrees to the
+  notches, away from the struck part. Silling (2003) made it a peridynamic benchmark.
 """
 
 from __future__ import annotations
@@ -209,3 +217,82 @@ def load_until_the_crack_runs(specimen: CrackedSpecimen, solver, final_separatio
         if running is not None and (stresses[-1] < 0.02 * max(stresses) or (stop_at is not None and tips[-1] > stop_at)):
             break
     return CrackRun(np.array(separations), np.array(stresses), np.array(tips), damage, running)
+
+
+@dataclass
+class ImpactedPlate:
+    """The Kalthoff-Winkler plate of :func:`kalthoff_winkler_plate`: its problem (the struck
+    points' x displacement is the load [m]; load rate = impact speed), damage, density
+    [kg/m^3], the impact speed [m/s], the two notch tips [m] (the upper first) and the damage
+    the notches alone give, which the crack measures leave out."""
+
+    problem: Problem
+    damage: BondDamage
+    density: float
+    impact_speed: float
+    notch_tips: np.ndarray  # (2, 2)
+    notch_damage: np.ndarray  # (N,) the damage the notches alone give
+
+    def added_damage(self) -> np.ndarray:
+        """The damage (N,) beyond that of the notches."""
+        return self.damage.damage() - self.notch_damage
+
+    def crack_angles(self, threshold: float = 0.35, near: float = 0.01, far: float = 0.04) -> tuple[float, float]:
+        """The median direction [degrees from the notches' direction, +x] of the points whose
+        added damage (:meth:`added_damage`) exceeds ``threshold`` between ``near`` and ``far``
+        [m] from each notch tip, measured away from the plate's mid-line (so that the two cracks of a symmetric
+        solution have the same angle); NaN where none is damaged. Returns (upper, lower)."""
+        pos, phi = self.problem.model.cloud.positions, self.added_damage()
+        angles = []
+        for tip, away in zip(self.notch_tips, (1.0, -1.0)):
+            offset = pos - tip
+            distance = np.hypot(offset[:, 0], offset[:, 1])
+            picked = (phi > threshold) & (distance > near) & (distance < far) & (away * offset[:, 1] > 0)
+            angle = np.degrees(np.arctan2(away * offset[picked, 1], offset[picked, 0]))
+            angles.append(float(np.median(angle)) if picked.any() else float("nan"))
+        return angles[0], angles[1]
+
+    def crack_lengths(self, threshold: float = 0.35) -> tuple[float, float]:
+        """The distance [m] from each notch tip to its farthest point whose added damage exceeds
+        ``threshold``, on its side of the mid-line (0 while none does)."""
+        pos, phi = self.problem.model.cloud.positions, self.added_damage()
+        lengths = []
+        for tip, away in zip(self.notch_tips, (1.0, -1.0)):
+            offset = pos - tip
+            picked = (phi > threshold) & (away * offset[:, 1] > 0) & (offset[:, 0] > 0)
+            lengths.append(float(np.hypot(offset[picked, 0], offset[picked, 1]).max()) if picked.any() else 0.0)
+        return lengths[0], lengths[1]
+
+
+def kalthoff_winkler_plate(cells_across: int, width: float = 0.1, height: float = 0.2, notch_length: float = 0.05,
+                           notch_spacing: float = 0.05, young_modulus: float = 190e9, poisson_ratio: float = 0.25,
+                           density: float = 8000.0, fracture_energy: float = 2.2e4, impact_speed: float = 32.0,
+                           horizon_factor: float = 3.0, stabilization: float = 1.0) -> ImpactedPlate:
+    """The Kalthoff-Winkler plate (module docstring) with ``cells_across`` points across its
+    width [m] (along x; height along y), plane strain, maraging steel as Silling (2003) took it
+    (E = 190 GPa, nu = 0.25, rho = 8000 kg/m^3, G_c = 2.2e4 J/m^2). The notches are the bonds
+    that cross the lines y = +-notch_spacing/2 from the left edge to x = notch_length, broken
+    from the start; the struck points are the left edge's first column between them, moving
+    in x at ``impact_speed`` [m/s] (the projectile, stiffer than the plate, is not modelled).
+    The bonds within a horizon of the left edge do not break (a no-fail zone): the step in
+    velocity there overstretches them at any resolution. The zero-energy penalty is ten times
+    the quasi-static specimens' (``stabilization`` G_s = 1): with G_s = 0.1 the non-affine
+    motion of the points beside a running crack grows unchecked, overstretches their bonds in
+    turn, and the damage spreads over the plate instead of staying in two sharp cracks."""
+    dx = width / cells_across
+    horizon = horizon_factor * dx
+    cloud = box_grid([0.0, -height / 2], [width, height / 2], dx, thickness=1.0)
+    model, damage = _elastic_body(cloud, horizon, young_modulus, poisson_ratio, fracture_energy, stabilization)
+    fam, pos = model.families, cloud.positions
+    half = notch_spacing / 2
+    for y in (half, -half):
+        damage.break_bonds(bonds_crossing(pos, fam.offsets, fam.neighbors, [-dx, y], [[notch_length + dx, 0.0]]))
+    struck = (pos[:, 0] < dx) & (np.abs(pos[:, 1]) < half)
+    damage.protect(pos[:, 0] < horizon)  # the struck edge's own concentration breaks no bonds
+    constrained = np.zeros((cloud.size, 2), dtype=bool)
+    constrained[struck, 0] = True
+    rate = np.zeros((cloud.size, 2))
+    rate[struck, 0] = 1.0
+    problem = Problem(model, constrained, np.zeros_like(rate), rate, np.zeros_like(rate))
+    tips = np.array([[notch_length, half], [notch_length, -half]])
+    return ImpactedPlate(problem, damage, density, impact_speed, tips, damage.damage())

@@ -308,13 +308,14 @@ class ExplicitSolver:
     safety: float = 0.8
     time_step: float = 0.0
     damage: "BondDamage | None" = None
+    intact_time_step: float = 0.0  # the step of prepare, before any bond broke [s]
 
     def prepare(self, state: np.ndarray, u0: np.ndarray) -> float:
         """Sets and returns the stable explicit time step [s] from the largest stiffness eigenvalue and
         the smallest density (times ``safety``)."""
         lam = largest_stiffness_eigenvalue(self.problem, state, u0)
         rho_min = float(np.min(self.density))
-        self.time_step = self.safety * 2.0 / np.sqrt(lam / rho_min)
+        self.time_step = self.intact_time_step = self.safety * 2.0 / np.sqrt(lam / rho_min)
         return self.time_step
 
     def run(self, u: np.ndarray, v: np.ndarray, state: np.ndarray, load_rate: float, steps: int, load0: float = 0.0, callback=None):
@@ -328,9 +329,10 @@ class ExplicitSolver:
         state = ev.state.copy()
         a = r / rho
         load, t = load0, 0.0
-        intact_step, broken_then = dt, 0 if self.damage is None else self.damage.broken_pairs
+        intact_step = self.intact_time_step if self.intact_time_step > 0 else dt
+        broken_then = -1
         for step in range(steps):
-            if self.damage is not None and self.damage.broken_pairs > broken_then:
+            if self.damage is not None and self.damage.broken_pairs != broken_then:
                 dt = self.time_step = min(dt, intact_step * np.sqrt(self.damage.smallest_shape_ratio()))
                 broken_then = self.damage.broken_pairs
             v = v + 0.5 * dt * a

@@ -1,5 +1,6 @@
 """Figures of the peridynamic compression test: load curves (seed 000 Figs. 9, 13) and contour
-panels of point fields in the deformed configuration (Figs. 3-8, 11-12)."""
+panels of point fields in the deformed configuration (Figs. 3-8, 11-12); the flow column's
+profiles; the drying layer's damage and drying curve."""
 
 from __future__ import annotations
 
@@ -68,4 +69,45 @@ def flow_profiles(data, times, x_ref, ref, saturation, axis_label: str, title: s
     left.set_title(title, fontsize="medium")
     right.set_xlabel(axis_label)
     right.set_ylabel("degree of saturation [-]")
+    return fig
+
+
+def desiccation_damage(positions: np.ndarray, frames, title: str):
+    """The damage of a drying layer at each output time, one panel above the other
+    (``frames`` of :class:`poromech.peridynamics.desiccation.DryingRecord`)."""
+    n = len(frames)
+    extent = np.ptp(positions, axis=0)
+    width = 7.0
+    fig, axes = new_figure(width=width, height=max(width * extent[1] / extent[0], 0.6) + 0.5, nrows=n)
+    axes = np.atleast_1d(axes).ravel()
+    dx = float(np.min(np.diff(np.unique(positions[:, 0]))))
+    size = (72.0 * width * 0.8 * dx / extent[0]) ** 2
+    for ax, (t, damage, *_rest) in zip(axes, frames):
+        shown = ax.scatter(positions[:, 0] * 100, positions[:, 1] * 100, c=damage, s=size, marker="s", cmap="magma_r",
+                           vmin=0.0, vmax=1.0, linewidths=0)
+        ax.set_aspect("equal")
+        ax.set_title(f"t = {t:g} s", fontsize="small")
+        ax.set_ylabel("y [cm]")
+        ax.grid(False)
+    axes[0].set_title(f"{title}: damage at t = {frames[0][0]:g} s", fontsize="small")
+    axes[-1].set_xlabel("x [cm]")
+    fig.colorbar(shown, ax=list(axes), shrink=0.8, label="damage [-]")
+    return fig
+
+
+def desiccation_drying(record, title: str):
+    """The layer's mean degree of saturation and the number of cracks that reach its top
+    against time (a :class:`poromech.peridynamics.desiccation.DryingRecord`)."""
+    fig, ax = new_figure()
+    t = np.asarray(record.times)
+    ax.semilogx(t, record.mean_saturation, color="C0")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("mean degree of saturation [-]", color="C0")
+    cracks = ax.twinx()
+    cracks.semilogx(t, record.surface_cracks, drawstyle="steps-post", color="C3")
+    cracks.set_ylabel("cracks reaching the top [-]", color="C3")
+    first = record.first_crack()
+    if first is not None:
+        ax.axvline(t[first], color="0.5", lw=0.8, ls="--")
+    ax.set_title(title, fontsize="medium")
     return fig

@@ -30,6 +30,7 @@ KINDS: dict[str, tuple[str, str]] = {
     "pd-compression": ("poromech.scenarios.pd_compression", "PDCompressionScenario"),
     "pd-consolidation": ("poromech.scenarios.pd_consolidation", "PDConsolidationScenario"),
     "pd-unsaturated-flow": ("poromech.scenarios.pd_unsaturated_flow", "PDUnsaturatedFlowScenario"),
+    "pd-desiccation": ("poromech.scenarios.pd_desiccation", "PDDesiccationScenario"),
     "dem-oedometer": ("poromech.scenarios.dem_oedometer", "DEMOedometerScenario"),
     "dem-consolidation": ("poromech.scenarios.dem_consolidation", "DEMConsolidationScenario"),
     "lsdem-oedometer": ("poromech.scenarios.lsdem_oedometer", "LSDEMOedometerScenario"),

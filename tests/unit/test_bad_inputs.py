@@ -80,6 +80,11 @@ RUN_CASES = [
     ("no output times", ["run", "pd-unsaturated-drainage", "--set", "times=[]"], "times"),
     ("van Genuchten n = 1", ["run", "pd-unsaturated-drainage", "--set", "soil.n=1.0"], "soil.n = 1.0"),
     ("flow grid too fine", ["run", "pd-unsaturated-drainage", "--set", "column.spacing=1e-5"], "column.spacing: the run would need"),
+    # pd-desiccation
+    ("negative evaporation", ["run", "pd-desiccation-cracking", "--set", "drying.evaporation_rate=-1e-7"], "drying.evaporation_rate = -1e-07"),
+    ("layer thinner than 3 cells", ["run", "pd-desiccation-cracking", "--set", "layer.thickness=0.002"], "fewer than 3 cells"),
+    ("layer not whole cells", ["run", "pd-desiccation-cracking", "--set", "layer.length=0.0805"], "whole number"),
+    ("layer grid too fine", ["run", "pd-desiccation-cracking", "--set", "layer.spacing=1e-6"], "layer.spacing: the run would need"),
     # mpm
     # problem
     ("negative horizon factor", ["run", "strip-footing", "--set", "discretization.horizon_factor=-3"], "horizon_factor"),

@@ -48,6 +48,7 @@ SMALL_CASES = {
                                                  "numerics.max_iterations=2000"], []),
     "pd-consolidation": ("pd-consolidation", ["column.spacing=0.01", "column.height=0.1", "time_factors=[0.05, 0.2]"], []),
     "pd-unsaturated-flow": ("pd-unsaturated-drainage", ["column.spacing=0.02", "column.length=0.2", "times=[100.0]"], []),
+    "pd-desiccation": ("pd-desiccation-cracking", ["layer.length=0.01", "layer.thickness=0.004", "times=[50.0]"], []),
     "dem-oedometer": ("dem-oedometer", ["packing.small_count=8", "packing.large_count=2", "loading.steps=200",
                                       "loading.record_every=20"], []),
     "dem-consolidation": ("dem-consolidation", ["packing.small_count=20", "packing.large_count=4", "load.steps=400",

@@ -2,7 +2,8 @@
 (closed forms, and the energy of the bonds that cross a plane of a real lattice), the bond
 bookkeeping (partners, crossings, both ends, detachment), an intact body left unchanged, the
 load step that is cut getting its bonds back, momentum and monotone damage in explicit
-dynamics, and the centre-cracked plate against linear elastic fracture mechanics."""
+dynamics, the fast overstretch check against the stretches, the centre-cracked plate against
+linear elastic fracture mechanics, and flow through a crack against the cubic law."""
 
 import numpy as np
 import pytest
@@ -13,8 +14,9 @@ from poromech.materials import elastic_law
 from poromech.materials.elastic import moduli_from_young
 from poromech.peridynamics.fracture_specimens import center_cracked_plate, load_until_the_crack_runs
 from poromech.peridynamics.damage import (
-    BondDamage, FractureSolver, bonds_crossing, critical_stretch, reverse_bonds,
+    BondDamage, CrackFlow, FractureSolver, bonds_crossing, critical_stretch, reverse_bonds,
 )
+from poromech.peridynamics.flow import FlowSolver
 from poromech.peridynamics.model import CorrespondenceModel
 from poromech.peridynamics.solvers import ExplicitSolver, Problem, QuasiStaticSolver
 
@@ -208,3 +210,94 @@ def test_the_centre_cracked_plate_starts_to_run_near_the_stress_of_fracture_mech
     cracked = run.damage[-1] > 0.3
     assert np.ptp(pos[cracked, 0]) > 0.95 * plate.width - 2 * model.families.horizon
     assert np.max(np.abs(pos[cracked, 1])) <= model.families.horizon
+
+
+def test_the_overstretch_check_finds_exactly_the_bonds_beyond_their_critical_stretch():
+    """The pass over one bond of each pair against the stretches of every bond; a protected
+    point's bonds are never found, and the broken ones are not found again."""
+    model = elastic_body(2, 12)
+    damage = BondDamage(model, 2e-3)
+    u = np.random.default_rng(3).normal(0.0, 2e-6, (model.size, 2))
+    over = damage.overstretched(u)
+    expected = np.nonzero(damage.stretch_ratios(u) > 1.0)[0]
+    assert over.size > 0
+    assert np.array_equal(np.sort(np.concatenate([over, damage.reverse[over]])), np.sort(expected))
+    protected = np.arange(20)
+    damage.protect(protected)
+    owners = model.families.owners()
+    kept = damage.overstretched(u)
+    assert not np.any(np.isin(owners[kept], protected) | np.isin(model.families.neighbors[kept], protected))
+    damage.break_bonds(kept)
+    assert damage.overstretched(u).size == 0
+
+
+def cracked_body(dim, cells, influence="constant", dx=1e-3):
+    """A box cut through along its last axis's mid-plane, the upper part lifted by the opening."""
+    upper = [c * dx for c in cells]
+    cloud = box_grid([0.0] * dim, upper, dx, thickness=1.0 if dim == 2 else None)
+    model = CorrespondenceModel(cloud, build_families(cloud, 3 * dx), elastic_law(young_modulus=E, poisson_ratio=NU),
+                                K + 4 * G / 3, influence=influence)
+    damage = BondDamage(model, 1.0)
+    mid = upper[-1] / 2
+    edges = [[upper[0] + 2 * dx, 0.0]] if dim == 2 else [[upper[0] + 2 * dx, 0, 0], [0, upper[1] + 2 * dx, 0]]
+    damage.break_bonds(bonds_crossing(cloud.positions, model.families.offsets, model.families.neighbors,
+                                      [-dx] * (dim - 1) + [mid], edges))
+    return model, damage, upper, mid
+
+
+OPENING, VISCOSITY = 2e-5, 1e-3
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("influence", ["constant", "inverse", "gaussian"])
+def test_a_straight_crack_carries_the_cubic_law_flux_along_a_pressure_gradient(dim, influence):
+    """A linear pressure along a crack of uniform opening a: the broken bonds that cross a
+    section carry a^3 / (12 mu) times the gradient per unit width. The lattice's sum differs
+    from the integral J by 1-11 % (the Gaussian influence function lowest), as for the fracture
+    energy of the crossing bonds."""
+    model, damage, upper, mid = cracked_body(dim, (24, 12) if dim == 2 else (16, 12, 12), influence)
+    pos, volumes = model.cloud.positions, model.cloud.volumes
+    u = np.zeros((model.size, dim))
+    u[pos[:, -1] > mid, -1] = OPENING
+    gradient = 1e4
+    p = gradient * (upper[0] - pos[:, 0])
+    owner, neighbour, coefficient = CrackFlow(damage, VISCOSITY).bond_coefficients(u)
+    left = pos[:, 0] < upper[0] / 2
+    crossing = left[owner] & ~left[neighbour]
+    if dim == 3:  # per unit width, away from the side faces
+        crossing &= np.abs(pos[owner, 1] - upper[1] / 2) < upper[1] / 2 - 3e-3
+        width = upper[1] - 6e-3
+    else:
+        width = model.cloud.thickness
+    flux = np.sum(volumes[owner[crossing]] * coefficient[crossing] * (p[owner[crossing]] - p[neighbour[crossing]])) / width
+    assert flux / (OPENING ** 3 / (12 * VISCOSITY) * gradient) == pytest.approx(1.0, abs=0.12)
+
+
+def test_a_crack_between_two_drained_faces_carries_its_cubic_law_flux_and_the_matrix_none_across():
+    """Steady flow between two held faces along a crack through a nearly impermeable block: the
+    crack carries a^3 / (12 mu) times the gradient along its faces (within 3 %; measured 1.4 %),
+    what enters is what leaves, the matrix operator couples no point across the crack, and a
+    closed crack carries nothing."""
+    model, damage, upper, mid = cracked_body(2, (40, 16))
+    pos = model.cloud.positions
+    u = np.zeros((model.size, 2))
+    u[pos[:, 1] > mid, 1] = OPENING
+    cubic = OPENING ** 3 / (12 * VISCOSITY)
+    left, right = pos[:, 0] < 6e-3, pos[:, 0] > upper[0] - 6e-3
+    solver = FlowSolver(model, np.full(model.size, 1e-3 * cubic / upper[1]), np.full(model.size, 1e-9), left | right,
+                        np.where(left, 1e3, 0.0))
+    below, above = np.nonzero(pos[:, 1] < mid)[0], np.nonzero(pos[:, 1] > mid)[0]
+    assert abs(solver.laplacian[below][:, above]).sum() == 0.0
+    flow = CrackFlow(damage, VISCOSITY)
+    solver.add_conductance(flow.laplacian(u))
+    p = solver.complete(np.zeros(model.size))
+    for _ in range(3):
+        p = solver.step(p, 1e6)
+    section = pos[:, 0] < upper[0] / 2
+    along = (np.abs(pos[:, 1] - mid) < 1e-3) & (np.abs(pos[:, 0] - upper[0] / 2) < 8e-3)
+    gradient = -np.polyfit(pos[along, 0], p[along], 1)[0]
+    crack = flow.flow_across(u, p, section)
+    assert crack / (cubic * gradient * model.cloud.thickness) == pytest.approx(1.0, abs=0.03)
+    total = [flow.flow_across(u, p, region) + solver.outflow_across(p, region) for region in (left, section, ~right)]
+    assert np.allclose(total, total[1], rtol=1e-9)
+    assert flow.flow_across(np.zeros_like(u), p, section) == 0.0
