@@ -81,7 +81,7 @@ def main() -> None:
     print(f"Kalthoff-Winkler impact, {args.time * 1e6:.0f} µs, G_s = {args.stabilization:g}; the experiment's crack angle is about 70 degrees; "
           f"Rayleigh speed {c_r:.0f} m/s")
     print("cells  points  delta[mm]  angle up/down [deg]  length up/down [mm]  fastest [m/s] (/c_R)  "
-          "step intact/last [ns]  wall [s]")
+          "step first/last [ns]  wall [s]")
     for cells in args.cells:
         figure = args.figure if cells == max(args.cells) else None
         n, delta, up, down, l_up, l_down, fastest, dt0, dt, wall = impact(cells, args.time, figure, args.stabilization)

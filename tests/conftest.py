@@ -4,6 +4,7 @@ orders of convergence), ``examples/`` (built-in examples run small, pinned to th
 figures). Tests under ``examples/`` carry the ``example`` marker; runs longer than a few
 seconds carry ``slow`` (``pytest -m "not slow"`` is the developer's quick check)."""
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -16,12 +17,25 @@ import pytest
 # compression example's tests, the command line and the two longest active-air tests (placed by
 # hand with ``xdist_group("second")``); the first runs the other continuum tests (PD, MPM, the
 # laws). The grain-scale kernels are compiled by the second worker only; the PD compression's,
-# which the studies run too, by both. On 2026-12-22 the tests' durations from a fresh clone
-# summed to 545 s on the first worker and 398 s on the second before the last moves.
+# which the studies run too, by both. On 2026-12-22 the suite took 525 s from a fresh clone
+# with one Numba thread a worker (pytest_configure), 793 s with two.
 SECOND_WORKER = ("unit/test_docs.py", "verification/test_memory_estimates.py", "verification/test_dem.py",
                  "verification/test_dem_fluid.py", "verification/test_lsdem.py", "verification/test_gem.py",
                  "verification/test_image_gem.py", "verification/test_contact_stress.py", "unit/test_study.py",
                  "examples/test_pd_compression.py", "unit/test_cli.py")
+
+
+def pytest_configure(config):
+    """Under ``make test`` the two workers share the machine's two cores, so each runs its
+    Numba loops on one thread: with two threads each, four threads on two cores make every
+    parallel loop wait for a descheduled one, and the centre-cracked plate's thousands of small
+    ADR iterations took 117 s instead of 26 s alone (the suite 13 minutes instead of 9). The
+    interpreters the tests start keep their threads. ``tests/unit/test_compiled_kernels.py``
+    checks the parallel kernels on two threads against one."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        import numba
+
+        numba.set_num_threads(1)
 
 
 def pytest_collection_modifyitems(config, items):

@@ -404,8 +404,8 @@ class CrackFlow:
     * 3-D: ``J = (pi / 4) R_5``,   2-D: ``J = (2 / 3) T R_4`` (T the thickness),
 
     ``R_k = int_0^delta omega(r) r^k dr``. A straight crack of uniform opening a therefore
-    carries a^3 / (12 mu) times the gradient along it (tested on a lattice). The flow is the
-    matrix's too: :meth:`laplacian` adds to a flow solver's operator
+    carries a^3 / (12 mu) times the gradient along it (tested on a lattice). It adds to the
+    matrix's flow: :meth:`laplacian` goes into a flow solver's operator
     (:meth:`poromech.peridynamics.flow.FlowSolver.add_conductance`)."""
 
     def __init__(self, damage: BondDamage, viscosity: float) -> None:

@@ -300,22 +300,26 @@ class ExplicitSolver:
     (:class:`poromech.peridynamics.damage.BondDamage`) every bond beyond its critical stretch
     at the end of a step breaks before the next step's force: a crack then runs at
     the speed the dynamics give it. A point that loses bonds stiffens the ones it keeps, so the
-    step then shrinks to the intact body's stable step times the square root of
-    :meth:`~poromech.peridynamics.damage.BondDamage.smallest_shape_ratio`."""
+    step then shrinks to the stable step of :meth:`prepare` times the square root of
+    :meth:`~poromech.peridynamics.damage.BondDamage.smallest_shape_ratio` over its value at
+    :meth:`prepare` (a notch cut before then is in the estimate already)."""
 
     problem: Problem
     density: np.ndarray | float  # [kg/m^3]
     safety: float = 0.8
     time_step: float = 0.0
     damage: "BondDamage | None" = None
-    intact_time_step: float = 0.0  # the step of prepare, before any bond broke [s]
+    prepared_time_step: float = 0.0  # the step of prepare [s]
+    _prepared_ratio: float = field(default=1.0, init=False, repr=False)  # the smallest shape ratio then
 
     def prepare(self, state: np.ndarray, u0: np.ndarray) -> float:
         """Sets and returns the stable explicit time step [s] from the largest stiffness eigenvalue and
         the smallest density (times ``safety``)."""
         lam = largest_stiffness_eigenvalue(self.problem, state, u0)
         rho_min = float(np.min(self.density))
-        self.time_step = self.intact_time_step = self.safety * 2.0 / np.sqrt(lam / rho_min)
+        self.time_step = self.prepared_time_step = self.safety * 2.0 / np.sqrt(lam / rho_min)
+        if self.damage is not None:
+            self._prepared_ratio = self.damage.smallest_shape_ratio()
         return self.time_step
 
     def run(self, u: np.ndarray, v: np.ndarray, state: np.ndarray, load_rate: float, steps: int, load0: float = 0.0, callback=None):
@@ -329,11 +333,12 @@ class ExplicitSolver:
         state = ev.state.copy()
         a = r / rho
         load, t = load0, 0.0
-        intact_step = self.intact_time_step if self.intact_time_step > 0 else dt
+        intact_step = self.prepared_time_step if self.prepared_time_step > 0 else dt
         broken_then = -1
         for step in range(steps):
             if self.damage is not None and self.damage.broken_pairs != broken_then:
-                dt = self.time_step = min(dt, intact_step * np.sqrt(self.damage.smallest_shape_ratio()))
+                ratio = self.damage.smallest_shape_ratio() / self._prepared_ratio
+                dt = self.time_step = min(dt, intact_step * np.sqrt(min(ratio, 1.0)))
                 broken_then = self.damage.broken_pairs
             v = v + 0.5 * dt * a
             t += dt

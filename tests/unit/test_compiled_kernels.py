@@ -1,7 +1,9 @@
 """The point loops compiled per law (poromech.materials.compiled): each law gets its own
 kernel under a name that carries a fingerprint of its source, a fresh dispatcher of the same
 law loads it from the disk cache instead of compiling it again (a closure over the law would
-compile in every process), and a template run unbound or bound to an unknown name fails."""
+compile in every process), and a template run unbound or bound to an unknown name fails. The
+parallel point loops give on two threads what they give on one (the suite's workers run on one
+thread each)."""
 
 import numpy as np
 import pytest
@@ -66,3 +68,37 @@ def test_laws_of_one_factory_are_not_confused():
     stress_one, _ = _run(one, law)
     stress_two, _ = _run(two, law)
     assert stress_one[:, 0] == pytest.approx(1e-3) and stress_two[:, 0] == pytest.approx(2e-3)
+
+
+def test_the_parallel_peridynamic_loops_give_on_two_threads_what_they_give_on_one():
+    """The force evaluation (F, stress, penalty, force) and the overstretch check of a damaged
+    3-D body, bit for bit: each point's loop writes only its own entries."""
+    import numba
+
+    from poromech.geometry.cloud import box_grid
+    from poromech.geometry.families import build_families
+    from poromech.materials import elastic_law
+    from poromech.peridynamics.damage import BondDamage
+    from poromech.peridynamics.model import CorrespondenceModel
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one thread is all this machine's Numba may launch")
+    cloud = box_grid([0.0] * 3, [10e-3] * 3, 1e-3)
+    model = CorrespondenceModel(cloud, build_families(cloud, 3e-3), elastic_law(young_modulus=10e9, poisson_ratio=0.25),
+                                1.2e10, stabilization=0.1)
+    damage = BondDamage(model, 1e-3)
+    damage.break_bonds(np.random.default_rng(0).random(model.families.size) < 0.05)
+    u = np.random.default_rng(1).normal(0.0, 2e-6, (cloud.size, 3))
+    state = np.zeros((cloud.size, 0))
+    before = numba.get_num_threads()
+    results = []
+    try:
+        for threads in (1, 2):
+            numba.set_num_threads(threads)
+            ev = model.evaluate(u, state)
+            results.append((ev.force.copy(), ev.stress.copy(), ev.deformation_gradient.copy(), damage.overstretched(u).copy()))
+    finally:
+        numba.set_num_threads(before)
+    assert results[0][3].size > 0
+    for one, two in zip(*results):
+        assert np.array_equal(one, two)
