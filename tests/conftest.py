@@ -14,15 +14,17 @@ import pytest
 # `make test` runs the suite on two pytest workers (pytest-xdist, --dist loadgroup), each test
 # pinned to one of them. The second runs the grain-scale tests (DEM, LS-DEM, GEM, images), the
 # documentation build, the memory measurements of fresh interpreters, the studies, the PD
-# compression example's tests, the command line and the two longest active-air tests (placed by
-# hand with ``xdist_group("second")``); the first runs the other continuum tests (PD, MPM, the
-# laws). The grain-scale kernels are compiled by the second worker only; the PD compression's,
-# which the studies run too, by both. On 2026-12-22 the suite took 525 s from a fresh clone
-# with one Numba thread a worker (pytest_configure), 793 s with two.
+# compression example's tests, the command line, fracture and desiccation, and the two longest
+# active-air tests (placed by hand with ``xdist_group("second")``); the first runs the other
+# continuum tests (PD, MPM, the laws). The grain-scale kernels are compiled by the second
+# worker only; the PD compression's, which the studies run too, by both. On 2026-12-22, with
+# the kernels cached, the suite took 525 s with one Numba thread a worker (pytest_configure)
+# against 793 s with two.
 SECOND_WORKER = ("unit/test_docs.py", "verification/test_memory_estimates.py", "verification/test_dem.py",
                  "verification/test_dem_fluid.py", "verification/test_lsdem.py", "verification/test_gem.py",
                  "verification/test_image_gem.py", "verification/test_contact_stress.py", "unit/test_study.py",
-                 "examples/test_pd_compression.py", "unit/test_cli.py")
+                 "examples/test_pd_compression.py", "unit/test_cli.py", "verification/test_fracture.py",
+                 "verification/test_desiccation.py")
 
 
 def pytest_configure(config):

@@ -197,10 +197,12 @@ def test_the_centre_cracked_plate_starts_to_run_near_the_stress_of_fracture_mech
     """The coarse plate (delta = a / 2, 30 points across the width): the largest stress of the
     load curve against K_Ic = sqrt(E' G_c); the crack runs straight along its own line and the
     damage never decreases. The finer plates of ``benchmarks/fracture.py`` converge towards
-    the fracture-mechanics stress as the horizon shrinks."""
+    the fracture-mechanics stress as the horizon shrinks. Half the benchmark's load steps and a
+    looser ADR tolerance (1e-5 against 1e-6) keep it short: the largest stress is then 0.622 of
+    the LEFM stress against the benchmark's 0.630."""
     plate = center_cracked_plate(30)
     model = plate.problem.model
-    run = load_until_the_crack_runs(plate, QuasiStaticSolver(plate.problem, 1e-6), 1.2e-4, 48, through_passes=2000)
+    run = load_until_the_crack_runs(plate, QuasiStaticSolver(plate.problem, 1e-5), 1.2e-4, 24, through_passes=2000)
     assert run.running_separation is not None
     ratio = run.peak_stress / plate.critical_stress
     assert 0.5 < ratio < 1.1
