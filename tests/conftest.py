@@ -5,7 +5,6 @@ figures). Tests under ``examples/`` carry the ``example`` marker; runs longer th
 seconds carry ``slow`` (``pytest -m "not slow"`` is the developer's quick check)."""
 
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -19,9 +18,8 @@ import pytest
 # active-air tests (placed by hand with ``xdist_group("second")``); the first runs the other
 # continuum tests (PD, MPM, the laws). The grain-scale kernels are compiled by the second
 # worker only; the PD compression's, which the studies run too, by both. On 2026-12-22, with
-# the kernels cached, the suite took 525 s with one Numba thread a worker against 793 s with
-# two (pytest_configure).
-_ALIVE = pytest.StashKey[Path]()
+# the kernels cached, the suite took 525 s with one Numba thread a worker (pytest_configure)
+# against 793 s with two.
 SECOND_WORKER = ("unit/test_docs.py", "verification/test_memory_estimates.py", "verification/test_dem.py",
                  "verification/test_dem_fluid.py", "verification/test_lsdem.py", "verification/test_gem.py",
                  "verification/test_image_gem.py", "verification/test_contact_stress.py", "unit/test_study.py",
@@ -31,38 +29,15 @@ SECOND_WORKER = ("unit/test_docs.py", "verification/test_memory_estimates.py", "
 
 def pytest_configure(config):
     """Under ``make test`` the two workers share the machine's two cores, so each runs its
-    Numba loops on one thread while the other still runs, and on all threads once it is alone
-    (each worker leaves a file in a folder of the run while it lives). With two threads each,
-    four threads on two cores make every parallel loop wait for a descheduled one: the
-    centre-cracked plate's thousands of small ADR iterations took 117 s instead of 26 s alone.
-    ``tests/unit/test_compiled_kernels.py`` checks the parallel kernels on two threads against
-    one."""
-    worker = os.environ.get("PYTEST_XDIST_WORKER")
-    if worker and hasattr(config, "workerinput"):
-        folder = Path(tempfile.gettempdir()) / f"poromech-workers-{config.workerinput['testrunuid']}"
-        folder.mkdir(exist_ok=True)
-        alive = folder / worker
-        alive.touch()
-        config.stash[_ALIVE] = alive
-
-
-def pytest_unconfigure(config):
-    alive = config.stash.get(_ALIVE, None)
-    if alive is not None:
-        alive.unlink(missing_ok=True)
-        try:
-            alive.parent.rmdir()  # the last worker out
-        except OSError:
-            pass
-
-
-def pytest_runtest_setup(item):
-    alive = item.config.stash.get(_ALIVE, None)
-    if alive is not None:
+    Numba loops on one thread: with two threads each, four threads on two cores make every
+    parallel loop wait for a descheduled one, and the centre-cracked plate's thousands of small
+    ADR iterations took 117 s instead of 26 s alone (the suite 13 minutes instead of 9). The
+    interpreters the tests start keep their threads. ``tests/unit/test_compiled_kernels.py``
+    checks the parallel kernels on two threads against one."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
         import numba
 
-        others = sum(1 for f in alive.parent.iterdir() if f != alive)
-        numba.set_num_threads(1 if others else numba.config.NUMBA_NUM_THREADS)
+        numba.set_num_threads(1)
 
 
 def pytest_collection_modifyitems(config, items):

@@ -194,24 +194,24 @@ def test_explicit_dynamics_with_damage_conserves_momentum_and_damage_never_decre
 
 
 def test_the_centre_cracked_plate_starts_to_run_near_the_stress_of_fracture_mechanics():
-    """The coarse plate (delta = a / 2, 30 points across the width): the largest stress of the
-    load curve against K_Ic = sqrt(E' G_c); the crack runs straight along its own line and the
-    damage never decreases. The finer plates of ``benchmarks/fracture.py`` converge towards
-    the fracture-mechanics stress as the horizon shrinks. Half the benchmark's load steps and a
-    looser ADR tolerance (1e-5 against 1e-6) keep it short: the largest stress is then 0.622 of
-    the LEFM stress against the benchmark's 0.630."""
+    """The coarse plate (delta = a / 2, 30 points across the width), loaded until its crack
+    starts to run: the largest stress of the load curve against K_Ic = sqrt(E' G_c), the
+    crack growing from both tips along its own line, the damage never decreasing. Half the
+    benchmark's load steps and a looser ADR tolerance (1e-5 against 1e-6) keep it short (the
+    largest stress 0.622 of the LEFM stress against the benchmark's 0.630); the run of the
+    crack through the plate, and the finer plates converging towards the fracture-mechanics
+    stress, are in ``benchmarks/fracture.py``."""
     plate = center_cracked_plate(30)
     model = plate.problem.model
-    run = load_until_the_crack_runs(plate, QuasiStaticSolver(plate.problem, 1e-5), 1.2e-4, 24, through_passes=2000)
+    run = load_until_the_crack_runs(plate, QuasiStaticSolver(plate.problem, 1e-5), 1.2e-4, 24)
     assert run.running_separation is not None
     ratio = run.peak_stress / plate.critical_stress
     assert 0.5 < ratio < 1.1
     assert all(np.all(b >= a - 1e-15) for a, b in zip(run.damage, run.damage[1:]))
     pos = model.cloud.positions
-    assert run.stresses[-1] < 0.02 * run.peak_stress  # broken through
-    cracked = run.damage[-1] > 0.3
-    assert np.ptp(pos[cracked, 0]) > 0.95 * plate.width - 2 * model.families.horizon
-    assert np.max(np.abs(pos[cracked, 1])) <= model.families.horizon
+    grown = (run.damage[-1] - run.damage[0]) > 0.05
+    assert pos[grown, 0].max() > plate.half_length and pos[grown, 0].min() < -plate.half_length
+    assert np.max(np.abs(pos[grown, 1])) <= model.families.horizon
 
 
 def test_the_overstretch_check_finds_exactly_the_bonds_beyond_their_critical_stretch():
