@@ -134,6 +134,16 @@ def stretch_ratios(offsets, neighbors, x, u, weights, critical, free_strain, out
             out[b] = (np.sqrt(cur / ref) - 1.0 - free_strain[b]) / critical[b]
 
 
+@njit(inline="always", cache=True)
+def _longer_than(y, i, j, limit_sq):
+    """Whether |y_j - y_i|^2 exceeds ``limit_sq``: the test both overstretch passes make."""
+    s = 0.0
+    for a in range(y.shape[1]):
+        dy = y[j, a] - y[i, a]
+        s += dy * dy
+    return s > limit_sq
+
+
 @njit(parallel=True, cache=True)
 def _overstretched_counts(offsets, neighbors, y, limit_sq, counts):
     """counts[i]: the bonds of i whose current length squared |y_j - y_i|^2 exceeds ``limit_sq``
@@ -142,16 +152,10 @@ def _overstretched_counts(offsets, neighbors, y, limit_sq, counts):
     positions and writes nothing per bond, so that the check every explicit step costs a
     fraction of the force evaluation."""
     n = offsets.shape[0] - 1
-    d = y.shape[1]
     for i in prange(n):
         c = 0
         for b in range(offsets[i], offsets[i + 1]):
-            j = neighbors[b]
-            s = 0.0
-            for a in range(d):
-                dy = y[j, a] - y[i, a]
-                s += dy * dy
-            if s > limit_sq[b]:
+            if _longer_than(y, i, neighbors[b], limit_sq[b]):
                 c += 1
         counts[i] = c
 
@@ -160,16 +164,10 @@ def _overstretched_counts(offsets, neighbors, y, limit_sq, counts):
 def _overstretched_bonds(offsets, neighbors, y, limit_sq, starts, out):
     """The indices of the bonds :func:`_overstretched_counts` counted, point i's from ``starts[i]``."""
     n = offsets.shape[0] - 1
-    d = y.shape[1]
     for i in prange(n):
         k = starts[i]
         for b in range(offsets[i], offsets[i + 1]):
-            j = neighbors[b]
-            s = 0.0
-            for a in range(d):
-                dy = y[j, a] - y[i, a]
-                s += dy * dy
-            if s > limit_sq[b]:
+            if _longer_than(y, i, neighbors[b], limit_sq[b]):
                 out[k] = b
                 k += 1
 
