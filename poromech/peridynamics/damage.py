@@ -19,7 +19,11 @@ crossing integral then gives
 * 2-D, plane strain: ``G_c = (4/pi) (lambda + mu) s_c^2 R_4 / R_3``,
 
 with ``R_k = int_0^delta omega(xi) xi^k d xi``; for a constant influence function these are
-``(15/8) K s_c^2 delta`` and ``(16/(5 pi)) (lambda + mu) s_c^2 delta``.
+``(15/8) K s_c^2 delta`` and ``(16/(5 pi)) (lambda + mu) s_c^2 delta``. A bond-associated
+model (:mod:`poromech.peridynamics.bond_associated`) has energies of its own on the bonds,
+each end's weighted mean of them with the shares ``omega beta V_j / m_0``; the same integral
+gives ``R_3 / R_2`` in 3-D and ``R_2 / R_1`` in 2-D in place of the ratios above (constant
+influence: ``(27/16) K s_c^2 delta`` and ``(8/(3 pi)) (lambda + mu) s_c^2 delta``).
 
 **Detachment.** A point whose remaining bonds can no longer carry a shape tensor is cut loose
 rather than left to make K singular: when its damage reaches ``max_damage`` or the smallest
@@ -51,10 +55,12 @@ from .solvers import LoadStepSolver, StepResult
 
 
 def critical_stretch(fracture_energy: float, bulk_modulus: float, shear_modulus: float, horizon: float, dim: int,
-                     influence: Influence = "constant") -> float:
+                     influence: Influence = "constant", formulation: str = "point") -> float:
     """The critical stretch [-] of a bond for the fracture energy G_c [J/m^2] of a material with
     bulk and shear moduli K, G [Pa], at the horizon delta [m], in ``dim`` = 3 or 2 (plane
-    strain) dimensions; see the module docstring for the relation and its source."""
+    strain) dimensions, for the point-wise (``"point"``) or the ``"bond-associated"``
+    correspondence model (its energy shares ``omega / m_0``); see the module docstring for the
+    relation and its source."""
     if not fracture_energy > 0:
         raise ValueError(f"the fracture energy must be positive, got {fracture_energy!r} J/m^2")
     if not (bulk_modulus > 0 and shear_modulus > 0 and horizon > 0):
@@ -63,10 +69,13 @@ def critical_stretch(fracture_energy: float, bulk_modulus: float, shear_modulus:
     def moment(k: int) -> float:
         return quad(lambda xi: float(influence_function(np.array([xi]), horizon, influence)[0]) * xi ** k, 0.0, horizon)[0]
 
+    if formulation not in ("point", "bond-associated"):
+        raise ValueError(f"formulation must be 'point' or 'bond-associated', got {formulation!r}")
+    shift = 0 if formulation == "point" else 2  # a share omega |xi|^2 / m against omega / m_0
     if dim == 3:
-        coefficient = 2.25 * bulk_modulus * moment(5) / moment(4)
+        coefficient = 2.25 * bulk_modulus * moment(5 - shift) / moment(4 - shift)
     elif dim == 2:
-        coefficient = 4.0 / np.pi * (bulk_modulus + shear_modulus / 3.0) * moment(4) / moment(3)
+        coefficient = 4.0 / np.pi * (bulk_modulus + shear_modulus / 3.0) * moment(4 - shift) / moment(3 - shift)
     else:
         raise ValueError(f"dim must be 2 or 3, got {dim!r}")
     return float(np.sqrt(fracture_energy / coefficient))

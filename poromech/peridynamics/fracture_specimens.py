@@ -37,6 +37,7 @@ from ..geometry.cloud import box_grid
 from ..geometry.families import build_families
 from ..materials import elastic_law
 from ..materials.elastic import moduli_from_young
+from .bond_associated import BondAssociatedModel
 from .damage import BondDamage, FractureSolver, bonds_crossing, critical_stretch
 from .model import CorrespondenceModel
 from .solvers import Problem
@@ -96,17 +97,23 @@ class CrackedStrip(CrackedSpecimen):
         return 0.5 * self.p_wave_modulus * (separation / self.height) ** 2 * self.height
 
 
-def _elastic_body(cloud, horizon, young_modulus, poisson_ratio, fracture_energy, stabilization):
+def _elastic_body(cloud, horizon, young_modulus, poisson_ratio, fracture_energy, stabilization, formulation="point"):
+    """The elastic body and its bond damage; ``formulation = "bond-associated"`` takes the law
+    on the bonds (no penalty: ``stabilization`` unused) and its own critical stretch."""
     families = build_families(cloud, horizon)
     law = elastic_law(young_modulus=young_modulus, poisson_ratio=poisson_ratio)
     bulk, shear = moduli_from_young(young_modulus, poisson_ratio)
-    model = CorrespondenceModel(cloud, families, law, bulk + 4 * shear / 3, stabilization=stabilization)
-    return model, BondDamage(model, critical_stretch(fracture_energy, bulk, shear, horizon, 2))
+    if formulation == "bond-associated":
+        model = BondAssociatedModel(cloud, families, law, bulk + 4 * shear / 3)
+    else:
+        model = CorrespondenceModel(cloud, families, law, bulk + 4 * shear / 3, stabilization=stabilization)
+    return model, BondDamage(model, critical_stretch(fracture_energy, bulk, shear, horizon, 2, formulation=formulation))
 
 
 def center_cracked_plate(cells_across: int, width: float = 0.1, height: float = 0.2, half_length: float = 0.02,
                          young_modulus: float = 10e9, poisson_ratio: float = 0.25, fracture_energy: float = 100.0,
-                         horizon_factor: float = 3.0, stabilization: float = 0.1) -> CrackedPlate:
+                         horizon_factor: float = 3.0, stabilization: float = 0.1,
+                         formulation: str = "point") -> CrackedPlate:
     """The centre-cracked plate with ``cells_across`` points across its width W [m], height H
     [m], crack half-length a [m], an elastic material (E [Pa], nu) of fracture energy G_c
     [J/m^2] and the horizon ``horizon_factor`` spacings. The crack is the set of bonds that
@@ -116,7 +123,7 @@ def center_cracked_plate(cells_across: int, width: float = 0.1, height: float = 
     dx = width / cells_across
     horizon = horizon_factor * dx
     cloud = box_grid([-width / 2, -height / 2], [width / 2, height / 2], dx, thickness=1.0)
-    model, damage = _elastic_body(cloud, horizon, young_modulus, poisson_ratio, fracture_energy, stabilization)
+    model, damage = _elastic_body(cloud, horizon, young_modulus, poisson_ratio, fracture_energy, stabilization, formulation)
     fam, pos = model.families, cloud.positions
     damage.break_bonds(bonds_crossing(pos, fam.offsets, fam.neighbors, [-half_length, 0.0], [[2 * half_length, 0.0]]))
     top = pos[:, 1] > height / 2 - horizon
@@ -134,7 +141,8 @@ def center_cracked_plate(cells_across: int, width: float = 0.1, height: float = 
 
 def pure_shear_strip(cells_high: int, height: float = 0.02, length: float = 0.16, crack_length: float = 0.04,
                      young_modulus: float = 10e9, poisson_ratio: float = 0.25, fracture_energy: float = 100.0,
-                     horizon_factor: float = 3.0, stabilization: float = 0.1) -> CrackedStrip:
+                     horizon_factor: float = 3.0, stabilization: float = 0.1,
+                     formulation: str = "point") -> CrackedStrip:
     """The pure-shear strip with ``cells_high`` points across its height H [m] between the
     grips, its ``length`` [m], an edge crack along y = 0 from x = 0 to ``crack_length`` [m], and
     the material of :func:`center_cracked_plate`. The grips are clamped layers one horizon deep
@@ -142,7 +150,7 @@ def pure_shear_strip(cells_high: int, height: float = 0.02, length: float = 0.16
     dx = height / cells_high
     horizon = horizon_factor * dx
     cloud = box_grid([0.0, -height / 2 - horizon], [length, height / 2 + horizon], dx, thickness=1.0, adjust=True)
-    model, damage = _elastic_body(cloud, horizon, young_modulus, poisson_ratio, fracture_energy, stabilization)
+    model, damage = _elastic_body(cloud, horizon, young_modulus, poisson_ratio, fracture_energy, stabilization, formulation)
     fam, pos = model.families, cloud.positions
     damage.break_bonds(bonds_crossing(pos, fam.offsets, fam.neighbors, [-horizon, 0.0], [[crack_length + horizon, 0.0]]))
     top, bottom = pos[:, 1] > height / 2, pos[:, 1] < -height / 2
@@ -192,7 +200,7 @@ def load_until_the_crack_runs(specimen: CrackedSpecimen, solver, final_separatio
     passes ``stop_at`` [m]."""
     fracture = FractureSolver(solver, specimen.damage, max_passes=max_passes)
     model = specimen.problem.model
-    state = np.zeros((model.size, len(model.law.state_names)))
+    state = model.material_state(np.zeros((model.size, len(model.law.state_names))))
     u = np.zeros((model.size, model.dim))
     separations, stresses, tips, damage = [0.0], [0.0], [specimen.crack_tip()], [specimen.damage.damage()]
     running = None
@@ -267,7 +275,8 @@ class ImpactedPlate:
 def kalthoff_winkler_plate(cells_across: int, width: float = 0.1, height: float = 0.2, notch_length: float = 0.05,
                            notch_spacing: float = 0.05, young_modulus: float = 190e9, poisson_ratio: float = 0.25,
                            density: float = 8000.0, fracture_energy: float = 2.2e4, impact_speed: float = 32.0,
-                           horizon_factor: float = 3.0, stabilization: float = 1.0) -> ImpactedPlate:
+                           horizon_factor: float = 3.0, stabilization: float = 1.0,
+                           formulation: str = "point") -> ImpactedPlate:
     """The Kalthoff-Winkler plate (module docstring) with ``cells_across`` points across its
     width [m] (along x; height along y), plane strain, maraging steel as Silling (2003) took it
     (E = 190 GPa, nu = 0.25, rho = 8000 kg/m^3, G_c = 2.2e4 J/m^2). The notches are the bonds
@@ -282,7 +291,7 @@ def kalthoff_winkler_plate(cells_across: int, width: float = 0.1, height: float 
     dx = width / cells_across
     horizon = horizon_factor * dx
     cloud = box_grid([0.0, -height / 2], [width, height / 2], dx, thickness=1.0)
-    model, damage = _elastic_body(cloud, horizon, young_modulus, poisson_ratio, fracture_energy, stabilization)
+    model, damage = _elastic_body(cloud, horizon, young_modulus, poisson_ratio, fracture_energy, stabilization, formulation)
     fam, pos = model.families, cloud.positions
     half = notch_spacing / 2
     for y in (half, -half):

@@ -165,6 +165,17 @@ class CorrespondenceModel:
         with np.errstate(divide="ignore"):
             self.stab = np.where(self.detached, 0.0, self._penalty_modulus / weighted_volume)
 
+    formulation = "point"  # the law at each point, on its nonlocal F; see bond_associated for the other
+
+    def material_state(self, point_state: np.ndarray) -> np.ndarray:
+        """The law's state in the layout :meth:`evaluate` takes, from a state per point (N,
+        n_state): here the same array (a bond-associated model keeps it per bond)."""
+        return point_state
+
+    def point_state(self, state: np.ndarray) -> np.ndarray:
+        """The state per point (N, n_state) of a state in :meth:`evaluate`'s layout, for output."""
+        return state
+
     def deformation_gradient(self, u: np.ndarray) -> np.ndarray:
         """The nonlocal deformation gradient F (N, d, d) of the displacement ``u`` [m] (seed 000 Eq. 14)."""
         out = np.zeros((self.size, self.dim, self.dim))

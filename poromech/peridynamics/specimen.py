@@ -26,6 +26,7 @@ from ..geometry.cloud import grid_from_counts
 from ..geometry.families import bonds_per_lattice_point, build_families
 from ..materials.law import Law
 from ..materials.tensors import IDENTITY
+from .bond_associated import BondAssociatedModel
 from .flow import FlowSolver, flow_body_beyond, hold_ghosts_of_held, mirror_ghosts, over_body
 from .model import CorrespondenceModel, pore_shift, stress_fields
 from .solvers import Problem
@@ -39,7 +40,7 @@ class Specimen:
     problem: Problem
     top: np.ndarray  # mask of the top platen layer
     inside: np.ndarray  # mask of the specimen proper
-    state0: np.ndarray  # initial material state per point
+    state0: np.ndarray  # initial material state, in the model's layout (per point, or per bond)
     specific_volume: float  # initial v_0 [-]
     area: float  # platen area [m^2]
     height: float  # [m]
@@ -81,6 +82,7 @@ class Specimen:
     def fields(self, u: np.ndarray, stress: np.ndarray, state: np.ndarray, deformation_gradient: np.ndarray) -> dict[str, np.ndarray]:
         """Point data in the papers' names (compression positive for pressures and volumetric strains)."""
         law = self.model.law
+        state = self.model.point_state(state)
         ev = np.trace(deformation_gradient, axis1=1, axis2=2) - self.model.dim  # volumetric strain since the reference
         fields = stress_fields(law, u, stress, state)
         fields["specific_volume"] = self.specific_volume * (1.0 + ev)
@@ -151,14 +153,17 @@ def compression_specimen(*, width: float, height: float, thickness: float, spaci
                          initial_state: np.ndarray | None = None,
                          suction: float = 0.0, saturation: float = 1.0, biot: float = 1.0,
                          stabilization: float = 0.1, influence: str = "constant",
-                         weak_disc: tuple[tuple[float, float], float, float] | None = None) -> Specimen:
+                         weak_disc: tuple[tuple[float, float], float, float] | None = None,
+                         formulation: Literal["point", "bond-associated"] = "point") -> Specimen:
     """The specimen (sizes [m]) of ``law`` (constant elasticity: its P-wave modulus scales the
     stabilisation) at the isotropic net stress ``confining_pressure`` [Pa] and a constant
     ``suction`` [Pa] with passive air (the pore shift ``-B S_r s``). ``initial_strain`` (6,)
     Mandel is the elastic strain that carries the initial effective stress (default: that of the
     law's constant elasticity), ``initial_state`` the law's state there (default
     ``law.initial_state``); ``weak_disc``
-    ``((x, y), radius, factor)`` scales the preconsolidation pressure inside a disc."""
+    ``((x, y), radius, factor)`` scales the preconsolidation pressure inside a disc.
+    ``formulation = "bond-associated"`` evaluates the law on the bonds
+    (:mod:`~poromech.peridynamics.bond_associated`; no penalty, ``stabilization`` unused)."""
     if not 0 < spacing < horizon <= 0.5 * min(width, height):
         raise ValueError(f"need 0 < spacing ({spacing:g} m) < horizon ({horizon:g} m) <= half the specimen's smaller side")
     if confining_pressure < 0 or not law.has_constant_elasticity:
@@ -186,7 +191,12 @@ def compression_specimen(*, width: float, height: float, thickness: float, spaci
     strain0 = np.tile(initial_strain, (cloud.size, 1))
 
     families = build_families(cloud, horizon)
-    model = CorrespondenceModel(cloud, families, law, law.p_wave_modulus, stabilization, influence, strain0)
+    if formulation == "bond-associated":
+        model = BondAssociatedModel(cloud, families, law, law.p_wave_modulus, influence, strain0)
+    elif formulation == "point":
+        model = CorrespondenceModel(cloud, families, law, law.p_wave_modulus, stabilization, influence, strain0)
+    else:
+        raise ValueError(f"formulation must be 'point' or 'bond-associated', got {formulation!r}")
     constrained = np.zeros((cloud.size, d), dtype=bool)
     constrained[bottom | top, 1] = True
     if platens == "rough":
@@ -203,4 +213,5 @@ def compression_specimen(*, width: float, height: float, thickness: float, spaci
     body[constrained] = 0.0
     shift = np.full(cloud.size, pore_shift(-suction, 0.0, saturation, biot))  # passive air, p_w = -s
     problem = Problem(model, constrained, np.zeros((cloud.size, d)), rate, body, shift)
-    return Specimen(model, problem, top, inside, state0, specific_volume, width * thickness, height, width, hx)
+    return Specimen(model, problem, top, inside, model.material_state(state0), specific_volume, width * thickness, height,
+                    width, hx)

@@ -115,6 +115,9 @@ class NumericsSpec(StrictModel):
     """The PD numerics: stabilisation, influence function, the load step's solver (adaptive
     dynamic relaxation or Newton-Krylov), its tolerance and iterations, load-step cuts."""
 
+    formulation: Literal["point", "bond-associated"] = Field("point", description=(
+        "correspondence model: the law at each point with a zero-energy penalty, or on bond-associated "
+        "deformation gradients (no penalty; dynamic relaxation, drained)"))
     stabilization: float = Field(0.1, ge=0, description="zero-energy-mode penalty G_s (dimensionless) [-]")
     influence: Literal["constant", "inverse", "gaussian"] = Field("constant", description="influence function omega")
     solver: Literal["adr", "newton"] = Field(
@@ -193,6 +196,12 @@ class PDCompressionScenario(StrictModel):
                 raise ValueError("cam-clay needs initial.preconsolidation_pressure or initial.overconsolidation_ratio")
             if self.material.elasticity != "linear":
                 raise ValueError("pd-compression needs linear elasticity (its P-wave modulus sets the stabilisation)")
+        if self.numerics.formulation == "bond-associated":
+            if self.numerics.solver == "newton":
+                raise ValueError("numerics.formulation = 'bond-associated' has no consistent tangent yet: "
+                                 "use numerics.solver = 'adr'")
+            if self.coupling is not None:
+                raise ValueError("numerics.formulation = 'bond-associated' is drained only for now: remove [coupling]")
         if self.sweep is not None:
             expand_sweep(self)
         return self
@@ -205,8 +214,11 @@ def preflight(scn: PDCompressionScenario) -> MemoryEstimate:
     for _, case in expand_sweep(scn):
         sp = case.specimen
         points, bonds = compression_specimen_size(sp.width, sp.height, sp.thickness, sp.spacing, sp.horizon, sp.dimension)
+        # bond-associated: the law's state on every bond, committed, trial and checkpointed (at
+        # most 24 variables for the laws here)
+        bond_states = 3 * 24 * bonds if case.numerics.formulation == "bond-associated" else 0
         solvers.append(sized("specimen.spacing", pd_point=points, pd_bond=bonds,
-                             pd_flow_bond=bonds if case.coupling is not None else 0))
+                             pd_flow_bond=bonds if case.coupling is not None else 0, value=bond_states))
         kept += 12 * (case.loading.steps + 1) + 12 * points * len(case.output.snapshot_strains)
     return max(solvers, key=lambda e: e.total) + sized("specimen.spacing", value=kept)
 
@@ -222,7 +234,7 @@ def build_specimen(scn: PDCompressionScenario) -> Specimen:
         dimension=sp.dimension, law=material.law, confining_pressure=init.confining_pressure,
         specific_volume=material.specific_volume, platens=scn.loading.platens, initial_strain=material.start.strain,
         initial_state=material.start.state, suction=init.suction, saturation=material.saturation, biot=material.biot,
-        stabilization=scn.numerics.stabilization, influence=scn.numerics.influence,
+        stabilization=scn.numerics.stabilization, influence=scn.numerics.influence, formulation=scn.numerics.formulation,
         weak_disc=None if imp is None else (tuple(imp.center), imp.radius, imp.preconsolidation_factor))
 
 

@@ -1,0 +1,224 @@
+"""Bond-associated correspondence peridynamics: the law evaluated per bond, on a bond-level
+deformation gradient that carries the bond's own deformation, so that no zero-energy mode is
+left to penalise.
+
+Bond-level deformation gradient (Breitzman & Dayal 2018, J. Mech. Phys. Solids 110, 192;
+also Chen 2018, Mech. Res. Commun. 90, 34, whose form Peridigm's bond-associated model uses):
+for the bond ``b`` from ``i`` to ``j``, with the point gradients F of
+:mod:`poromech.peridynamics.kernels`::
+
+    Fbar_b = (F_i + F_j) / 2,      F_b = Fbar_b + (Y - Fbar_b xi) (x) xi / |xi|^2,
+
+so that ``F_b xi = Y`` exactly: a deformation that F cannot see (a zero-energy mode of the
+point-wise model) still stretches the bonds and stores energy. ``F_b`` is the same seen from
+either end.
+
+Energy (Breitzman & Dayal's averaging): each point's energy density is the weighted mean of its
+bonds' energy densities, ``W_i = sum_b (w_b / m_i) W(F_b)``, with ``w_b = omega beta V_j`` and
+``m_i`` the sum of the intact family's weights, fixed at the start: a broken bond's share of the
+energy goes with it, so breaking bonds releases energy even where the deformation is affine
+(which a point-wise correspondence model does not; :mod:`poromech.peridynamics.damage`). Taking
+the variation of ``sum_i V_i W_i`` with ``P_b`` the first Piola-Kirchhoff stress of bond b
+(law stress at ``F_b``, less the pore shift, as in the point-wise model), and
+``h_b = w_b (1/m_i + 1/m_j)`` the pair's share seen from i::
+
+    f_i = sum_b [ w_b (A_i + A_j) xi + h_b P_b xi / |xi|^2 ],
+    A_i = S_i K_i^-1,   S_i = 1/2 sum_b h_b P_b (I - n (x) n),   n = xi / |xi|
+
+[N/m^3]: the first term has the point-wise model's form (the same assembly kernel), the second
+acts along each bond. Under a uniform F every ``F_b = F`` and the body carries the uniform
+stress, as the point-wise model does, and both are consistent with the local continuum.
+
+The law's state lives on the bonds (one row per bond, (B, n_state)): ``material_state`` makes it
+from the points' states, ``point_state`` averages it back for output. The point stress reported
+is ``sum_b (w_b / m_i) sigma_b``, the stress of the point's energy average (it falls with the
+point's damage). Stress positive in tension, pore pressure positive in compression.
+
+Cost: one law call per bond instead of per point (both ends of a pair evaluate it, so that each
+point gathers from its own bonds without atomics). No consistent tangent is provided yet: the
+quasi-static solver is dynamic relaxation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import prange
+
+from ..geometry.cloud import PointCloud
+from ..geometry.families import Families
+from ..materials.compiled import law_kernel, law_update
+from ..materials.law import Law
+from . import kernels
+from .kernels import _mandel_component, invert_small, small_strain
+from .model import CorrespondenceModel, Evaluation, Influence
+
+
+def _bond_stress_loop(params, offsets, neighbors, x, weights, inverse_volume, f_grad, kinv, u, initial_strain,
+                      state_old, pore_shift, stress_out, state_new, status, a_out, along_out):
+    n = offsets.shape[0] - 1
+    d = x.shape[1]
+    for i in prange(n):
+        strain = np.empty(6)
+        sigma = np.empty(6)
+        law_tangent = np.empty((6, 6))
+        xi = np.empty(d)
+        gap = np.empty(d)
+        f_bond = np.empty((d, d))
+        f_inv = np.empty((d, d))
+        p_mat = np.empty((d, d))
+        p_xi = np.empty(d)
+        s_mat = np.zeros((d, d))
+        along = np.zeros(d)
+        for k in range(6):
+            stress_out[i, k] = 0.0
+        code = 0
+        for b in range(offsets[i], offsets[i + 1]):
+            w = weights[b]
+            if w == 0.0:  # a broken bond keeps its state and carries nothing
+                for k in range(state_old.shape[1]):
+                    state_new[b, k] = state_old[b, k]
+                continue
+            j = neighbors[b]
+            length2 = 0.0
+            for a in range(d):
+                xi[a] = x[j, a] - x[i, a]
+                length2 += xi[a] * xi[a]
+            for a in range(d):  # (Y - Fbar xi) / |xi|^2
+                fbar_xi = 0.0
+                for c in range(d):
+                    fbar_xi += 0.5 * (f_grad[i, a, c] + f_grad[j, a, c]) * xi[c]
+                gap[a] = (xi[a] + u[j, a] - u[i, a] - fbar_xi) / length2
+            for a in range(d):
+                for c in range(d):
+                    f_bond[a, c] = 0.5 * (f_grad[i, a, c] + f_grad[j, a, c]) + gap[a] * xi[c]
+            small_strain(f_bond, strain)
+            for k in range(6):
+                strain[k] += 0.5 * (initial_strain[i, k] + initial_strain[j, k])
+            bond_status = law_update(params, strain, state_old[b], sigma, state_new[b], law_tangent)
+            if bond_status < 0 or (code >= 0 and bond_status > code):
+                code = bond_status
+            share = w * inverse_volume[i]
+            for k in range(6):
+                stress_out[i, k] += share * sigma[k]
+            shift = 0.5 * (pore_shift[i] + pore_shift[j])
+            jac = invert_small(f_bond, f_inv)
+            for a in range(d):  # P = J (sigma - shift 1) F^-T
+                for c in range(d):
+                    s = 0.0
+                    for e in range(d):
+                        total = _mandel_component(sigma, a, e)
+                        if a == e:
+                            total -= shift
+                        s += total * f_inv[c, e]
+                    p_mat[a, c] = jac * s
+            pair_share = w * (inverse_volume[i] + inverse_volume[j])
+            for a in range(d):
+                s = 0.0
+                for c in range(d):
+                    s += p_mat[a, c] * xi[c]
+                p_xi[a] = s
+                along[a] += pair_share * s / length2
+            for a in range(d):
+                for c in range(d):
+                    s_mat[a, c] += 0.5 * pair_share * (p_mat[a, c] - p_xi[a] * xi[c] / length2)
+        status[i] = code
+        for a in range(d):
+            along_out[i, a] = along[a]
+            for c in range(d):
+                s = 0.0
+                for e in range(d):
+                    s += s_mat[a, e] * kinv[i, e, c]
+                a_out[i, a, c] = s
+
+
+def bond_stress_kernel(update):
+    """The bond loop, for the law ``update``: per point, its bonds' gradients F_b, the law's
+    update on each, the point's share S_i of the bonds' stresses as A_i = S_i K_i^-1, and the
+    force along the bonds. Compiled once per law and cached on disk."""
+    return law_kernel(_bond_stress_loop, parallel=True, error_model="numpy", law_update=update)
+
+
+class BondAssociatedModel(CorrespondenceModel):
+    """Correspondence peridynamics with bond-associated deformation gradients (see the module
+    docstring): the same constructor, solvers, damage and fluid coupling as
+    :class:`~poromech.peridynamics.model.CorrespondenceModel`, without the zero-energy penalty
+    (``stabilization`` is 0) and with the law's state on the bonds."""
+
+    formulation = "bond-associated"
+
+    def __init__(self, cloud: PointCloud, families: Families, law: Law, p_wave_modulus: float,
+                 influence: Influence = "constant", initial_strain: np.ndarray | None = None) -> None:
+        """``p_wave_modulus`` [Pa] sets the solvers' stiffness estimates (dynamic relaxation's
+        density, the explicit step); ``initial_strain`` (N, 6) Mandel [-] as for the point-wise
+        model."""
+        super().__init__(cloud, families, law, p_wave_modulus, stabilization=0.0, influence=influence,
+                         initial_strain=initial_strain)
+        self._inverse_volume = 1.0 / np.add.reduceat(self.weights, families.offsets[:-1])
+        self._bond_kernel = bond_stress_kernel(law.update)
+        n, d, n_bonds = cloud.size, cloud.dim, families.neighbors.size
+        self._buffers.update(state=np.zeros((n_bonds, len(law.state_names))), along=np.zeros((n, d)))
+        self._zero_penalty = np.zeros(n)
+
+    def material_state(self, point_state: np.ndarray) -> np.ndarray:
+        """The law's state on the bonds (B, n_state) from a state per point (N, n_state): each
+        bond starts from the mean of its ends' states."""
+        point_state = np.asarray(point_state, dtype=float)
+        owners = np.repeat(np.arange(self.size), np.diff(self.families.offsets))
+        return 0.5 * (point_state[owners] + point_state[self.families.neighbors])
+
+    def point_state(self, state: np.ndarray) -> np.ndarray:
+        """The points' states (N, n_state): each the weighted mean of its bonds' (intact bonds,
+        the energy's weights)."""
+        offsets = self.families.offsets
+        shares = self.weights * np.repeat(self._inverse_volume, np.diff(offsets))
+        return np.add.reduceat(shares[:, None] * state, offsets[:-1], axis=0)
+
+    def evaluate(self, u: np.ndarray, state_old: np.ndarray, pore_shift: np.ndarray | None = None) -> Evaluation:
+        """Internal force density [N/m^3] of displacement ``u`` [m] from the committed bond state
+        ``state_old`` (B, n_state); ``pore_shift`` per point [Pa, compression positive], a bond
+        taking the mean of its ends'. The returned arrays are buffers reused by the next call; the
+        law's tangent per point is not formed (zeros)."""
+        if state_old.shape[0] != self.families.neighbors.size:
+            raise ValueError(f"a bond-associated model keeps the law's state per bond ({self.families.neighbors.size} rows), "
+                             f"got {state_old.shape[0]} rows: make it with material_state(point_state)")
+        fam = self.families
+        buf = self._buffers
+        u = np.ascontiguousarray(u, dtype=float)
+        kernels.deformation_gradients(fam.offsets, self._neighbors, self._x, self.weights, self.shape_tensor_inverse, u,
+                                      buf["f_grad"])
+        if self.detached.any():  # a detached point's F would be 0; its bonds are all broken
+            buf["f_grad"][self.detached] = np.eye(self.dim)
+        shift = self._no_shift if pore_shift is None else np.ascontiguousarray(np.broadcast_to(pore_shift, (self.size,)), dtype=float)
+        self._bond_kernel(self.law.params, fam.offsets, self._neighbors, self._x, self.weights, self._inverse_volume,
+                          buf["f_grad"], self.shape_tensor_inverse, u, self.initial_strain, np.ascontiguousarray(state_old),
+                          shift, buf["stress"], buf["state"], buf["status"], buf["b_mat"], buf["along"])
+        kernels.force_density(fam.offsets, self._neighbors, self._x, self.weights, buf["b_mat"], self._zero_penalty, u,
+                              buf["force"])
+        buf["force"] += buf["along"]
+        return Evaluation(buf["force"], buf["f_grad"], buf["stress"], buf["state"], buf["status"], buf["tangent"],
+                          self._zero_penalty, shift)
+
+    def tangent(self, ev: Evaluation):
+        raise NotImplementedError("the bond-associated model has no consistent tangent yet: solve it by dynamic "
+                                  "relaxation (numerics.solver = 'adr') or explicit dynamics")
+
+    def force_of_uniform_stress(self, total_stress: np.ndarray) -> np.ndarray:
+        """Internal force density [N/m^3] of a uniform total stress (Mandel 6-vector, tension
+        positive) carried by every bond of the undeformed body: zero in the interior, non-zero
+        within a horizon of free surfaces (its negative applied there is the traction)."""
+        from ..materials import elastic_law
+
+        # E = 1, nu = 0 makes the stress equal to the strain: the stress as an initial strain
+        unit = elastic_law(young_modulus=1.0, poisson_ratio=0.0)
+        fam, n, d = self.families, self.size, self.dim
+        stress = np.tile(np.asarray(total_stress, dtype=float), (n, 1))
+        state = np.zeros((fam.neighbors.size, len(unit.state_names)))
+        f_grad = np.broadcast_to(np.eye(d), (n, d, d)).copy()
+        u = np.zeros((n, d))
+        a_mat, along = np.zeros((n, d, d)), np.zeros((n, d))
+        bond_stress_kernel(unit.update)(unit.params, fam.offsets, self._neighbors, self._x, self.weights, self._inverse_volume,
+                                        f_grad, self.shape_tensor_inverse, u, stress, state, np.zeros(n), np.zeros((n, 6)),
+                                        state.copy(), np.zeros(n, np.int64), a_mat, along)
+        force = np.zeros((n, d))
+        kernels.force_density(fam.offsets, self._neighbors, self._x, self.weights, a_mat, self._zero_penalty, u, force)
+        return force + along
