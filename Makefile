@@ -29,6 +29,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/materials.py
 	$(BIN)/python benchmarks/peridynamics.py
 	$(BIN)/python benchmarks/newton.py
+	$(BIN)/python benchmarks/bond_associated.py
 	$(BIN)/python benchmarks/fracture.py
 	$(BIN)/python benchmarks/dynamic_fracture.py
 	$(BIN)/python benchmarks/desiccation.py

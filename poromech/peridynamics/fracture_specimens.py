@@ -119,7 +119,10 @@ def center_cracked_plate(cells_across: int, width: float = 0.1, height: float = 
     [J/m^2] and the horizon ``horizon_factor`` spacings. The crack is the set of bonds that
     cross it, broken from the start; the critical stretch follows from G_c
     (:func:`poromech.peridynamics.damage.critical_stretch`). The grips are the top and bottom
-    layers one horizon deep, free to slide except for one point each."""
+    layers one horizon deep, free to slide except for one point each. ``formulation =
+    "bond-associated"`` takes the law on the bonds
+    (:class:`~poromech.peridynamics.bond_associated.BondAssociatedModel`, no penalty), as the
+    other specimens here do."""
     dx = width / cells_across
     horizon = horizon_factor * dx
     cloud = box_grid([-width / 2, -height / 2], [width / 2, height / 2], dx, thickness=1.0)
