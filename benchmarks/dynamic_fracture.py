@@ -6,6 +6,7 @@ its notch (the experiment: about 70 degrees), the cracks' lengths, their fastest
 and the wall time; with ``--figure`` also the damage field at the end.
 
     python benchmarks/dynamic_fracture.py [--cells 50 100] [--time 90e-6] [--figure kw.png] [--stabilization 1]
+                                          [--formulation point|bond-associated]
 
 The 200-cell cloud (80,000 points) takes a few minutes more.
 """
@@ -28,11 +29,11 @@ def rayleigh_speed(young_modulus: float, poisson_ratio: float, density: float) -
     return shear_speed * (0.862 + 1.14 * poisson_ratio) / (1 + poisson_ratio)
 
 
-def impact(cells: int, duration: float, figure: str | None, stabilization: float):
-    plate = kalthoff_winkler_plate(cells, stabilization=stabilization)
+def impact(cells: int, duration: float, figure: str | None, stabilization: float, formulation: str):
+    plate = kalthoff_winkler_plate(cells, stabilization=stabilization, formulation=formulation)
     model = plate.problem.model
     solver = ExplicitSolver(plate.problem, plate.density, damage=plate.damage)
-    state = np.zeros((model.size, len(model.law.state_names)))
+    state = model.material_state(np.zeros((model.size, len(model.law.state_names))))
     u, v = np.zeros((model.size, 2)), np.zeros((model.size, 2))
     v[plate.problem.constrained] = plate.impact_speed
     tic = time.perf_counter()
@@ -76,15 +77,19 @@ def main() -> None:
     parser.add_argument("--time", type=float, default=90e-6, help="simulated time [s]")
     parser.add_argument("--figure", help="a PNG of the finest cloud's damage at the end")
     parser.add_argument("--stabilization", type=float, default=1.0, help="the zero-energy penalty G_s")
+    parser.add_argument("--formulation", default="point", choices=["point", "bond-associated"],
+                        help="the correspondence model (bond-associated: no penalty)")
     args = parser.parse_args()
     c_r = rayleigh_speed(190e9, 0.25, 8000.0)
-    print(f"Kalthoff-Winkler impact, {args.time * 1e6:.0f} µs, G_s = {args.stabilization:g}; the experiment's crack angle is about 70 degrees; "
+    penalty = "no penalty" if args.formulation == "bond-associated" else f"G_s = {args.stabilization:g}"
+    print(f"Kalthoff-Winkler impact, {args.time * 1e6:.0f} µs, {args.formulation}, {penalty}; the experiment's crack angle is about 70 degrees; "
           f"Rayleigh speed {c_r:.0f} m/s")
     print("cells  points  delta[mm]  angle up/down [deg]  length up/down [mm]  fastest [m/s] (/c_R)  "
           "step first/last [ns]  wall [s]")
     for cells in args.cells:
         figure = args.figure if cells == max(args.cells) else None
-        n, delta, up, down, l_up, l_down, fastest, dt0, dt, wall = impact(cells, args.time, figure, args.stabilization)
+        n, delta, up, down, l_up, l_down, fastest, dt0, dt, wall = impact(cells, args.time, figure, args.stabilization,
+                                                                        args.formulation)
         print(f"{cells:5d} {n:7,d} {delta * 1e3:9.2f}  {up:8.1f} {down:8.1f}        {l_up * 1e3:7.1f} {l_down * 1e3:7.1f}"
               f"      {fastest:7.0f} ({fastest / c_r:.2f})      {dt0 * 1e9:7.1f} {dt * 1e9:7.1f}       {wall:7.1f}")
 

@@ -29,20 +29,21 @@ the variation of ``sum_i V_i W_i`` with ``P_b`` the first Piola-Kirchhoff stress
 acts along each bond. Under a uniform F every ``F_b = F`` and the body carries the uniform
 stress, as the point-wise model does, and both are consistent with the local continuum.
 
-The law's state lives on the bonds (one row per bond, (B, n_state)): ``material_state`` makes it
-from the points' states, ``point_state`` averages it back for output. The point stress reported
+The law's state lives on the pairs of bonded points (one row per pair i-j): ``material_state``
+makes it from the points' states, ``point_state`` averages it back for output. The point stress reported
 is ``sum_b (w_b / m_i) sigma_b``, the stress of the point's energy average (it falls with the
 point's damage). Stress positive in tension, pore pressure positive in compression.
 
-Cost: one law call per bond instead of per point (both ends of a pair evaluate it, so that each
-point gathers from its own bonds without atomics). No consistent tangent is provided yet: the
+Cost: one law call per pair instead of per point. A first pass updates each pair once (from its
+lower end) and keeps the parts of its P that the ends need; a second gathers them per point, so
+that no two threads write to one point. No consistent tangent is provided yet: the
 quasi-static solver is dynamic relaxation.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import prange
+from numba import njit, prange
 
 from ..geometry.cloud import PointCloud
 from ..geometry.families import Families
@@ -50,33 +51,28 @@ from ..materials.compiled import law_kernel, law_update
 from ..materials.law import Law
 from . import kernels
 from .kernels import _mandel_component, invert_small, small_strain
+from .damage import reverse_bonds
 from .model import CorrespondenceModel, Evaluation, Influence
 
 
-def _bond_stress_loop(params, offsets, neighbors, x, weights, inverse_volume, f_grad, kinv, u, initial_strain,
-                      state_old, pore_shift, stress_out, state_new, status, a_out, along_out):
-    n = offsets.shape[0] - 1
+def _pair_stress_loop(params, pair_offsets, pair_bonds, neighbors, x, weights, f_grad, u, initial_strain, state_old,
+                      pore_shift, sigma_out, state_new, status_out, q_out, g_out):
+    n = pair_offsets.shape[0] - 1
     d = x.shape[1]
     for i in prange(n):
         strain = np.empty(6)
-        sigma = np.empty(6)
         law_tangent = np.empty((6, 6))
         xi = np.empty(d)
         gap = np.empty(d)
         f_bond = np.empty((d, d))
         f_inv = np.empty((d, d))
         p_mat = np.empty((d, d))
-        p_xi = np.empty(d)
-        s_mat = np.zeros((d, d))
-        along = np.zeros(d)
-        for k in range(6):
-            stress_out[i, k] = 0.0
-        code = 0
-        for b in range(offsets[i], offsets[i + 1]):
-            w = weights[b]
-            if w == 0.0:  # a broken bond keeps its state and carries nothing
-                for k in range(state_old.shape[1]):
-                    state_new[b, k] = state_old[b, k]
+        for k in range(pair_offsets[i], pair_offsets[i + 1]):  # the pairs i < j, each once
+            b = pair_bonds[k]
+            if weights[b] == 0.0:  # a broken pair keeps its state and carries nothing
+                for m in range(state_old.shape[1]):
+                    state_new[k, m] = state_old[k, m]
+                status_out[k] = 0
                 continue
             j = neighbors[b]
             length2 = 0.0
@@ -92,36 +88,67 @@ def _bond_stress_loop(params, offsets, neighbors, x, weights, inverse_volume, f_
                 for c in range(d):
                     f_bond[a, c] = 0.5 * (f_grad[i, a, c] + f_grad[j, a, c]) + gap[a] * xi[c]
             small_strain(f_bond, strain)
-            for k in range(6):
-                strain[k] += 0.5 * (initial_strain[i, k] + initial_strain[j, k])
-            bond_status = law_update(params, strain, state_old[b], sigma, state_new[b], law_tangent)
-            if bond_status < 0 or (code >= 0 and bond_status > code):
-                code = bond_status
-            share = w * inverse_volume[i]
-            for k in range(6):
-                stress_out[i, k] += share * sigma[k]
+            for m in range(6):
+                strain[m] += 0.5 * (initial_strain[i, m] + initial_strain[j, m])
+            status_out[k] = law_update(params, strain, state_old[k], sigma_out[k], state_new[k], law_tangent)
             shift = 0.5 * (pore_shift[i] + pore_shift[j])
             jac = invert_small(f_bond, f_inv)
             for a in range(d):  # P = J (sigma - shift 1) F^-T
                 for c in range(d):
                     s = 0.0
                     for e in range(d):
-                        total = _mandel_component(sigma, a, e)
+                        total = _mandel_component(sigma_out[k], a, e)
                         if a == e:
                             total -= shift
                         s += total * f_inv[c, e]
                     p_mat[a, c] = jac * s
-            pair_share = w * (inverse_volume[i] + inverse_volume[j])
-            for a in range(d):
+            for a in range(d):  # P xi / |xi|^2 along the bond, P (I - n n) across it
                 s = 0.0
                 for c in range(d):
                     s += p_mat[a, c] * xi[c]
-                p_xi[a] = s
-                along[a] += pair_share * s / length2
-            for a in range(d):
+                g_out[k, a] = s / length2
                 for c in range(d):
-                    s_mat[a, c] += 0.5 * pair_share * (p_mat[a, c] - p_xi[a] * xi[c] / length2)
-        status[i] = code
+                    q_out[k, a, c] = p_mat[a, c] - s * xi[c] / length2
+
+
+def pair_stress_kernel(update):
+    """The pair loop, for the law ``update``: each pair's F_b, the law's update on it, and the
+    parts of its P that the ends gather (:func:`gather_pairs`). Compiled once per law and cached
+    on disk."""
+    return law_kernel(_pair_stress_loop, parallel=True, error_model="numpy", law_update=update)
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def gather_pairs(offsets, neighbors, weights, inverse_volume, pair_of_bond, bond_sign, kinv, sigma, pair_status, q, g,
+                 stress_out, status_out, a_out, along_out):
+    """Each point's share of its pairs: the point stress sum_b (w_b / m_i) sigma_b, A_i = S_i
+    K_i^-1 with S_i = 1/2 sum_b h_b P_b (I - n n), the force along the bonds sum_b h_b P_b xi /
+    |xi|^2 (the sign of xi seen from i), and the worst law status."""
+    n = offsets.shape[0] - 1
+    d = kinv.shape[1]
+    for i in prange(n):
+        s_mat = np.zeros((d, d))
+        along = np.zeros(d)
+        for m in range(6):
+            stress_out[i, m] = 0.0
+        code = 0
+        for b in range(offsets[i], offsets[i + 1]):
+            w = weights[b]
+            if w == 0.0:
+                continue
+            p = pair_of_bond[b]
+            share = w * inverse_volume[i]
+            h = w * (inverse_volume[i] + inverse_volume[neighbors[b]])
+            for m in range(6):
+                stress_out[i, m] += share * sigma[p, m]
+            for a in range(d):
+                along[a] += bond_sign[b] * h * g[p, a]
+                for c in range(d):
+                    s_mat[a, c] += 0.5 * h * q[p, a, c]
+            st = pair_status[p]
+            if st < 0 or (code >= 0 and st > code):
+                code = st
+        status_out[i] = code
         for a in range(d):
             along_out[i, a] = along[a]
             for c in range(d):
@@ -131,18 +158,11 @@ def _bond_stress_loop(params, offsets, neighbors, x, weights, inverse_volume, f_
                 a_out[i, a, c] = s
 
 
-def bond_stress_kernel(update):
-    """The bond loop, for the law ``update``: per point, its bonds' gradients F_b, the law's
-    update on each, the point's share S_i of the bonds' stresses as A_i = S_i K_i^-1, and the
-    force along the bonds. Compiled once per law and cached on disk."""
-    return law_kernel(_bond_stress_loop, parallel=True, error_model="numpy", law_update=update)
-
-
 class BondAssociatedModel(CorrespondenceModel):
     """Correspondence peridynamics with bond-associated deformation gradients (see the module
     docstring): the same constructor, solvers, damage and fluid coupling as
     :class:`~poromech.peridynamics.model.CorrespondenceModel`, without the zero-energy penalty
-    (``stabilization`` is 0) and with the law's state on the bonds."""
+    (``stabilization`` is 0) and with the law's state on the pairs of bonded points."""
 
     formulation = "bond-associated"
 
@@ -154,32 +174,62 @@ class BondAssociatedModel(CorrespondenceModel):
         super().__init__(cloud, families, law, p_wave_modulus, stabilization=0.0, influence=influence,
                          initial_strain=initial_strain)
         self._inverse_volume = 1.0 / np.add.reduceat(self.weights, families.offsets[:-1])
-        self._bond_kernel = bond_stress_kernel(law.update)
-        n, d, n_bonds = cloud.size, cloud.dim, families.neighbors.size
-        self._buffers.update(state=np.zeros((n_bonds, len(law.state_names))), along=np.zeros((n, d)))
+        # each pair i < j once (its bond from i, in CSR order, so grouped by i), and each bond's pair
+        owners = families.owners()
+        self._owners = owners
+        upper = np.nonzero(families.neighbors > owners)[0]
+        pairs = upper.size
+        self._pair_bonds = upper.astype(np.int64)
+        self._pair_offsets = np.concatenate([[0], np.cumsum(np.bincount(owners[upper], minlength=cloud.size))]).astype(np.int64)
+        self._pair_of_bond = np.empty(families.size, dtype=np.int64)
+        self._pair_of_bond[upper] = np.arange(pairs)
+        self._pair_of_bond[reverse_bonds(families.offsets, families.neighbors)[upper]] = np.arange(pairs)
+        self._bond_sign = np.where(families.neighbors > owners, 1.0, -1.0)
+        self._pair_kernel = pair_stress_kernel(law.update)
+        n, d = cloud.size, cloud.dim
+        self._buffers.update(state=np.zeros((pairs, len(law.state_names))), along=np.zeros((n, d)),
+                             pair_stress=np.zeros((pairs, 6)), pair_status=np.zeros(pairs, dtype=np.int64),
+                             across=np.zeros((pairs, d, d)), lengthwise=np.zeros((pairs, d)))
         self._zero_penalty = np.zeros(n)
 
+    @property
+    def pairs(self) -> int:
+        """The number of bonded pairs (each i-j once), the rows of the law's state."""
+        return self._pair_bonds.size
+
     def material_state(self, point_state: np.ndarray) -> np.ndarray:
-        """The law's state on the bonds (B, n_state) from a state per point (N, n_state): each
-        bond starts from the mean of its ends' states."""
+        """The law's state on the pairs (pairs, n_state) from a state per point (N, n_state):
+        each pair starts from the mean of its ends' states."""
         point_state = np.asarray(point_state, dtype=float)
-        owners = np.repeat(np.arange(self.size), np.diff(self.families.offsets))
-        return 0.5 * (point_state[owners] + point_state[self.families.neighbors])
+        bonds = self._pair_bonds
+        return 0.5 * (point_state[self._owners[bonds]] + point_state[self.families.neighbors[bonds]])
 
     def point_state(self, state: np.ndarray) -> np.ndarray:
-        """The points' states (N, n_state): each the weighted mean of its bonds' (intact bonds,
-        the energy's weights)."""
+        """The points' states (N, n_state): each the weighted mean of its intact bonds' pairs'
+        (the energy's weights)."""
         offsets = self.families.offsets
-        shares = self.weights * np.repeat(self._inverse_volume, np.diff(offsets))
-        return np.add.reduceat(shares[:, None] * state, offsets[:-1], axis=0)
+        shares = self.weights * self._inverse_volume[self._owners]
+        return np.add.reduceat(shares[:, None] * state[self._pair_of_bond], offsets[:-1], axis=0)
+
+    def _bond_forces(self, law: Law, u, f_grad, initial_strain, state_old, shift, buf) -> None:
+        """The two passes: the pairs' law updates, then each point's share (into ``buf``'s
+        ``stress``, ``state``, ``status``, ``b_mat`` and ``along``)."""
+        fam = self.families
+        kernel = self._pair_kernel if law is self.law else pair_stress_kernel(law.update)
+        kernel(law.params, self._pair_offsets, self._pair_bonds, self._neighbors, self._x, self.weights, f_grad, u,
+                    initial_strain, state_old, shift, buf["pair_stress"], buf["state"], buf["pair_status"], buf["across"],
+                    buf["lengthwise"])
+        gather_pairs(fam.offsets, self._neighbors, self.weights, self._inverse_volume, self._pair_of_bond, self._bond_sign,
+                     self.shape_tensor_inverse, buf["pair_stress"], buf["pair_status"], buf["across"], buf["lengthwise"],
+                     buf["stress"], buf["status"], buf["b_mat"], buf["along"])
 
     def evaluate(self, u: np.ndarray, state_old: np.ndarray, pore_shift: np.ndarray | None = None) -> Evaluation:
-        """Internal force density [N/m^3] of displacement ``u`` [m] from the committed bond state
-        ``state_old`` (B, n_state); ``pore_shift`` per point [Pa, compression positive], a bond
-        taking the mean of its ends'. The returned arrays are buffers reused by the next call; the
-        law's tangent per point is not formed (zeros)."""
-        if state_old.shape[0] != self.families.neighbors.size:
-            raise ValueError(f"a bond-associated model keeps the law's state per bond ({self.families.neighbors.size} rows), "
+        """Internal force density [N/m^3] of displacement ``u`` [m] from the committed pair state
+        ``state_old`` (pairs, n_state); ``pore_shift`` per point [Pa, compression positive], a
+        pair taking the mean of its ends'. The returned arrays are buffers reused by the next
+        call; the law's tangent per point is not formed (zeros)."""
+        if state_old.shape[0] != self.pairs:
+            raise ValueError(f"a bond-associated model keeps the law's state per bonded pair ({self.pairs} rows), "
                              f"got {state_old.shape[0]} rows: make it with material_state(point_state)")
         fam = self.families
         buf = self._buffers
@@ -189,9 +239,7 @@ class BondAssociatedModel(CorrespondenceModel):
         if self.detached.any():  # a detached point's F would be 0; its bonds are all broken
             buf["f_grad"][self.detached] = np.eye(self.dim)
         shift = self._no_shift if pore_shift is None else np.ascontiguousarray(np.broadcast_to(pore_shift, (self.size,)), dtype=float)
-        self._bond_kernel(self.law.params, fam.offsets, self._neighbors, self._x, self.weights, self._inverse_volume,
-                          buf["f_grad"], self.shape_tensor_inverse, u, self.initial_strain, np.ascontiguousarray(state_old),
-                          shift, buf["stress"], buf["state"], buf["status"], buf["b_mat"], buf["along"])
+        self._bond_forces(self.law, u, buf["f_grad"], self.initial_strain, np.ascontiguousarray(state_old), shift, buf)
         kernels.force_density(fam.offsets, self._neighbors, self._x, self.weights, buf["b_mat"], self._zero_penalty, u,
                               buf["force"])
         buf["force"] += buf["along"]
@@ -210,15 +258,14 @@ class BondAssociatedModel(CorrespondenceModel):
 
         # E = 1, nu = 0 makes the stress equal to the strain: the stress as an initial strain
         unit = elastic_law(young_modulus=1.0, poisson_ratio=0.0)
-        fam, n, d = self.families, self.size, self.dim
-        stress = np.tile(np.asarray(total_stress, dtype=float), (n, 1))
-        state = np.zeros((fam.neighbors.size, len(unit.state_names)))
-        f_grad = np.broadcast_to(np.eye(d), (n, d, d)).copy()
+        n, d = self.size, self.dim
+        buf = {name: np.zeros_like(self._buffers[name]) for name in ("pair_stress", "pair_status", "across", "lengthwise",
+                                                                      "stress", "status", "b_mat", "along")}
+        buf["state"] = np.zeros((self.pairs, len(unit.state_names)))
         u = np.zeros((n, d))
-        a_mat, along = np.zeros((n, d, d)), np.zeros((n, d))
-        bond_stress_kernel(unit.update)(unit.params, fam.offsets, self._neighbors, self._x, self.weights, self._inverse_volume,
-                                        f_grad, self.shape_tensor_inverse, u, stress, state, np.zeros(n), np.zeros((n, 6)),
-                                        state.copy(), np.zeros(n, np.int64), a_mat, along)
+        self._bond_forces(unit, u, np.broadcast_to(np.eye(d), (n, d, d)).copy(),
+                          np.tile(np.asarray(total_stress, dtype=float), (n, 1)), buf["state"].copy(), np.zeros(n), buf)
         force = np.zeros((n, d))
-        kernels.force_density(fam.offsets, self._neighbors, self._x, self.weights, a_mat, self._zero_penalty, u, force)
-        return force + along
+        kernels.force_density(self.families.offsets, self._neighbors, self._x, self.weights, buf["b_mat"], self._zero_penalty,
+                              u, force)
+        return force + buf["along"]

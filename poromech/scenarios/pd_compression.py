@@ -214,9 +214,9 @@ def preflight(scn: PDCompressionScenario) -> MemoryEstimate:
     for _, case in expand_sweep(scn):
         sp = case.specimen
         points, bonds = compression_specimen_size(sp.width, sp.height, sp.thickness, sp.spacing, sp.horizon, sp.dimension)
-        # bond-associated: the law's state on every bond, committed, trial and checkpointed (at
-        # most 24 variables for the laws here)
-        bond_states = 3 * 24 * bonds if case.numerics.formulation == "bond-associated" else 0
+        # bond-associated: the law's state on every pair (half the bonds), committed, trial and
+        # checkpointed (at most 24 variables for the laws here)
+        bond_states = 3 * 24 * bonds / 2 if case.numerics.formulation == "bond-associated" else 0
         solvers.append(sized("specimen.spacing", pd_point=points, pd_bond=bonds,
                              pd_flow_bond=bonds if case.coupling is not None else 0, value=bond_states))
         kept += 12 * (case.loading.steps + 1) + 12 * points * len(case.output.snapshot_strains)
