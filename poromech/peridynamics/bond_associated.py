@@ -121,9 +121,9 @@ def pair_stress_kernel(update):
 @njit(parallel=True, cache=True, error_model="numpy")
 def gather_pairs(offsets, neighbors, weights, inverse_volume, pair_of_bond, bond_sign, kinv, sigma, pair_status, q, g,
                  stress_out, status_out, a_out, along_out):
-    """Each point's share of its pairs: the point stress sum_b (w_b / m_i) sigma_b, A_i = S_i
-    K_i^-1 with S_i = 1/2 sum_b h_b P_b (I - n n), the force along the bonds sum_b h_b P_b xi /
-    |xi|^2 (the sign of xi seen from i), and the worst law status."""
+    """Each point's share of its pairs: the point stress ``sum_b (w_b / m_i) sigma_b``,
+    ``A_i = S_i K_i^-1`` with ``S_i = 1/2 sum_b h_b P_b (I - n n)``, the force along the bonds
+    ``sum_b h_b P_b xi / |xi|^2`` (the sign of xi seen from i), and the worst law status."""
     n = offsets.shape[0] - 1
     d = kinv.shape[1]
     for i in prange(n):

@@ -28,7 +28,6 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import solve_banded
-from scipy.sparse.linalg import spsolve
 
 from ..porous_media.retention import VanGenuchtenSoil
 from ..porous_media.pore_air import PoreAir, two_phase_storage
@@ -67,18 +66,33 @@ def cut_until_converged(soil, p, dt, solve, tol, max_iterations, cuts: int = 30)
     raise RuntimeError(f"Picard iteration did not converge even with a step of {dt:.3g} s")
 
 
-def _column_operator(conductivity, k_boundary, h):
-    """(A, a_b): the finite-volume ``-d/dx(c dp/dx)`` on a column of cells of size ``h`` as a
-    sparse matrix, face conductivities the arithmetic means, the face x = 0 half a cell from the
-    first centre at a held pressure p_b (its conductivity the mean of the first cell's and
-    ``k_boundary``: A p - a_b p_b e_0 is the operator), no flux at the far end."""
+def _column_diagonals(conductivity, k_boundary, h):
+    """(off, main, a_b): the diagonals of :func:`_column_operator`'s A (``-off`` above and below
+    ``main``) and its boundary coefficient."""
     k_face = 0.5 * (conductivity[1:] + conductivity[:-1]) / h**2  # interior faces
     k_bnd = 0.5 * (conductivity[0] + k_boundary) / (0.5 * h * h)
     main = np.zeros(len(conductivity))
     main[:-1] += k_face
     main[1:] += k_face
     main[0] += k_bnd
+    return k_face, main, k_bnd
+
+
+def _column_operator(conductivity, k_boundary, h):
+    """(A, a_b): the finite-volume ``-d/dx(c dp/dx)`` on a column of cells of size ``h`` as a
+    sparse matrix, face conductivities the arithmetic means, the face x = 0 half a cell from the
+    first centre at a held pressure p_b (its conductivity the mean of the first cell's and
+    ``k_boundary``: A p - a_b p_b e_0 is the operator), no flux at the far end."""
+    k_face, main, k_bnd = _column_diagonals(conductivity, k_boundary, h)
     return sp.diags([-k_face, main, -k_face], [-1, 0, 1], format="csr"), k_bnd
+
+
+def _apply_column(off, main, p):
+    """A p of the diagonals of :func:`_column_diagonals`."""
+    out = main * p
+    out[:-1] -= off * p[1:]
+    out[1:] -= off * p[:-1]
+    return out
 
 
 def _column_solve(conductivity, k_boundary, h, diag, rhs, p_b, head=None):
@@ -260,18 +274,26 @@ def two_phase_consolidation_column(soil: VanGenuchtenSoil, air: PoreAir, modulus
                 minus = local(pw - dp * (which == 0), pa - dp * (which == 1), old)
                 jac.append(((plus[0] - minus[0]) / (2 * dp), (plus[1] - minus[1]) / (2 * dp)))
             (jww, jaw), (jwa, jaa) = jac  # jac[column][row]
+            # the unknowns interleaved (p_w, p_a) cell by cell: a banded system, two off each side
+            banded = np.zeros((5, 2 * cells))
+            banded[2, 0::2], banded[2, 1::2] = jww, jaa
+            banded[1, 1::2], banded[3, 0::2] = jwa, jaw
             if dt > 0:
-                a_w, b_w = _column_operator(dt * soil.conductivity(pa - pw), dt * k_water, h)
-                a_a, b_a = _column_operator(dt * air.density_ratio(pa) * air.conductivity(soil, pa - pw), dt * k_air, h)
-                r_w = r_w + a_w @ pw
-                r_a = r_a + a_a @ pa
+                off_w, main_w, b_w = _column_diagonals(dt * soil.conductivity(pa - pw), dt * k_water, h)
+                off_a, main_a, b_a = _column_diagonals(dt * air.density_ratio(pa) * air.conductivity(soil, pa - pw),
+                                                       dt * k_air, h)
+                r_w = r_w + _apply_column(off_w, main_w, pw)
+                r_a = r_a + _apply_column(off_a, main_a, pa)
                 r_w[0] -= b_w * pw0
                 r_a[0] -= b_a * pa0
-                system = sp.bmat([[sp.diags(jww) + a_w, sp.diags(jwa)], [sp.diags(jaw), sp.diags(jaa) + a_a]], format="csc")
-            else:
-                system = sp.bmat([[sp.diags(jww), sp.diags(jwa)], [sp.diags(jaw), sp.diags(jaa)]], format="csc")
-            delta = spsolve(system, -np.concatenate([r_w, r_a]))
-            pw, pa = pw + delta[:cells], pa + delta[cells:]
+                banded[2, 0::2] += main_w
+                banded[2, 1::2] += main_a
+                banded[0, 2::2], banded[0, 3::2] = -off_w, -off_a  # a cell's coupling to the next, each phase
+                banded[4, 0:-2:2], banded[4, 1:-2:2] = -off_w, -off_a
+            residual = np.empty(2 * cells)
+            residual[0::2], residual[1::2] = r_w, r_a
+            delta = solve_banded((2, 2), banded, -residual)
+            pw, pa = pw + delta[0::2], pa + delta[1::2]
             if float(np.max(np.abs(delta))) <= tol * scale:
                 return pw, pa
         raise RuntimeError(f"two-phase consolidation reference: no convergence in {max_iterations} iterations")

@@ -15,21 +15,34 @@ pytestmark = pytest.mark.filterwarnings("ignore:.*is deprecated:DeprecationWarni
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 
 
-def test_docs_build_without_warnings(tmp_path):
-    assert build_main(["-W", "--keep-going", "-q", "-b", "html", str(DOCS), str(tmp_path / "html")]) == 0
-    assert (tmp_path / "html" / "index.html").exists() and (tmp_path / "html" / "readme.html").exists()
+@pytest.fixture(scope="module")
+def docs_copy(tmp_path_factory):
+    """The docs with what their includes reach (README, changelog, the example scripts), laid
+    out as in the repository: both tests build this one copy, the second incrementally."""
+    root = tmp_path_factory.mktemp("repository")
+    shutil.copytree(DOCS, root / "docs", ignore=shutil.ignore_patterns("_build", "generated"))
+    shutil.copytree(DOCS.parent / "examples", root / "examples")
+    for name in ("README.md", "CHANGELOG.md"):
+        shutil.copy(DOCS.parent / name, root / name)
+    return root
 
 
-def test_a_broken_link_fails_the_build(tmp_path):
-    source = tmp_path / "docs"
-    shutil.copytree(DOCS, source, ignore=shutil.ignore_patterns("_build", "generated"))
-    shutil.copytree(DOCS.parent / "examples", tmp_path / "examples")  # the tutorials' scripts are included
-    for page in ("readme.md", "changelog.md"):  # their includes reach outside the copy
-        (source / page).write_text(f"# {page}\n")
-    (source / "results.md").write_text((source / "results.md").read_text() + "\nSee [a page](no_such_page.md).\n")
-    warnings = tmp_path / "warnings.txt"
-    # the API pages are left out here: autodoc's warnings are the first test's, and its imports take time
-    assert build_main(["-W", "--keep-going", "-q", "-w", str(warnings), "-D", "api_reference=0", "-b", "html", str(source),
-                       str(tmp_path / "html")]) != 0
-    assert [line for line in warnings.read_text().splitlines() if "WARNING" in line] == [
-        line for line in warnings.read_text().splitlines() if "no_such_page.md" in line]  # that link, and only it
+def build(root, warnings=None) -> int:
+    report = ["-w", str(warnings)] if warnings else []
+    return build_main(["-W", "--keep-going", "-q", *report, "-b", "html", str(root / "docs"), str(root / "html")])
+
+
+def test_docs_build_without_warnings(docs_copy):
+    assert build(docs_copy) == 0
+    assert (docs_copy / "html" / "index.html").exists() and (docs_copy / "html" / "readme.html").exists()
+
+
+def test_a_broken_link_fails_the_build(docs_copy):
+    """After the first test's build only the edited page is read again (the generated pages keep
+    their time stamps), so this build reports that page's warnings alone."""
+    page = docs_copy / "docs" / "results.md"
+    page.write_text(page.read_text() + "\nSee [a page](no_such_page.md).\n")
+    warnings = docs_copy / "warnings.txt"
+    assert build(docs_copy, warnings) != 0
+    lines = [line for line in warnings.read_text().splitlines() if "WARNING" in line]
+    assert lines and all("no_such_page.md" in line for line in lines)  # that link, and only it
