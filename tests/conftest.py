@@ -14,8 +14,9 @@ import pytest
 # `make test` runs the suite on two pytest workers (pytest-xdist, --dist loadgroup), each test
 # pinned to one of them. The second runs the grain-scale tests (DEM, LS-DEM, GEM, images), the
 # documentation build, the memory measurements of fresh interpreters, the studies, the PD
-# compression example's tests, the command line, fracture and desiccation, and the two longest
-# active-air tests (placed by hand with ``xdist_group("second")``); the first runs the other
+# compression example's tests, the command line, fracture and desiccation, the two longest
+# active-air tests and the two DEM scripts of the examples (placed by hand with
+# ``xdist_group("second")``: the DEM kernels are then compiled by one worker); the first runs the other
 # continuum tests (PD, MPM, the laws). The grain-scale kernels are compiled by the second
 # worker only; the PD compression's, which the studies run too, by both. On 2026-12-22, with
 # the kernels cached, the suite took 525 s with one Numba thread a worker (pytest_configure)

@@ -54,6 +54,7 @@ def test_mpm_panel_script_reaches_the_unconfined_strength():
     assert ucs * 0.2 < table["force_N"].max() < 1.3 * ucs * 0.2
 
 
+@pytest.mark.xdist_group("second")  # beside the grain-scale tests, which compile the DEM kernels (tests/conftest.py)
 def test_dem_packing_script_contact_stress_equals_wall_stress():
     g = run_script("dem_packing")
     assert g["wall"] > 1e3

@@ -74,6 +74,7 @@ def test_mpm_panel_peaks_near_the_unconfined_strength_and_softens(tmp_path):
     assert 0.1 < g["bifurcated"].mean() < 0.9  # in bands, not everywhere
 
 
+@pytest.mark.xdist_group("second")  # beside the grain-scale tests, which compile the DEM kernels (tests/conftest.py)
 def test_dem_packing_effective_stress_equals_the_wall_stress(tmp_path):
     g = run_tutorial("dem_packing_effective_stress", str(tmp_path), "--particles", "60")
     assert (tmp_path / "figures" / "dem_effective_stress.png").exists()
