@@ -160,9 +160,10 @@ def gather_pairs(offsets, neighbors, weights, inverse_volume, pair_of_bond, bond
 
 class BondAssociatedModel(CorrespondenceModel):
     """Correspondence peridynamics with bond-associated deformation gradients (see the module
-    docstring): the same constructor, solvers, damage and fluid coupling as
+    docstring): the same constructor, solvers (not Newton), damage and pore shift as
     :class:`~poromech.peridynamics.model.CorrespondenceModel`, without the zero-energy penalty
-    (``stabilization`` is 0) and with the law's state on the pairs of bonded points."""
+    (``stabilization`` is 0) and with the law's state on the pairs of bonded points. The coupled
+    flow split, which writes each point's suction into its state, is not supported yet."""
 
     formulation = "bond-associated"
 

@@ -73,6 +73,8 @@ class Evaluation:
 class CorrespondenceModel:
     """Correspondence peridynamics with stabilisation; see ``poromech.peridynamics.kernels``."""
 
+    formulation = "point"  # the law at each point, on its nonlocal F (bond_associated has the other)
+
     def __init__(
         self,
         cloud: PointCloud,
@@ -165,11 +167,9 @@ class CorrespondenceModel:
         with np.errstate(divide="ignore"):
             self.stab = np.where(self.detached, 0.0, self._penalty_modulus / weighted_volume)
 
-    formulation = "point"  # the law at each point, on its nonlocal F; see bond_associated for the other
-
     def material_state(self, point_state: np.ndarray) -> np.ndarray:
         """The law's state in the layout :meth:`evaluate` takes, from a state per point (N,
-        n_state): here the same array (a bond-associated model keeps it per bond)."""
+        n_state): here the same array (a bond-associated model keeps it per bonded pair)."""
         return point_state
 
     def point_state(self, state: np.ndarray) -> np.ndarray:

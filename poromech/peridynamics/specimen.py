@@ -40,7 +40,7 @@ class Specimen:
     problem: Problem
     top: np.ndarray  # mask of the top platen layer
     inside: np.ndarray  # mask of the specimen proper
-    state0: np.ndarray  # initial material state, in the model's layout (per point, or per bond)
+    state0: np.ndarray  # initial material state, in the model's layout (per point, or per bonded pair)
     specific_volume: float  # initial v_0 [-]
     area: float  # platen area [m^2]
     height: float  # [m]
