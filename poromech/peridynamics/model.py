@@ -164,7 +164,7 @@ class CorrespondenceModel:
                               self.shape_tensor, self.shape_tensor_inverse, det)
         weighted_volume = np.trace(self.shape_tensor, axis1=1, axis2=2)
         self.shape_tensor_inverse[self.detached] = 0.0  # F is then 0; evaluate sets it to I
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore"):  # a detached point's 0 (or 0/0 with no penalty)
             self.stab = np.where(self.detached, 0.0, self._penalty_modulus / weighted_volume)
 
     def material_state(self, point_state: np.ndarray) -> np.ndarray:
