@@ -132,7 +132,7 @@ def softest_eigenvalue(dx, horizon_factor, bond_associated, stabilization=0.0):
 
 def test_the_clamped_patch_has_no_spurious_soft_mode_without_a_penalty():
     """The softest mode of a clamped patch against the continuum's lowest eigenvalue: the
-    bond-associated model, with no penalty at all, keeps 0.64-0.70 of it at a fixed horizon of
+    bond-associated model, with no penalty at all, keeps 0.68-0.70 of it at a fixed horizon of
     3 cm as the spacing goes from 1 cm to 0.75 cm (the nonlocal body is softer than the local one
     at a horizon a third of the patch); the point-wise model with the penalty G_s = 0.05 keeps
     0.29, a penalty mode."""
