@@ -17,15 +17,12 @@ penalty, in the same command:
 from __future__ import annotations
 
 import argparse
-import csv
 import statistics
-import tempfile
 import time
-from pathlib import Path
 
-import meshio
 import numba
 import numpy as np
+from newton import run_compression  # the sibling benchmark's scenario run
 
 from poromech.studies import one_blas_thread
 
@@ -71,18 +68,7 @@ def evaluation_cost(repeats: int) -> None:
 
 
 def run(name: str, overrides: list[str]) -> dict:
-    from poromech.scenarios import loader
-    from poromech.scenarios.run import run_scenario
-
-    scn = loader.load(name, overrides + ["output.snapshot_strains=[]", "output.checkpoint_every=100000"])
-    with tempfile.TemporaryDirectory() as tmp:
-        tic = time.perf_counter()
-        summary = run_scenario(scn, Path(tmp) / "out", quiet=True)
-        wall = time.perf_counter() - tic
-        with open(Path(tmp) / "out" / "load_curve.csv") as fh:
-            rows = list(csv.DictReader(fh))
-        last = sorted((Path(tmp) / "out" / "fields").glob("*/*.vtu"))[-1]
-        band = meshio.read(last).point_data["plastic_shear_strain"]
+    wall, summary, rows, band = run_compression(name, overrides)
     return {"wall": wall, "summary": summary, "band": band, "strain": np.array([float(r["axial_strain"]) for r in rows]),
             "stress": np.array([float(r["axial_stress_Pa"]) for r in rows])}
 

@@ -32,11 +32,28 @@ import meshio
 import numpy as np
 
 
+def run_compression(name: str, overrides: list[str]) -> tuple[float, dict, list[dict], np.ndarray]:
+    """The pd-compression scenario ``name`` with ``overrides``, run as ``poromech run`` runs it in
+    a temporary folder, without snapshots or checkpoints: (wall time [s], summary, the load
+    curve's rows, the last frame's plastic shear strain)."""
+    from poromech.scenarios import loader
+    from poromech.scenarios.run import run_scenario
+
+    scn = loader.load(name, overrides + ["output.snapshot_strains=[]", "output.checkpoint_every=100000"])
+    with tempfile.TemporaryDirectory() as tmp:
+        tic = time.perf_counter()
+        summary = run_scenario(scn, Path(tmp) / "out", quiet=True)
+        wall = time.perf_counter() - tic
+        with open(Path(tmp) / "out" / "load_curve.csv") as fh:
+            rows = list(csv.DictReader(fh))
+        last = sorted((Path(tmp) / "out" / "fields").glob("*/*.vtu"))[-1]  # the last load step's frame
+        band = meshio.read(last).point_data["plastic_shear_strain"]
+    return wall, summary, rows, band
+
+
 def _run(name: str, overrides: list[str], solver: str) -> dict:
     """One run by ``solver``: its wall time, load curve and the solver's counts."""
     from poromech.peridynamics import newton, solvers
-    from poromech.scenarios import loader
-    from poromech.scenarios.run import run_scenario
 
     counts = {"solves": 0, "iterations": 0, "linear": 0, "residuals": 0, "fallbacks": 0}
     adr_solve, newton_solve = solvers.QuasiStaticSolver.solve, newton.NewtonSolver.solve
@@ -66,16 +83,8 @@ def _run(name: str, overrides: list[str], solver: str) -> dict:
     solvers.Problem.residual = counting_residual
     solvers.QuasiStaticSolver.solve, newton.NewtonSolver.solve = counted(adr_solve), counted(newton_solve)
     try:
-        scn = loader.load(name, overrides + [f"numerics.solver={solver}", "output.frame_every=100000",
-                                             "output.snapshot_strains=[]", "output.checkpoint_every=100000"])
-        with tempfile.TemporaryDirectory() as tmp:
-            tic = time.perf_counter()
-            summary = run_scenario(scn, Path(tmp) / "out", quiet=True)
-            wall = time.perf_counter() - tic
-            with open(Path(tmp) / "out" / "load_curve.csv") as fh:
-                rows = list(csv.DictReader(fh))
-            last = sorted((Path(tmp) / "out" / "fields").glob("*/*.vtu"))[-1]  # the last load step's frame
-            band = meshio.read(last).point_data["plastic_shear_strain"]
+        wall, summary, rows, band = run_compression(name, overrides + [f"numerics.solver={solver}",
+                                                                       "output.frame_every=100000"])
     finally:
         solvers.Problem.residual = evaluate
         solvers.QuasiStaticSolver.solve, newton.NewtonSolver.solve = adr_solve, newton_solve

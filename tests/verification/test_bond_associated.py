@@ -1,6 +1,7 @@
 """Bond-associated correspondence peridynamics: patch test, an energy behind the force, no
 zero-energy mode without a penalty, the clamped patch's softest mode against the continuum's,
-elastic blocks against closed forms, and the fracture energy of its bonds."""
+elastic blocks against closed forms, the scenario key. Its critical stretch is tested with the
+point-wise one's in test_fracture.py."""
 
 import numpy as np
 import pytest
@@ -12,7 +13,6 @@ from poromech.geometry.families import build_families
 from poromech.materials import elastic_law
 from poromech.materials.elastic import moduli_from_young
 from poromech.peridynamics.bond_associated import BondAssociatedModel
-from poromech.peridynamics.damage import bonds_crossing, critical_stretch
 from poromech.peridynamics.model import CorrespondenceModel
 from poromech.peridynamics.solvers import Problem, QuasiStaticSolver
 
@@ -179,33 +179,6 @@ def test_compressed_blocks_match_elasticity_by_dynamic_relaxation(confined):
         assert abs(eps_xx) < 1e-3 * abs(eps_yy)
     else:
         assert -eps_xx / eps_yy == pytest.approx(NU / (1 - NU), rel=0.02)
-
-
-@pytest.mark.parametrize("dim", [2, 3])
-def test_the_bonds_crossing_a_plane_hold_the_fracture_energy_at_the_critical_stretch(dim):
-    """Against the lattice: the pairs crossing a patch of an interior plane, at the
-    bond-associated critical stretch, each hold their ends' shares omega beta V_j / m_0 of the
-    isotropic stretch's energy; their sum is G_c times the patch's area within 10 %."""
-    dx, gc = 1e-3, 100.0
-    cells = 24 if dim == 2 else 14
-    cloud = box_grid([0.0] * dim, [cells * dx] * dim, dx, thickness=1.0 if dim == 2 else None)
-    model = BondAssociatedModel(cloud, build_families(cloud, 3 * dx), LAW, P_WAVE)
-    fam = model.families
-    s_c = critical_stretch(gc, K, G, 3 * dx, dim, formulation="bond-associated")
-    energy = (2 * (K + G / 3) if dim == 2 else 4.5 * K) * s_c ** 2
-    centre = cells * dx / 2
-    if dim == 2:
-        crack, area = ([centre - 4 * dx, centre], [[8 * dx, 0.0]]), 8 * dx * cloud.thickness
-    else:
-        crack, area = ([centre - 3 * dx, centre - 3 * dx, centre], [[6 * dx, 0, 0], [0, 6 * dx, 0]]), 36 * dx * dx
-    crossing = bonds_crossing(cloud.positions, fam.offsets, fam.neighbors, *crack)
-    owners = fam.owners()
-    initial_volume = np.bincount(owners, model.weights, minlength=model.size)
-    share = energy * model.weights / initial_volume[owners] * cloud.volumes[owners]
-    assert share[crossing].sum() / (gc * area) == pytest.approx(1.0, abs=0.10)
-    # and the closed forms of a constant influence function
-    assert s_c == pytest.approx(np.sqrt(gc / ((2 * (K + G / 3) * 4 / (3 * np.pi) if dim == 2 else 27 / 16 * K) * 3 * dx)),
-                                rel=1e-10)
 
 
 def test_a_state_per_point_is_refused_and_newton_is_not_offered():

@@ -12,6 +12,7 @@ from poromech.geometry.cloud import box_grid
 from poromech.geometry.families import build_families
 from poromech.materials import elastic_law
 from poromech.materials.elastic import moduli_from_young
+from poromech.peridynamics.bond_associated import BondAssociatedModel
 from poromech.peridynamics.fracture_specimens import center_cracked_plate, load_until_the_crack_runs
 from poromech.peridynamics.damage import (
     BondDamage, CrackFlow, FractureSolver, bonds_crossing, critical_stretch, reverse_bonds,
@@ -24,11 +25,13 @@ E, NU, GC = 10e9, 0.25, 100.0
 K, G = moduli_from_young(E, NU)
 
 
-def elastic_body(dim, cells, dx=1e-3, horizon_factor=3.0, influence="constant"):
+def elastic_body(dim, cells, dx=1e-3, horizon_factor=3.0, influence="constant", formulation="point"):
     cloud = box_grid([0.0] * dim, [cells * dx] * dim, dx, thickness=1.0 if dim == 2 else None)
     law = elastic_law(young_modulus=E, poisson_ratio=NU)
-    return CorrespondenceModel(cloud, build_families(cloud, horizon_factor * dx), law, K + 4 * G / 3,
-                               influence=influence)
+    families = build_families(cloud, horizon_factor * dx)
+    if formulation == "bond-associated":
+        return BondAssociatedModel(cloud, families, law, K + 4 * G / 3, influence)
+    return CorrespondenceModel(cloud, families, law, K + 4 * G / 3, influence=influence)
 
 
 def test_critical_stretch_has_the_closed_forms_of_a_constant_influence_function():
@@ -37,22 +40,30 @@ def test_critical_stretch_has_the_closed_forms_of_a_constant_influence_function(
     plane_strain_bulk = K + G / 3  # lambda + mu
     assert critical_stretch(GC, K, G, delta, 2) == pytest.approx(
         np.sqrt(GC / (16 / (5 * np.pi) * plane_strain_bulk * delta)), rel=1e-10)
+    # the bond-associated shares omega / m_0 (R_3 / R_2 and R_2 / R_1)
+    assert critical_stretch(GC, K, G, delta, 3, formulation="bond-associated") == pytest.approx(
+        np.sqrt(GC / (27 / 16 * K * delta)), rel=1e-10)
+    assert critical_stretch(GC, K, G, delta, 2, formulation="bond-associated") == pytest.approx(
+        np.sqrt(GC / (8 / (3 * np.pi) * plane_strain_bulk * delta)), rel=1e-10)
     with pytest.raises(ValueError, match="fracture energy"):
         critical_stretch(-1.0, K, G, delta, 2)
 
 
 @pytest.mark.parametrize("dim", [2, 3])
-@pytest.mark.parametrize("influence", ["constant", "inverse", "gaussian"])
-def test_the_bonds_crossing_a_plane_of_a_lattice_hold_the_fracture_energy_at_the_critical_stretch(dim, influence):
+@pytest.mark.parametrize("influence, formulation", [("constant", "point"), ("inverse", "point"), ("gaussian", "point"),
+                                                    ("constant", "bond-associated")])
+def test_the_bonds_crossing_a_plane_of_a_lattice_hold_the_fracture_energy_at_the_critical_stretch(dim, influence,
+                                                                                                   formulation):
     """The relation's integral against a sum over a real lattice's bonds: each pair that crosses
     a patch of an interior plane, at the critical stretch, holds the isotropic stretch's energy
-    shared by omega |xi|^2 / m_i from each end. The lattice's partial volumes make the sum
-    0.3-8.4 % larger than the integral at three spacings per horizon."""
+    shared by omega |xi|^2 / m_i from each end (a bond-associated model: omega beta V_j / m_0,
+    its energy's weights). The lattice's partial volumes make the sum 0.3-8.4 % larger than the
+    integral at three spacings per horizon."""
     dx = 1e-3
     cells = 24 if dim == 2 else 14
-    model = elastic_body(dim, cells, dx, influence=influence)
+    model = elastic_body(dim, cells, dx, influence=influence, formulation=formulation)
     fam, cloud = model.families, model.cloud
-    s_c = critical_stretch(GC, K, G, 3 * dx, dim, influence)
+    s_c = critical_stretch(GC, K, G, 3 * dx, dim, influence, formulation)
     energy = (2 * (K + G / 3) if dim == 2 else 4.5 * K) * s_c ** 2  # of the isotropic stretch [J/m^3]
     centre = cells * dx / 2
     if dim == 2:
@@ -61,8 +72,11 @@ def test_the_bonds_crossing_a_plane_of_a_lattice_hold_the_fracture_energy_at_the
         crack, area = ([centre - 3 * dx, centre - 3 * dx, centre], [[6 * dx, 0, 0], [0, 6 * dx, 0]]), 36 * dx * dx
     crossing = bonds_crossing(cloud.positions, fam.offsets, fam.neighbors, *crack)
     owners = fam.owners()
-    m = np.trace(model.shape_tensor, axis1=1, axis2=2)
-    share = energy * model.weights * fam.lengths ** 2 / m[owners] * cloud.volumes[owners]  # each end's [J]
+    if formulation == "bond-associated":
+        split = model.weights / np.bincount(owners, model.weights, minlength=model.size)[owners]
+    else:
+        split = model.weights * fam.lengths ** 2 / np.trace(model.shape_tensor, axis1=1, axis2=2)[owners]
+    share = energy * split * cloud.volumes[owners]  # each end's [J]
     lattice = share[crossing].sum()  # a pair is listed from both ends: each end its own share
     assert lattice / (GC * area) == pytest.approx(1.0, abs=0.10)
 
