@@ -191,7 +191,6 @@ class BondAssociatedModel(CorrespondenceModel):
         self._buffers.update(state=np.zeros((pairs, len(law.state_names))), along=np.zeros((n, d)),
                              pair_stress=np.zeros((pairs, 6)), pair_status=np.zeros(pairs, dtype=np.int64),
                              across=np.zeros((pairs, d, d)), lengthwise=np.zeros((pairs, d)))
-        self._zero_penalty = np.zeros(n)
 
     @property
     def pairs(self) -> int:
@@ -213,16 +212,19 @@ class BondAssociatedModel(CorrespondenceModel):
         return np.add.reduceat(shares[:, None] * state[self._pair_of_bond], offsets[:-1], axis=0)
 
     def _bond_forces(self, law: Law, u, f_grad, initial_strain, state_old, shift, buf) -> None:
-        """The two passes: the pairs' law updates, then each point's share (into ``buf``'s
-        ``stress``, ``state``, ``status``, ``b_mat`` and ``along``)."""
+        """The pairs' law updates, each point's share of them, and the force density (into
+        ``buf``'s ``stress``, ``state``, ``status``, ``b_mat``, ``along`` and ``force``)."""
         fam = self.families
         kernel = self._pair_kernel if law is self.law else pair_stress_kernel(law.update)
         kernel(law.params, self._pair_offsets, self._pair_bonds, self._neighbors, self._x, self.weights, f_grad, u,
-                    initial_strain, state_old, shift, buf["pair_stress"], buf["state"], buf["pair_status"], buf["across"],
-                    buf["lengthwise"])
+               initial_strain, state_old, shift, buf["pair_stress"], buf["state"], buf["pair_status"], buf["across"],
+               buf["lengthwise"])
         gather_pairs(fam.offsets, self._neighbors, self.weights, self._inverse_volume, self._pair_of_bond, self._bond_sign,
                      self.shape_tensor_inverse, buf["pair_stress"], buf["pair_status"], buf["across"], buf["lengthwise"],
                      buf["stress"], buf["status"], buf["b_mat"], buf["along"])
+        # the point-wise assembly of A_i = S_i K_i^-1 (its penalty self.stab is 0 here), plus the force along the bonds
+        kernels.force_density(fam.offsets, self._neighbors, self._x, self.weights, buf["b_mat"], self.stab, u, buf["force"])
+        buf["force"] += buf["along"]
 
     def evaluate(self, u: np.ndarray, state_old: np.ndarray, pore_shift: np.ndarray | None = None) -> Evaluation:
         """Internal force density [N/m^3] of displacement ``u`` [m] from the committed pair state
@@ -232,20 +234,11 @@ class BondAssociatedModel(CorrespondenceModel):
         if state_old.shape[0] != self.pairs:
             raise ValueError(f"a bond-associated model keeps the law's state per bonded pair ({self.pairs} rows), "
                              f"got {state_old.shape[0]} rows: make it with material_state(point_state)")
-        fam = self.families
         buf = self._buffers
-        u = np.ascontiguousarray(u, dtype=float)
-        kernels.deformation_gradients(fam.offsets, self._neighbors, self._x, self.weights, self.shape_tensor_inverse, u,
-                                      buf["f_grad"])
-        if self.detached.any():  # a detached point's F would be 0; its bonds are all broken
-            buf["f_grad"][self.detached] = np.eye(self.dim)
-        shift = self._no_shift if pore_shift is None else np.ascontiguousarray(np.broadcast_to(pore_shift, (self.size,)), dtype=float)
+        u, shift = self._gradients(u, pore_shift)  # a detached point's bonds are all broken: it gathers nothing
         self._bond_forces(self.law, u, buf["f_grad"], self.initial_strain, np.ascontiguousarray(state_old), shift, buf)
-        kernels.force_density(fam.offsets, self._neighbors, self._x, self.weights, buf["b_mat"], self._zero_penalty, u,
-                              buf["force"])
-        buf["force"] += buf["along"]
         return Evaluation(buf["force"], buf["f_grad"], buf["stress"], buf["state"], buf["status"], buf["tangent"],
-                          self._zero_penalty, shift)
+                          self.stab, shift)
 
     def tangent(self, ev: Evaluation):
         raise NotImplementedError("the bond-associated model has no consistent tangent yet: solve it by dynamic "
@@ -261,12 +254,8 @@ class BondAssociatedModel(CorrespondenceModel):
         unit = elastic_law(young_modulus=1.0, poisson_ratio=0.0)
         n, d = self.size, self.dim
         buf = {name: np.zeros_like(self._buffers[name]) for name in ("pair_stress", "pair_status", "across", "lengthwise",
-                                                                      "stress", "status", "b_mat", "along")}
+                                                                      "stress", "status", "b_mat", "along", "force")}
         buf["state"] = np.zeros((self.pairs, len(unit.state_names)))
-        u = np.zeros((n, d))
-        self._bond_forces(unit, u, np.broadcast_to(np.eye(d), (n, d, d)).copy(),
+        self._bond_forces(unit, np.zeros((n, d)), np.broadcast_to(np.eye(d), (n, d, d)).copy(),
                           np.tile(np.asarray(total_stress, dtype=float), (n, 1)), buf["state"].copy(), np.zeros(n), buf)
-        force = np.zeros((n, d))
-        kernels.force_density(self.families.offsets, self._neighbors, self._x, self.weights, buf["b_mat"], self._zero_penalty,
-                              u, force)
-        return force + buf["along"]
+        return buf["force"]

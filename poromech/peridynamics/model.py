@@ -183,6 +183,18 @@ class CorrespondenceModel:
         kernels.deformation_gradients(fam.offsets, self._neighbors, self._x, self.weights, self.shape_tensor_inverse, u, out)
         return out
 
+    def _gradients(self, u: np.ndarray, pore_shift: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """``u`` as a contiguous array, its F into the buffer (I at a detached point, whose F
+        would be 0), and the pore shift per point."""
+        u = np.ascontiguousarray(u, dtype=float)
+        kernels.deformation_gradients(self.families.offsets, self._neighbors, self._x, self.weights,
+                                      self.shape_tensor_inverse, u, self._buffers["f_grad"])
+        if self.detached.any():
+            self._buffers["f_grad"][self.detached] = np.eye(self.dim)
+        if pore_shift is None:
+            return u, self._no_shift
+        return u, np.ascontiguousarray(np.broadcast_to(pore_shift, (self.size,)), dtype=float)
+
     def evaluate(self, u: np.ndarray, state_old: np.ndarray, pore_shift: np.ndarray | None = None) -> Evaluation:
         """Internal force density of displacement ``u`` from the committed state ``state_old``.
 
@@ -190,12 +202,8 @@ class CorrespondenceModel:
         returned arrays are buffers reused by the next call: copy what must be kept."""
         fam = self.families
         buf = self._buffers
-        u = np.ascontiguousarray(u, dtype=float)
-        kernels.deformation_gradients(fam.offsets, self._neighbors, self._x, self.weights, self.shape_tensor_inverse, u, buf["f_grad"])
-        cut_loose = self.detached.any()
-        if cut_loose:  # a detached point's F would be 0: give it I, and below neither stress nor force
-            buf["f_grad"][self.detached] = np.eye(self.dim)
-        shift = self._no_shift if pore_shift is None else np.ascontiguousarray(np.broadcast_to(pore_shift, (self.size,)), dtype=float)
+        u, shift = self._gradients(u, pore_shift)
+        cut_loose = self.detached.any()  # below: a detached point carries neither stress nor force
         self._stress_kernel(self.law.params, buf["f_grad"], self.shape_tensor_inverse, self.stab, self._secant_shear,
                             self.initial_strain, state_old, shift, buf["stress"], buf["state"], buf["tangent"], buf["status"],
                             buf["b_mat"], buf["ratio"])

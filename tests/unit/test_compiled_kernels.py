@@ -70,26 +70,30 @@ def test_laws_of_one_factory_are_not_confused():
     assert stress_one[:, 0] == pytest.approx(1e-3) and stress_two[:, 0] == pytest.approx(2e-3)
 
 
-def test_the_parallel_peridynamic_loops_give_on_two_threads_what_they_give_on_one():
-    """The force evaluation (F, stress, penalty, force) and the overstretch check of a damaged
-    3-D body, bit for bit: each point's loop writes only its own entries."""
+@pytest.mark.parametrize("formulation", ["point", "bond-associated"])
+def test_the_parallel_peridynamic_loops_give_on_two_threads_what_they_give_on_one(formulation):
+    """The force evaluation (F, stress, penalty or the pairs' pass and gather, force) and the
+    overstretch check of a damaged 3-D body, bit for bit: each point's (or pair's) loop writes
+    only its own entries."""
     import numba
 
     from poromech.geometry.cloud import box_grid
     from poromech.geometry.families import build_families
     from poromech.materials import elastic_law
+    from poromech.peridynamics.bond_associated import BondAssociatedModel
     from poromech.peridynamics.damage import BondDamage
     from poromech.peridynamics.model import CorrespondenceModel
 
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("one thread is all this machine's Numba may launch")
     cloud = box_grid([0.0] * 3, [10e-3] * 3, 1e-3)
-    model = CorrespondenceModel(cloud, build_families(cloud, 3e-3), elastic_law(young_modulus=10e9, poisson_ratio=0.25),
-                                1.2e10, stabilization=0.1)
+    families, law = build_families(cloud, 3e-3), elastic_law(young_modulus=10e9, poisson_ratio=0.25)
+    model = (BondAssociatedModel(cloud, families, law, 1.2e10) if formulation == "bond-associated"
+             else CorrespondenceModel(cloud, families, law, 1.2e10, stabilization=0.1))
     damage = BondDamage(model, 1e-3)
     damage.break_bonds(np.random.default_rng(0).random(model.families.size) < 0.05)
     u = np.random.default_rng(1).normal(0.0, 2e-6, (cloud.size, 3))
-    state = np.zeros((cloud.size, 0))
+    state = model.material_state(np.zeros((cloud.size, 0)))
     before = numba.get_num_threads()
     results = []
     try:
