@@ -42,6 +42,8 @@ quasi-static solver is dynamic relaxation.
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 from numba import njit, prange
 
@@ -259,3 +261,19 @@ class BondAssociatedModel(CorrespondenceModel):
         self._bond_forces(unit, np.zeros((n, d)), np.broadcast_to(np.eye(d), (n, d, d)).copy(),
                           np.tile(np.asarray(total_stress, dtype=float), (n, 1)), buf["state"].copy(), np.zeros(n), buf)
         return buf["force"]
+
+
+Formulation = Literal["point", "bond-associated"]
+
+
+def correspondence_model(cloud: PointCloud, families: Families, law: Law, p_wave_modulus: float,
+                         formulation: Formulation = "point", stabilization: float = 0.1, influence: Influence = "constant",
+                         initial_strain: np.ndarray | None = None) -> CorrespondenceModel:
+    """The correspondence model of ``formulation``: point-wise with the zero-energy penalty
+    ``stabilization`` (:class:`~poromech.peridynamics.model.CorrespondenceModel`), or
+    :class:`BondAssociatedModel` (no penalty: ``stabilization`` unused)."""
+    if formulation == "bond-associated":
+        return BondAssociatedModel(cloud, families, law, p_wave_modulus, influence, initial_strain)
+    if formulation == "point":
+        return CorrespondenceModel(cloud, families, law, p_wave_modulus, stabilization, influence, initial_strain)
+    raise ValueError(f"formulation must be 'point' or 'bond-associated', got {formulation!r}")

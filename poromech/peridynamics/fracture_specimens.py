@@ -37,9 +37,8 @@ from ..geometry.cloud import box_grid
 from ..geometry.families import build_families
 from ..materials import elastic_law
 from ..materials.elastic import moduli_from_young
-from .bond_associated import BondAssociatedModel
+from .bond_associated import correspondence_model
 from .damage import BondDamage, FractureSolver, bonds_crossing, critical_stretch
-from .model import CorrespondenceModel
 from .solvers import Problem
 
 
@@ -103,10 +102,7 @@ def _elastic_body(cloud, horizon, young_modulus, poisson_ratio, fracture_energy,
     families = build_families(cloud, horizon)
     law = elastic_law(young_modulus=young_modulus, poisson_ratio=poisson_ratio)
     bulk, shear = moduli_from_young(young_modulus, poisson_ratio)
-    if formulation == "bond-associated":
-        model = BondAssociatedModel(cloud, families, law, bulk + 4 * shear / 3)
-    else:
-        model = CorrespondenceModel(cloud, families, law, bulk + 4 * shear / 3, stabilization=stabilization)
+    model = correspondence_model(cloud, families, law, bulk + 4 * shear / 3, formulation, stabilization)
     return model, BondDamage(model, critical_stretch(fracture_energy, bulk, shear, horizon, 2, formulation=formulation))
 
 

@@ -26,7 +26,7 @@ from ..geometry.cloud import grid_from_counts
 from ..geometry.families import bonds_per_lattice_point, build_families
 from ..materials.law import Law
 from ..materials.tensors import IDENTITY
-from .bond_associated import BondAssociatedModel
+from .bond_associated import Formulation, correspondence_model
 from .flow import FlowSolver, flow_body_beyond, hold_ghosts_of_held, mirror_ghosts, over_body
 from .model import CorrespondenceModel, pore_shift, stress_fields
 from .solvers import Problem
@@ -154,7 +154,7 @@ def compression_specimen(*, width: float, height: float, thickness: float, spaci
                          suction: float = 0.0, saturation: float = 1.0, biot: float = 1.0,
                          stabilization: float = 0.1, influence: str = "constant",
                          weak_disc: tuple[tuple[float, float], float, float] | None = None,
-                         formulation: Literal["point", "bond-associated"] = "point") -> Specimen:
+                         formulation: Formulation = "point") -> Specimen:
     """The specimen (sizes [m]) of ``law`` (constant elasticity: its P-wave modulus scales the
     stabilisation) at the isotropic net stress ``confining_pressure`` [Pa] and a constant
     ``suction`` [Pa] with passive air (the pore shift ``-B S_r s``). ``initial_strain`` (6,)
@@ -191,12 +191,7 @@ def compression_specimen(*, width: float, height: float, thickness: float, spaci
     strain0 = np.tile(initial_strain, (cloud.size, 1))
 
     families = build_families(cloud, horizon)
-    if formulation == "bond-associated":
-        model = BondAssociatedModel(cloud, families, law, law.p_wave_modulus, influence, strain0)
-    elif formulation == "point":
-        model = CorrespondenceModel(cloud, families, law, law.p_wave_modulus, stabilization, influence, strain0)
-    else:
-        raise ValueError(f"formulation must be 'point' or 'bond-associated', got {formulation!r}")
+    model = correspondence_model(cloud, families, law, law.p_wave_modulus, formulation, stabilization, influence, strain0)
     constrained = np.zeros((cloud.size, d), dtype=bool)
     constrained[bottom | top, 1] = True
     if platens == "rough":

@@ -80,16 +80,14 @@ def test_the_parallel_peridynamic_loops_give_on_two_threads_what_they_give_on_on
     from poromech.geometry.cloud import box_grid
     from poromech.geometry.families import build_families
     from poromech.materials import elastic_law
-    from poromech.peridynamics.bond_associated import BondAssociatedModel
+    from poromech.peridynamics.bond_associated import correspondence_model
     from poromech.peridynamics.damage import BondDamage
-    from poromech.peridynamics.model import CorrespondenceModel
 
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("one thread is all this machine's Numba may launch")
     cloud = box_grid([0.0] * 3, [10e-3] * 3, 1e-3)
     families, law = build_families(cloud, 3e-3), elastic_law(young_modulus=10e9, poisson_ratio=0.25)
-    model = (BondAssociatedModel(cloud, families, law, 1.2e10) if formulation == "bond-associated"
-             else CorrespondenceModel(cloud, families, law, 1.2e10, stabilization=0.1))
+    model = correspondence_model(cloud, families, law, 1.2e10, formulation, stabilization=0.1)
     damage = BondDamage(model, 1e-3)
     damage.break_bonds(np.random.default_rng(0).random(model.families.size) < 0.05)
     u = np.random.default_rng(1).normal(0.0, 2e-6, (cloud.size, 3))

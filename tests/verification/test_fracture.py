@@ -12,7 +12,7 @@ from poromech.geometry.cloud import box_grid
 from poromech.geometry.families import build_families
 from poromech.materials import elastic_law
 from poromech.materials.elastic import moduli_from_young
-from poromech.peridynamics.bond_associated import BondAssociatedModel
+from poromech.peridynamics.bond_associated import correspondence_model
 from poromech.peridynamics.fracture_specimens import center_cracked_plate, load_until_the_crack_runs
 from poromech.peridynamics.damage import (
     BondDamage, CrackFlow, FractureSolver, bonds_crossing, critical_stretch, reverse_bonds,
@@ -28,10 +28,8 @@ K, G = moduli_from_young(E, NU)
 def elastic_body(dim, cells, dx=1e-3, horizon_factor=3.0, influence="constant", formulation="point"):
     cloud = box_grid([0.0] * dim, [cells * dx] * dim, dx, thickness=1.0 if dim == 2 else None)
     law = elastic_law(young_modulus=E, poisson_ratio=NU)
-    families = build_families(cloud, horizon_factor * dx)
-    if formulation == "bond-associated":
-        return BondAssociatedModel(cloud, families, law, K + 4 * G / 3, influence)
-    return CorrespondenceModel(cloud, families, law, K + 4 * G / 3, influence=influence)
+    return correspondence_model(cloud, build_families(cloud, horizon_factor * dx), law, K + 4 * G / 3, formulation,
+                                influence=influence)
 
 
 def test_critical_stretch_has_the_closed_forms_of_a_constant_influence_function():
