@@ -97,7 +97,10 @@ def reverse_bonds(offsets: np.ndarray, neighbors: np.ndarray) -> np.ndarray:
 def bonds_crossing(positions: np.ndarray, offsets: np.ndarray, neighbors: np.ndarray, corner, edges) -> np.ndarray:
     """The bonds (B,) bool whose segment x_i -- x_j crosses a crack: in 2-D the segment from
     ``corner`` along the one vector in ``edges``, in 3-D the parallelogram spanned at ``corner``
-    by the two vectors in ``edges`` [m]. A notch is made by breaking these bonds."""
+    by the two vectors in ``edges`` [m]. A notch is made by breaking these bonds. A bond that
+    crosses on the crack's edge counts, at every edge alike: on a grid such ties are common (a
+    crack ending on a line of cell faces), and round-off would otherwise cut them at one end of
+    the crack and keep them at the other."""
     corner = np.asarray(corner, dtype=float)
     edges = np.atleast_2d(np.asarray(edges, dtype=float))
     d = positions.shape[1]
@@ -117,7 +120,8 @@ def bonds_crossing(positions: np.ndarray, offsets: np.ndarray, neighbors: np.nda
     hit = xi + t[:, None] * (xj - xi) - corner
     # the hit's coordinates along the edges (least squares: the edges span the crack's plane)
     local = np.linalg.lstsq(edges.T, hit.T, rcond=None)[0].T
-    inside = np.all((local >= 0.0) & (local <= 1.0), axis=1)
+    tie = 1e-9  # of the edge's length: round-off, far below a bond's share of it
+    inside = np.all((local >= -tie) & (local <= 1.0 + tie), axis=1)
     return crossing & inside
 
 

@@ -55,8 +55,9 @@ def test_the_bonds_crossing_a_plane_of_a_lattice_hold_the_fracture_energy_at_the
     """The relation's integral against a sum over a real lattice's bonds: each pair that crosses
     a patch of an interior plane, at the critical stretch, holds the isotropic stretch's energy
     shared by omega |xi|^2 / m_i from each end (a bond-associated model: omega beta V_j / m_0,
-    its energy's weights). The lattice's partial volumes make the sum 0.3-8.4 % larger than the
-    integral at three spacings per horizon."""
+    its energy's weights). At three spacings per horizon the lattice's sum lies within 4.5 % of
+    the integral (measured -4.4 % to +2.6 %; the patch's edges off the lattice's crossing
+    points, so that it holds whole periods of them)."""
     dx = 1e-3
     cells = 24 if dim == 2 else 14
     model = elastic_body(dim, cells, dx, influence=influence, formulation=formulation)
@@ -64,10 +65,11 @@ def test_the_bonds_crossing_a_plane_of_a_lattice_hold_the_fracture_energy_at_the
     s_c = critical_stretch(GC, K, G, 3 * dx, dim, influence, formulation)
     energy = (2 * (K + G / 3) if dim == 2 else 4.5 * K) * s_c ** 2  # of the isotropic stretch [J/m^3]
     centre = cells * dx / 2
+    shift = 0.137 * dx  # the patch's edges off the lattice's crossing points: whole periods of it, no ties
     if dim == 2:
-        crack, area = ([centre - 4 * dx, centre], [[8 * dx, 0.0]]), 8 * dx * cloud.thickness
+        crack, area = ([centre - 4 * dx + shift, centre], [[8 * dx, 0.0]]), 8 * dx * cloud.thickness
     else:
-        crack, area = ([centre - 3 * dx, centre - 3 * dx, centre], [[6 * dx, 0, 0], [0, 6 * dx, 0]]), 36 * dx * dx
+        crack, area = ([centre - 3 * dx + shift, centre - 3 * dx + shift, centre], [[6 * dx, 0, 0], [0, 6 * dx, 0]]), 36 * dx * dx
     crossing = bonds_crossing(cloud.positions, fam.offsets, fam.neighbors, *crack)
     owners = fam.owners()
     if formulation == "bond-associated":
@@ -94,9 +96,11 @@ def test_partners_and_crossing_bonds():
     level = yj != yi
     hit = np.full(fam.size, np.nan)
     hit[level] = xi[level] + (0.006 - yi[level]) / (yj[level] - yi[level]) * (xj[level] - xi[level])
-    assert np.all((hit[crossing] >= 0.003) & (hit[crossing] <= 0.007))  # ... within the segment
-    straddling = ((yi - 0.006) * (yj - 0.006) < 0) & (hit >= 0.003 + 1e-12) & (hit <= 0.007 - 1e-12)
-    assert np.all(crossing[straddling])
+    tie = 1e-12
+    assert np.all((hit[crossing] >= 0.003 - tie) & (hit[crossing] <= 0.007 + tie))  # ... within the segment
+    straddling = ((yi - 0.006) * (yj - 0.006) < 0) & (hit >= 0.003 - tie) & (hit <= 0.007 + tie)
+    assert np.all(crossing[straddling])  # its ends included, at both ends alike
+    assert np.any(straddling & (np.abs(hit - 0.003) < tie)) and np.any(straddling & (np.abs(hit - 0.007) < tie))
     with pytest.raises(ValueError, match="edge vector"):
         bonds_crossing(pos, fam.offsets, fam.neighbors, [0.0, 0.0], [[1.0, 0.0], [0.0, 1.0]])
 
