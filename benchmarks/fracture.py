@@ -3,8 +3,10 @@
 per horizon (E = 10 GPa, nu = 0.25, G_c = 100 J/m^2, plane strain, ADR load steps):
 
 * the centre-cracked plate (W = 0.1 m, 2a = 0.04 m), the horizon shrinking against the crack
-  (delta = a/2, a/4, a/8): the largest stress of the load curve (where the crack starts to run)
-  against Feddersen's K_I = K_Ic, and the stress at which the first bond breaks;
+  (delta = a/2, a/4, a/8), solved on a quarter behind two mirror planes (the same load curve
+  as the whole plate's, tests/verification/test_fracture.py): the largest stress of the load
+  curve (where the crack starts to run, the step where it runs bisected four times) against
+  Feddersen's K_I = K_Ic, and the stress at which the first bond breaks;
 * the pure-shear strip (H = 0.02 m, eight heights long): the separation at which the crack
   first runs (more than ten re-equilibrations in a step) and the one at which it runs through
   the strip, as energy release rates W H over G_c, and the energy the crack dissipated (the
@@ -13,7 +15,7 @@ per horizon (E = 10 GPa, nu = 0.25, G_c = 100 J/m^2, plane strain, ADR load step
     python benchmarks/fracture.py [--plates 30 60] [--strips 10 20] [--fine]
                                   [--formulations point bond-associated]
 
-``--fine`` adds the 120-cell plate and the 40-cell strip (about 10 and 15 minutes on 2 cores).
+``--fine`` adds the 120-cell plate and the 40-cell strip.
 Each specimen runs with the point-wise correspondence model (G_s = 0.1) and the bond-associated
 one (:mod:`poromech.peridynamics.bond_associated`, no penalty, its own critical stretch).
 """
@@ -32,18 +34,18 @@ from poromech.studies import one_blas_thread
 
 
 def plate_row(cells: int, formulation: str) -> str:
-    plate = center_cracked_plate(cells, formulation=formulation)
+    plate = center_cracked_plate(cells, formulation=formulation, quarter=True)
     model = plate.problem.model
     tic = time.perf_counter()
     solver = QuasiStaticSolver(plate.problem, 1e-6)
     first = solver.solve(np.zeros((model.size, 2)), model.material_state(np.zeros((model.size, 0))), 1e-5)
     first_break = plate.mean_stress(first.force) / float(plate.damage.stretch_ratios(first.u).max())
-    run = load_until_the_crack_runs(plate, solver, 1.2e-4, 48)
+    run = load_until_the_crack_runs(plate, solver, 1.2e-4, 48, refinements=4)
     wall = time.perf_counter() - tic
     return (f"{formulation:>15} {cells:5d} {model.size:7,d} {model.families.size:9,d} "
             f"{model.families.horizon / plate.half_length:7.3f} "
             f"{run.peak_stress / 1e6:9.3f} {plate.critical_stress / 1e6:9.3f} {run.peak_stress / plate.critical_stress:9.3f} "
-            f"{first_break / plate.critical_stress:14.3f} {wall:7.1f}")
+            f"{first_break / plate.critical_stress:14.3f} {run.iterations:10,d} {wall:7.1f}")
 
 
 def strip_row(cells: int, formulation: str) -> str:
@@ -64,7 +66,7 @@ def strip_row(cells: int, formulation: str) -> str:
     growth = run.tips[-1] - run.tips[0]
     dissipated = (run.external_work(strip) - stored) / (gc * growth * thickness)
     return (f"{formulation:>15} {cells:5d} {model.size:7,d} {model.families.horizon * 1e3:6.2f} {first:9.3f} "
-            f"{through[0]:6.3f}-{through[1]:5.3f} {growth * 1e3:7.1f} {dissipated:10.3f} {wall:7.1f}")
+            f"{through[0]:6.3f}-{through[1]:5.3f} {growth * 1e3:7.1f} {dissipated:10.3f} {run.iterations:10,d} {wall:7.1f}")
 
 
 def main() -> None:
@@ -81,16 +83,16 @@ def main() -> None:
           f"{numba.config.NUMBA_NUM_THREADS} threads")
     with one_blas_thread():
         if plates:
-            print("centre-cracked plate, W = 0.1 m, 2a = 0.04 m")
+            print("centre-cracked plate, W = 0.1 m, 2a = 0.04 m, a quarter solved (points: with its mirror ghosts)")
             print(f"{'formulation':>15} {'cells':>5} {'points':>7} {'bonds':>9} {'delta/a':>7} {'peak MPa':>9} "
-                  f"{'LEFM MPa':>9} {'peak/LEFM':>9} {'1st break/LEFM':>14} {'wall s':>7}")
+                  f"{'LEFM MPa':>9} {'peak/LEFM':>9} {'1st break/LEFM':>14} {'ADR iters':>10} {'wall s':>7}")
             for formulation in args.formulations:
                 for n in plates:
                     print(plate_row(n, formulation), flush=True)
         if strips:
             print("pure-shear strip, H = 0.02 m, L = 8 H, edge crack 2 H: energy release rates W H over G_c")
             print(f"{'formulation':>15} {'cells':>5} {'points':>7} {'delta mm':>6} {'1st runs':>9} {'runs through':>12} "
-                  f"{'da mm':>7} {'dissipated/(G_c da)':>10} {'wall s':>7}")
+                  f"{'da mm':>7} {'dissipated/(G_c da)':>10} {'ADR iters':>10} {'wall s':>7}")
             for formulation in args.formulations:
                 for n in strips:
                     print(strip_row(n, formulation), flush=True)

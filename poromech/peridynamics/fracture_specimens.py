@@ -109,7 +109,7 @@ def _elastic_body(cloud, horizon, young_modulus, poisson_ratio, fracture_energy,
 def center_cracked_plate(cells_across: int, width: float = 0.1, height: float = 0.2, half_length: float = 0.02,
                          young_modulus: float = 10e9, poisson_ratio: float = 0.25, fracture_energy: float = 100.0,
                          horizon_factor: float = 3.0, stabilization: float = 0.1,
-                         formulation: str = "point") -> CrackedPlate:
+                         formulation: str = "point", quarter: bool = False) -> CrackedPlate:
     """The centre-cracked plate with ``cells_across`` points across its width W [m], height H
     [m], crack half-length a [m], an elastic material (E [Pa], nu) of fracture energy G_c
     [J/m^2] and the horizon ``horizon_factor`` spacings. The crack is the set of bonds that
@@ -118,10 +118,20 @@ def center_cracked_plate(cells_across: int, width: float = 0.1, height: float = 
     layers one horizon deep, free to slide except for one point each. ``formulation =
     "bond-associated"`` takes the law on the bonds
     (:class:`~poromech.peridynamics.bond_associated.BondAssociatedModel`, no penalty), as the
-    other specimens here do."""
+    other specimens here do.
+
+    With ``quarter`` only the quarter x, y > 0 is solved: the planes x = 0 and y = 0 are planes
+    of mirror symmetry (:meth:`~poromech.peridynamics.solvers.Problem.add_symmetry_plane`), the
+    other three quarters' points within two horizons of them follow their mirror images, and
+    the top grip moves by half the separation. A bond is stretched as its mirror image is, so
+    the two break together and the damage stays symmetric; the ghosts' bonds that cross y = 0
+    ahead of the crack are the crack's path. About a quarter of the points and half the ADR
+    iterations per step (the plate is half as tall) make it about eight times cheaper."""
     dx = width / cells_across
     horizon = horizon_factor * dx
-    cloud = box_grid([-width / 2, -height / 2], [width / 2, height / 2], dx, thickness=1.0)
+    ghosts = np.ceil(2 * horizon / dx - 1e-9) * dx  # two horizons of whole cells beyond each plane
+    lower = [-ghosts, -ghosts] if quarter else [-width / 2, -height / 2]
+    cloud = box_grid(lower, [width / 2, height / 2], dx, thickness=1.0)
     model, damage = _elastic_body(cloud, horizon, young_modulus, poisson_ratio, fracture_energy, stabilization, formulation)
     fam, pos = model.families, cloud.positions
     damage.break_bonds(bonds_crossing(pos, fam.offsets, fam.neighbors, [-half_length, 0.0], [[2 * half_length, 0.0]]))
@@ -129,13 +139,20 @@ def center_cracked_plate(cells_across: int, width: float = 0.1, height: float = 
     bottom = pos[:, 1] < -height / 2 + horizon
     constrained = np.zeros((cloud.size, 2), dtype=bool)
     constrained[top | bottom, 1] = True
-    for y in (pos[:, 1].max(), pos[:, 1].min()):  # one point of each grip on the axis holds x
-        constrained[np.argmin(np.hypot(pos[:, 0], pos[:, 1] - y)), 0] = True
     rate = np.zeros((cloud.size, 2))
     rate[top, 1], rate[bottom, 1] = 0.5, -0.5
+    if not quarter:
+        for y in (pos[:, 1].max(), pos[:, 1].min()):  # one point of each grip on the axis holds x
+            constrained[np.argmin(np.hypot(pos[:, 0], pos[:, 1] - y)), 0] = True
     problem = Problem(model, constrained, np.zeros_like(rate), rate, np.zeros_like(rate))
+    grip = top
+    if quarter:
+        problem.add_symmetry_plane(0, 0.0, side=-1)
+        problem.add_symmetry_plane(1, 0.0, side=-1)
+        grip = top & (pos[:, 0] > 0)
     toughness = np.sqrt(young_modulus / (1 - poisson_ratio ** 2) * fracture_energy)
-    return CrackedPlate(problem, damage, top, width, half_length, center_crack_stress(toughness, half_length, width))
+    return CrackedPlate(problem, damage, grip, width / 2 if quarter else width, half_length,
+                        center_crack_stress(toughness, half_length, width))
 
 
 def pure_shear_strip(cells_high: int, height: float = 0.02, length: float = 0.16, crack_length: float = 0.04,
@@ -168,13 +185,14 @@ class CrackRun:
     """A loading of a cracked specimen: the grips' separations [m] and mean stresses [Pa] of the
     equilibria it passed, the crack's tip [m] and the damage field at each, the separation at
     which the crack first ran (a step found no equilibrium within the passes allowed; None if
-    it never did)."""
+    it never did) and the inner solver's iterations over the whole run."""
 
     separations: np.ndarray
     stresses: np.ndarray
     tips: np.ndarray
     damage: list
     running_separation: float | None
+    iterations: int = 0
 
     @property
     def peak_stress(self) -> float:
@@ -188,42 +206,71 @@ class CrackRun:
 
 
 def load_until_the_crack_runs(specimen: CrackedSpecimen, solver, final_separation: float, steps: int,
-                              max_passes: int = 20, through_passes: int = 0, stop_at: float | None = None) -> CrackRun:
+                              max_passes: int = 20, through_passes: int = 0, stop_at: float | None = None,
+                              refinements: int = 0) -> CrackRun:
     """Separate the grips in ``steps`` equal steps to ``final_separation`` [m], each solved by
     ``solver`` (a :class:`~poromech.peridynamics.solvers.LoadStepSolver`) with the bonds
     overstretched there broken and the specimen brought back to equilibrium
     (:class:`~poromech.peridynamics.damage.FractureSolver`), until a step needs more than
     ``max_passes`` re-equilibrations: the crack then runs at that separation. With
-    ``through_passes`` that step is solved again with as many passes allowed and the loading
-    goes on, until the specimen carries less than 2 % of its largest stress or the crack's tip
-    passes ``stop_at`` [m]."""
-    fracture = FractureSolver(solver, specimen.damage, max_passes=max_passes)
+    ``refinements`` the first such step is bisected that many times (each half from the last
+    equilibrium: a half that reaches equilibrium joins the load curve), so that the largest
+    stress before the crack runs is found to 2^-refinements of a step rather than to a whole
+    step. With ``through_passes`` that step is solved again with as many passes allowed and the
+    loading goes on, until the specimen carries less than 2 % of its largest stress or the
+    crack's tip passes ``stop_at`` [m].
+
+    Each step starts from the last two equilibria extrapolated to its load: while no bond
+    breaks, the elastic specimen's displacement grows in proportion to the load, so that guess
+    is already its equilibrium."""
+    fracture = FractureSolver(solver, specimen.damage)
     model = specimen.problem.model
     state = model.material_state(np.zeros((model.size, len(model.law.state_names))))
-    u = np.zeros((model.size, model.dim))
+    u = u_before = np.zeros((model.size, model.dim))
     separations, stresses, tips, damage = [0.0], [0.0], [specimen.crack_tip()], [specimen.damage.damage()]
-    running = None
-    for k in range(1, steps + 1):
-        load = final_separation * k / steps
-        fracture.max_passes = max_passes
-        result = fracture.solve(u, state, load, where=f"cracked specimen, step {k}")
-        if not result.converged:
-            if running is None:
-                running = load
-            if not through_passes:
-                break
-            fracture.max_passes = through_passes
-            result = fracture.solve(u, state, load, where=f"cracked specimen, step {k}, the crack running")
-            if not result.converged:
-                break
-        u = result.u
+    iterations = 0
+
+    def attempt(load: float, passes: int, where: str):
+        nonlocal iterations
+        span = separations[-1] - (separations[-2] if len(separations) > 1 else 0.0)
+        guess = u + (u - u_before) * ((load - separations[-1]) / span) if span > 0 else u
+        fracture.max_passes = passes
+        result = fracture.solve(guess, state, load, where=where)
+        iterations += result.iterations
+        return result
+
+    def commit(load: float, result) -> None:
+        nonlocal u, u_before
+        u_before, u = u, result.u
         separations.append(load)
         stresses.append(specimen.mean_stress(result.force))
         tips.append(specimen.crack_tip())
         damage.append(specimen.damage.damage())
+
+    running = None
+    for k in range(1, steps + 1):
+        load = final_separation * k / steps
+        result = attempt(load, max_passes, f"cracked specimen, step {k}")
+        if not result.converged:
+            if running is None:
+                lower, running = separations[-1], load
+                for _ in range(refinements):
+                    middle = 0.5 * (lower + running)
+                    trial = attempt(middle, max_passes, f"cracked specimen, step {k} bisected at {middle:.6g} m")
+                    if trial.converged:
+                        commit(middle, trial)
+                        lower = middle
+                    else:
+                        running = middle
+            if not through_passes:
+                break
+            result = attempt(load, through_passes, f"cracked specimen, step {k}, the crack running")
+            if not result.converged:
+                break
+        commit(load, result)
         if running is not None and (stresses[-1] < 0.02 * max(stresses) or (stop_at is not None and tips[-1] > stop_at)):
             break
-    return CrackRun(np.array(separations), np.array(stresses), np.array(tips), damage, running)
+    return CrackRun(np.array(separations), np.array(stresses), np.array(tips), damage, running, iterations)
 
 
 @dataclass

@@ -209,25 +209,53 @@ def test_explicit_dynamics_with_damage_conserves_momentum_and_damage_never_decre
     assert np.mean(v[right, 0]) - np.mean(v[left, 0]) > 1.0  # the halves still fly apart
 
 
-def test_the_centre_cracked_plate_starts_to_run_near_the_stress_of_fracture_mechanics():
+def test_the_centre_cracked_plate_starts_to_run_near_the_stress_of_fracture_mechanics_and_its_quarter_agrees():
     """The coarse plate (delta = a / 2, 30 points across the width), loaded until its crack
     starts to run: the largest stress of the load curve against K_Ic = sqrt(E' G_c), the
-    crack growing from both tips along its own line, the damage never decreasing. Half the
-    benchmark's load steps and a looser ADR tolerance (1e-5 against 1e-6) keep it short (the
-    largest stress 0.622 of the LEFM stress against the benchmark's 0.630); the run of the
-    crack through the plate, and the finer plates converging towards the fracture-mechanics
-    stress, are in ``benchmarks/fracture.py``."""
+    crack growing from both tips along its own line, the damage never decreasing, the notch
+    symmetric (a bond crossing at the crack's end is cut at both ends alike). Solved again as a
+    quarter behind the mirror planes x = 0 and y = 0 (its ghosts' bonds break with their mirror
+    images), as ``benchmarks/fracture.py`` solves the finer plates: the same load curve, step
+    by step, and the crack running at the same separation. Half the benchmark's load steps
+    keep it short."""
     plate = center_cracked_plate(30)
     model = plate.problem.model
-    run = load_until_the_crack_runs(plate, QuasiStaticSolver(plate.problem, 1e-5), 1.2e-4, 24)
+    pos, fam = model.cloud.positions, model.families
+    notch = ~plate.damage.intact
+    middle = 0.5 * (pos[fam.owners(), 0] + pos[fam.neighbors, 0])
+    half = fam.horizon * 1e-9  # a bond across x = 0 is on neither side but for round-off
+    assert np.count_nonzero(notch & (middle > half)) == np.count_nonzero(notch & (middle < -half)) > 0
+    run = load_until_the_crack_runs(plate, QuasiStaticSolver(plate.problem, 1e-6), 1.2e-4, 24)
     assert run.running_separation is not None
     ratio = run.peak_stress / plate.critical_stress
     assert 0.5 < ratio < 1.1
     assert all(np.all(b >= a - 1e-15) for a, b in zip(run.damage, run.damage[1:]))
-    pos = model.cloud.positions
     grown = (run.damage[-1] - run.damage[0]) > 0.05
     assert pos[grown, 0].max() > plate.half_length and pos[grown, 0].min() < -plate.half_length
-    assert np.max(np.abs(pos[grown, 1])) <= model.families.horizon
+    assert np.max(np.abs(pos[grown, 1])) <= fam.horizon
+
+    quarter = center_cracked_plate(30, quarter=True)
+    quarter_run = load_until_the_crack_runs(quarter, QuasiStaticSolver(quarter.problem, 1e-6), 1.2e-4, 24)
+    assert quarter_run.running_separation == run.running_separation
+    assert len(quarter_run.stresses) == len(run.stresses) > 10
+    assert np.allclose(quarter_run.stresses, run.stresses, rtol=0, atol=1e-3 * plate.critical_stress)
+
+
+def test_bisecting_the_step_where_the_crack_runs_pins_its_separation_within_that_step():
+    """With refinements the step where the crack runs is halved from the last equilibrium:
+    the separation found lies within the step the plain loading found, the load curve keeps
+    every equilibrium reached (separations increasing), and its largest stress is at least
+    the plain loading's."""
+    runs = []
+    for refinements in (0, 3):
+        plate = center_cracked_plate(30, quarter=True)
+        runs.append(load_until_the_crack_runs(plate, QuasiStaticSolver(plate.problem, 1e-6), 1.2e-4, 24,
+                                              refinements=refinements))
+    plain, bisected = runs
+    step = 1.2e-4 / 24
+    assert plain.running_separation - step < bisected.running_separation <= plain.running_separation
+    assert np.all(np.diff(bisected.separations) > 0)
+    assert bisected.peak_stress >= plain.peak_stress - 1e-9 * plain.peak_stress
 
 
 def test_the_overstretch_check_finds_exactly_the_bonds_beyond_their_critical_stretch():
