@@ -225,7 +225,8 @@ class BondAssociatedModel(CorrespondenceModel):
                      self.shape_tensor_inverse, buf["pair_stress"], buf["pair_status"], buf["across"], buf["lengthwise"],
                      buf["stress"], buf["status"], buf["b_mat"], buf["along"])
         # the point-wise assembly of A_i = S_i K_i^-1 (its penalty self.stab is 0 here), plus the force along the bonds
-        kernels.force_density(fam.offsets, self._neighbors, self._x, self.weights, buf["b_mat"], self.stab, u, buf["force"])
+        kernels.force_density(fam.offsets, self._neighbors, self._x, self.weights, buf["b_mat"], self.stab, u, buf["force"],
+                              1.0)
         buf["force"] += buf["along"]
 
     def evaluate(self, u: np.ndarray, state_old: np.ndarray, pore_shift: np.ndarray | None = None) -> Evaluation:

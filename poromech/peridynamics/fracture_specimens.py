@@ -125,8 +125,9 @@ def center_cracked_plate(cells_across: int, width: float = 0.1, height: float = 
     other three quarters' points within two horizons of them follow their mirror images, and
     the top grip moves by half the separation. A bond is stretched as its mirror image is, so
     the two break together and the damage stays symmetric; the ghosts' bonds that cross y = 0
-    ahead of the crack are the crack's path. About a quarter of the points and half the ADR
-    iterations per step (the plate is half as tall) make it about eight times cheaper."""
+    ahead of the crack are the crack's path. On the 30-cell plate the quarter has 42 % of the
+    points (its ghosts counted) and needs 42 % of the ADR iterations (it is half as tall): about
+    a fifth of the work."""
     dx = width / cells_across
     horizon = horizon_factor * dx
     ghosts = np.ceil(2 * horizon / dx - 1e-9) * dx  # two horizons of whole cells beyond each plane

@@ -88,10 +88,12 @@ def shape_tensors(offsets, neighbors, x, weights, k_out, kinv_out, det_out):
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def deformation_gradients(offsets, neighbors, x, weights, kinv, u, f_out, reference=1.0):
+def deformation_gradients(offsets, neighbors, x, weights, kinv, u, f_out, reference):
     """The nonlocal deformation gradients F_i = (sum_b w_b (reference xi + eta) (x) xi) K_i^-1
-    (seed 000 Eq. 14) of the displacement ``u`` [m], with eta = u_j - u_i; ``reference = 0``
-    gives the gradient dF of a displacement increment alone (the tangent's). The bond sums are
+    (seed 000 Eq. 14) of the displacement ``u`` [m], with eta = u_j - u_i; ``reference = 1``
+    gives F, ``reference = 0`` the gradient dF of a displacement increment alone (the
+    tangent's). ``reference`` has no default: a call that left it out would compile the
+    kernel a second time, for that signature. The bond sums are
     scalar locals, which stay in registers (summed into an array they ran about 1.7 times
     slower)."""
     n = offsets.shape[0] - 1
@@ -141,9 +143,10 @@ def deformation_gradients(offsets, neighbors, x, weights, kinv, u, f_out, refere
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def force_density(offsets, neighbors, x, weights, b_mat, stab, u, f_out, reference=1.0):
+def force_density(offsets, neighbors, x, weights, b_mat, stab, u, f_out, reference):
     """f_i = sum_b w_b [(B_i + B_j) xi + (c_i + c_j) Y]  [N/m^3], Y = reference xi + u_j - u_i:
-    ``reference = 0`` gives the penalty of a displacement increment alone (the tangent's)."""
+    ``reference = 1`` for the force, ``reference = 0`` for the penalty of a displacement
+    increment alone (the tangent's); no default, as in :func:`deformation_gradients`."""
     n = offsets.shape[0] - 1
     d = x.shape[1]
     for i in prange(n):

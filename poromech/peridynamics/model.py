@@ -180,7 +180,8 @@ class CorrespondenceModel:
         """The nonlocal deformation gradient F (N, d, d) of the displacement ``u`` [m] (seed 000 Eq. 14)."""
         out = np.zeros((self.size, self.dim, self.dim))
         fam = self.families
-        kernels.deformation_gradients(fam.offsets, self._neighbors, self._x, self.weights, self.shape_tensor_inverse, u, out)
+        kernels.deformation_gradients(fam.offsets, self._neighbors, self._x, self.weights, self.shape_tensor_inverse,
+                                      np.ascontiguousarray(u, dtype=float), out, 1.0)
         return out
 
     def _gradients(self, u: np.ndarray, pore_shift: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
@@ -188,12 +189,14 @@ class CorrespondenceModel:
         would be 0), and the pore shift per point."""
         u = np.ascontiguousarray(u, dtype=float)
         kernels.deformation_gradients(self.families.offsets, self._neighbors, self._x, self.weights,
-                                      self.shape_tensor_inverse, u, self._buffers["f_grad"])
+                                      self.shape_tensor_inverse, u, self._buffers["f_grad"], 1.0)
         if self.detached.any():
             self._buffers["f_grad"][self.detached] = np.eye(self.dim)
         if pore_shift is None:
             return u, self._no_shift
-        return u, np.ascontiguousarray(np.broadcast_to(pore_shift, (self.size,)), dtype=float)
+        # a writable copy whatever was passed: a read-only array (a broadcast view) would compile
+        # the law's loop a second time, for that signature
+        return u, np.array(np.broadcast_to(pore_shift, (self.size,)), dtype=float)
 
     def evaluate(self, u: np.ndarray, state_old: np.ndarray, pore_shift: np.ndarray | None = None) -> Evaluation:
         """Internal force density of displacement ``u`` from the committed state ``state_old``.
@@ -216,7 +219,7 @@ class CorrespondenceModel:
             kernels.secant_penalty(fam.offsets, self._neighbors, self.stab, self.secant_ratio, buf["f_grad"], buf["b_mat"],
                                    buf["stab"])
             stab = buf["stab"]
-        kernels.force_density(fam.offsets, self._neighbors, self._x, self.weights, buf["b_mat"], stab, u, buf["force"])
+        kernels.force_density(fam.offsets, self._neighbors, self._x, self.weights, buf["b_mat"], stab, u, buf["force"], 1.0)
         return Evaluation(buf["force"], buf["f_grad"], buf["stress"], buf["state"], buf["status"], buf["tangent"], stab, shift)
 
     def tangent(self, ev: Evaluation) -> TangentOperator:
@@ -245,5 +248,5 @@ class CorrespondenceModel:
         out = np.zeros((self.size, d))
         fam = self.families
         kernels.force_density(fam.offsets, self._neighbors, self._x, self.weights, np.ascontiguousarray(a_mat),
-                              np.zeros(self.size), np.zeros((self.size, d)), out)
+                              np.zeros(self.size), np.zeros((self.size, d)), out, 1.0)
         return out
