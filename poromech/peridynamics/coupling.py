@@ -326,7 +326,7 @@ class TwoPhaseFixedStressFlow(FlowSplit):
         j_aa = da_dpa + weight_a * stress * (1.0 - sat)
         c_w, c_a = self._conductivities(p_k)
         lap_w, lap_a = flow.laplacian_of(c_w), air_flow.laplacian_of(c_a)
-        system = (sp.block_diag([dt * lap_w, dt * lap_a], format="csr")
+        system = (_diagonal_blocks(dt * lap_w, dt * lap_a)
                   + sp.diags([np.concatenate([j_ww, j_aa]), j_wa, j_aw], [0, n, -n], format="csr"))
         pw, pa = p_k[:, 0], p_k[:, 1]
         local = np.concatenate([water - water_n + weight_w * d_eps, gas - gas_n + weight_a * d_eps])
@@ -337,6 +337,16 @@ class TwoPhaseFixedStressFlow(FlowSplit):
         x_free = splu((rows @ self._expand).tocsc()).solve(rhs - rows @ self._constant)
         x = self._expand @ x_free + self._constant
         return self.complete(np.column_stack([x[:n], x[n:]]))
+
+
+def _diagonal_blocks(upper: sp.csr_matrix, lower: sp.csr_matrix) -> sp.csr_matrix:
+    """[[upper, 0], [0, lower]] of two CSR matrices, from their arrays (``sp.block_diag`` goes
+    through COO and took a quarter of a two-phase flow solve)."""
+    upper, lower = upper.tocsr(), lower.tocsr()
+    indptr = np.concatenate([upper.indptr, lower.indptr[1:] + upper.indptr[-1]])
+    indices = np.concatenate([upper.indices, lower.indices + upper.shape[1]])
+    shape = (upper.shape[0] + lower.shape[0], upper.shape[1] + lower.shape[1])
+    return sp.csr_matrix((np.concatenate([upper.data, lower.data]), indices, indptr), shape=shape)
 
 
 class FixedStressIteration(Protocol):

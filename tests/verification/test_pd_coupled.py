@@ -610,6 +610,20 @@ def test_two_phase_flow_conserves_water_and_air():
         assert abs(terms.sum()) < 1e-11 * np.abs(vol * coupling).sum()  # and none was lost (measured 3e-13, 7e-13)
 
 
+def test_the_two_phase_system_stacks_its_blocks_as_scipy_does():
+    """The water and air operators on the two-phase system's diagonal, stacked from their CSR
+    arrays, are SciPy's block_diag of them, entry for entry and with sorted indices."""
+    import scipy.sparse as sp
+
+    from poromech.peridynamics.coupling import _diagonal_blocks
+
+    upper = sp.random(40, 40, density=0.1, random_state=1, format="csr")
+    lower = sp.random(40, 40, density=0.2, random_state=2, format="csr")
+    stacked = _diagonal_blocks(upper, lower)
+    assert stacked.shape == (80, 80) and stacked.has_sorted_indices
+    assert (stacked != sp.block_diag([upper, lower], format="csr")).nnz == 0
+
+
 @pytest.mark.slow
 @pytest.mark.xdist_group("second")  # the longest tests of the first worker (tests/conftest.py)
 def test_pd_active_air_consolidation_follows_the_reference_and_converges(tmp_path):
