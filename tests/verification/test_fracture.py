@@ -223,8 +223,8 @@ def test_the_centre_cracked_plate_starts_to_run_near_the_stress_of_fracture_mech
     pos, fam = model.cloud.positions, model.families
     notch = ~plate.damage.intact
     middle = 0.5 * (pos[fam.owners(), 0] + pos[fam.neighbors, 0])
-    half = fam.horizon * 1e-9  # a bond across x = 0 is on neither side but for round-off
-    assert np.count_nonzero(notch & (middle > half)) == np.count_nonzero(notch & (middle < -half)) > 0
+    round_off = fam.horizon * 1e-9  # a bond across x = 0 is on neither side but for round-off
+    assert np.count_nonzero(notch & (middle > round_off)) == np.count_nonzero(notch & (middle < -round_off)) > 0
     run = load_until_the_crack_runs(plate, QuasiStaticSolver(plate.problem, 1e-6), 1.2e-4, 24)
     assert run.running_separation is not None
     ratio = run.peak_stress / plate.critical_stress
