@@ -39,6 +39,7 @@ from ..materials import elastic_law
 from ..materials.elastic import moduli_from_young
 from .bond_associated import correspondence_model
 from .damage import BondDamage, FractureSolver, bonds_crossing, critical_stretch
+from .loading import extrapolated
 from .solvers import Problem
 
 
@@ -234,9 +235,8 @@ def load_until_the_crack_runs(specimen: CrackedSpecimen, solver, final_separatio
     def attempt(load: float, passes: int, where: str):
         nonlocal iterations
         span = separations[-1] - (separations[-2] if len(separations) > 1 else 0.0)
-        guess = u + (u - u_before) * ((load - separations[-1]) / span) if span > 0 else u
         fracture.max_passes = passes
-        result = fracture.solve(guess, state, load, where=where)
+        result = fracture.solve(extrapolated(u, u_before, span, load - separations[-1]), state, load, where=where)
         iterations += result.iterations
         return result
 

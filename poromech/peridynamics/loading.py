@@ -46,6 +46,13 @@ class LoadingState:
 _TRANSIENT = ("stress", "force", "deformation_gradient")  # recomputed by the next solve, not checkpointed
 
 
+def extrapolated(u: np.ndarray, u_before: np.ndarray, previous_step: float, step: float) -> np.ndarray:
+    """The guess [m] for a load step of ``step`` beyond the equilibrium ``u``: the straight line
+    through ``u_before`` and ``u``, which lay ``previous_step`` apart (a copy of ``u`` while
+    there is no step before, ``previous_step = 0``)."""
+    return u + (u - u_before) * (step / previous_step) if previous_step > 0 else u.copy()
+
+
 class EqualSteps:
     """Stops at whole multiples of ``increment`` of a :class:`LoadingState`'s ``load`` (a load
     or a time): the part of the stepping protocol the quasi-static integrators share."""
@@ -59,6 +66,11 @@ class EqualSteps:
     def remaining(self, state: LoadingState) -> float:
         """What is left to the next stop."""
         return self.target(state) - state.load
+
+    def guess(self, state: LoadingState, size: float) -> np.ndarray:
+        """The displacement guess [m] for a step of ``size`` after ``state``
+        (:func:`extrapolated`, the steps before taken as whole increments)."""
+        return extrapolated(state.u, state.u_prev, self.increment if state.stop > 0 else 0.0, size)
 
 
 class QuasiStaticLoading(EqualSteps, Integrator[LoadingState]):
@@ -90,7 +102,7 @@ class QuasiStaticLoading(EqualSteps, Integrator[LoadingState]):
 
     def attempt(self, state: LoadingState, size: float) -> Trial[LoadingState]:
         trial = state.load + size
-        guess = state.u + (state.u - state.u_prev) * (size / self.increment if state.stop > 0 else 0.0)
+        guess = self.guess(state, size)
         where = f"load step {state.stop + 1} of {self.stops} " + (
             f"(axial strain {trial / self.length:.4%})" if self.length else f"(load {trial:.6g})")
         flow_step = None

@@ -301,7 +301,7 @@ class ProblemLoading(EqualSteps, Integrator[LoadingState]):
     def attempt(self, state: LoadingState, size: float) -> Trial[LoadingState]:
         t = state.load + size
         self.setup.at(t)
-        guess = state.u + (state.u - state.u_prev) * (size / self.increment if state.stop > 0 else 0.0)
+        guess = self.guess(state, size)
         where = f"step {state.stop + 1} of {self.stops} (t = {t:.6g} s)"
         if self.control is not None:
             plate = next(p for p, _ in self.setup.plates if p.load_controlled)
