@@ -8,7 +8,7 @@
 2. A NumPy baseline in the same process: the same elastic panel, linear shape functions,
    update-stress-last, vectorised with ``np.bincount`` scatters (what one writes without Numba).
 3. The two-phase version of the panel (the seed 001 example's material; solid and fluid points
-   both counted).
+   both counted), with and without the pore pressure's relaxation (``numerics.pressure_diffusion``).
 
     python benchmarks/mpm.py [--steps 300] [--plastic-after 4500] [--seed-panel]
 
@@ -144,6 +144,22 @@ def main() -> None:
     two = timed(model, args.steps, dt2, 2 * model.solid.size)
     print(f"two-phase seed panel (quarter, dx = 2.5 cm, {model.solid.size} solid + {model.solid.size} fluid points, "
           f"dt = {dt2:.3g} s): {two / 1e6:.2f} M point updates/s, {all_threads} threads")
+    # the pore pressure's relaxation towards its nodal projection (numerics.pressure_diffusion): its
+    # cost, from the same panel with it off and on, alternated, medians of three
+    variants = {}
+    for fraction in (0.0, 0.05):
+        variant, _ = build_panel(scn)
+        scn.numerics.apply(variant)
+        variant.pressure_diffusion = fraction
+        variant.advance(5, dt2)
+        variants[fraction] = variant
+    rates_ab = {fraction: [] for fraction in variants}
+    for _ in range(3):
+        for fraction, variant in variants.items():
+            rates_ab[fraction].append(timed(variant, args.steps, dt2, 2 * variant.solid.size))
+    off, on = (float(np.median(rates_ab[f])) for f in (0.0, 0.05))
+    print(f"  pressure diffusion 0.05: {on / 1e6:.2f} M point updates/s against {off / 1e6:.2f} off "
+          f"({off / on:.2f}x the time, medians of 3)")
     if args.seed_panel:
         from poromech.io.results import ResultWriter
         from poromech.progress import Progress

@@ -374,6 +374,64 @@ def update_pressure(n_chunks, node, weight, rate, volume, porosity, biot, inv_gr
 
 
 @njit(parallel=True, cache=True)
+def diffuse_pressure(n_chunks, node, weight, position, volume, porosity, biot, inv_grain_modulus, inv_fluid_modulus,
+                     mobility_inverse, drained_modulus, tangent, dim, dt, fraction, n_nodes, pressure):
+    """Relaxes each point's pore pressure towards its projection through the nodes,
+    ``p <- p + theta (P p - p)``, ``P p = sum_I N_Ip p_I`` with ``p_I`` the volume-weighted nodal
+    mean of the points' pressures, at the rate that makes the relaxation a diffusion of
+    ``fraction`` times the pore fluid's own consolidation coefficient
+    ``c = (k / mu) / (1 / Q + alpha^2 / M)`` (M the skeleton's constrained modulus).
+
+    Why: a pressure alternating from node to node (wavelength two cells) exerts no nodal force
+    (its points' gradients cancel), so Darcy flow never sees it and nothing in the u-U equations
+    removes it once a crushed or torn point has excited it (seed 001's panel after the band
+    crosses the symmetry planes). Physically such a mode would drain at once: its diffusion rate
+    c (pi / h)^2 is the fastest of the mesh. The projection keeps constant and linear fields,
+    removes most of the two-cell mode in one application, and acts on a smooth field as
+    ``P p - p = s_p laplacian(p)``; ``s_p`` is measured at each point by projecting ``|x - x_p|^2``
+    (whose Laplacian is ``2 dim``) through the same nodes, so ``theta = fraction c dt / s_p``
+    gives a numerical diffusivity of ``fraction c`` at every mesh size and shape function."""
+    n = pressure.shape[0]
+    rows = np.empty((n, 3 + dim))
+    for p in prange(n):
+        v = volume[p]
+        rows[p, 0] = v
+        rows[p, 1] = v * pressure[p]
+        sq = 0.0
+        for a in range(dim):
+            rows[p, 3 + a] = v * position[p, a]
+            sq += position[p, a] ** 2
+        rows[p, 2] = v * sq
+    sums = scatter_values(n_chunks, node, weight, rows, n_nodes)
+    for p in prange(n):
+        projected = 0.0
+        moment = 0.0  # the projection of |x - x_p|^2 at x_p
+        sq = 0.0
+        for a in range(dim):
+            sq += position[p, a] ** 2
+        for k in range(node.shape[1]):
+            w = weight[p, k]
+            i = node[p, k]
+            if w == 0.0 or sums[i, 0] <= 0.0:
+                continue
+            m0 = sums[i, 0]
+            projected += w * sums[i, 1] / m0
+            cross = 0.0
+            for a in range(dim):
+                cross += position[p, a] * sums[i, 3 + a]
+            moment += w * (sums[i, 2] - 2.0 * cross + sq * m0) / m0
+        if moment <= 0.0:
+            continue
+        nn = porosity[p]
+        inv_q = (biot - nn) * inv_grain_modulus + nn * inv_fluid_modulus
+        m_d = max(drained_modulus, tangent[p, 0, 0], tangent[p, 1, 1], tangent[p, 2, 2])
+        compliance = inv_q + (biot * biot / m_d if m_d > 0.0 else np.inf)
+        consolidation = 1.0 / (mobility_inverse[p] * compliance)
+        theta = min(1.0, fraction * consolidation * dt * 2.0 * dim / moment)
+        pressure[p] += theta * (projected - pressure[p])
+
+
+@njit(parallel=True, cache=True)
 def projected_volumetric_rate(n_chunks, node, weight, grad, v_grid, volume, n_nodes, out):
     """The solid's volumetric strain rate ``div v`` at each point projected onto the nodes
     (volume-weighted) and interpolated back: a nodal mixed approximation that frees nearly

@@ -220,7 +220,8 @@ def _advance(n_steps, time, dt, n_chunks, origin, spacing, shape, dim, kind, hal
              s_force, mobility_inv, band_angle, decohesion_time, rate,
              xf, vf, mf, s_node, s_weight, s_grad, f_node, f_weight, f_grad,
              nodes, fix, fix_value, plates, vs_old, vs_new, vf_old, vf_new, vs_remap, vf_remap,
-             node_reaction, node_plate, params, flip, explicit_drag, two_phase, damping, damping_end, project, ramp_time, gravity,
+             node_reaction, node_plate, params, flip, explicit_drag, two_phase, damping, damping_end, project,
+             pressure_diffusion, ramp_time, gravity,
              biot, inv_ks, inv_kf, rho_s, rho_f, drained_modulus,
              check_localization, localization_interval, plane_strain, angles, decohesion_slots,
              discontinuity_friction, reference, band_width, neighbour_start, neighbour_index, edge, band_seed,
@@ -295,6 +296,9 @@ def _advance(n_steps, time, dt, n_chunks, origin, spacing, shape, dim, kind, hal
         if two_phase:
             K.update_pressure(n_chunks, s_node, s_weight, rate, vol, porosity, biot, inv_ks, inv_kf, dt, project,
                               n_nodes, pressure)
+            if pressure_diffusion > 0.0:
+                K.diffuse_pressure(n_chunks, s_node, s_weight, xs, vol, porosity, biot, inv_ks, inv_kf, mobility_inv,
+                                   drained_modulus, tangent, dim, dt, pressure_diffusion, n_nodes, pressure)
         for q in range(plates.shape[0]):
             if plates[q, K.PL_MASS] > 0.0:  # load control: the plate's motion under the load and the ground's reaction
                 load = plates[q, K.PL_LOAD] + plates[q, K.PL_LOAD_RATE] * (time - plates[q, K.PL_LOAD_TIME])
@@ -343,6 +347,7 @@ class MPMModel:
     points_per_cell: int = 2
     flip: float = 0.99
     pressure_projection: bool = True
+    pressure_diffusion: float = 0.0  # numerical diffusion of the two-cell pressure mode, in units of c_v (diffuse_pressure)
     volumetric_smoothing: bool = False  # project the solid's volumetric strain rate (anti-locking of plastic flow)
     explicit_drag: bool = False
     damping: float = 0.0  # Cundall local damping of the mixture, for quasi-static problems [-]
@@ -362,6 +367,8 @@ class MPMModel:
             raise ValueError(f"shape must be one of {', '.join(SHAPE_KINDS)}, got {self.shape!r}")
         if not 0.0 <= self.damping < 1.0:
             raise ValueError(f"damping must lie in [0, 1), got {self.damping!r}")
+        if not 0.0 <= self.pressure_diffusion <= 1.0:
+            raise ValueError(f"pressure_diffusion must lie in [0, 1], got {self.pressure_diffusion!r}")
         if not 0.0 <= self.flip <= 1.0:
             raise ValueError(f"flip must lie in [0, 1], got {self.flip!r}")
         if (self.fluid is None) == (self.density is None):
@@ -616,7 +623,7 @@ class MPMModel:
             f.position, f.velocity, f.mass, *self._s_shape, *self._f_shape,
             self._nodes, self.fix_mask, self.fix_value, self.plates, w[0], w[1], w[2], w[3], w[4], w[5],
             w[6], self._node_plate, self.law.params, self.flip, self.explicit_drag, self.two_phase, self.damping, self.damping_end,
-            self.pressure_projection, self.ramp_time, np.asarray(self.gravity, float),
+            self.pressure_projection, self.pressure_diffusion, self.ramp_time, np.asarray(self.gravity, float),
             fl.biot_coefficient if fl else 1.0, 1.0 / fl.grain_bulk_modulus if fl else 0.0,
             1.0 / fl.fluid_bulk_modulus if fl else 0.0, self.lightest_density,
             fl.fluid_density if fl else 1.0, self.drained_modulus,

@@ -60,6 +60,8 @@ class MPMNumericsSpec(StrictModel):
     courant: float = Field(0.5, gt=0, le=1, description="fraction of the stable step used when time_step is absent [-]")
     flip: float = Field(0.99, ge=0, le=1, description="FLIP fraction of the particle velocity update (1 = pure FLIP, 0 = PIC) [-]")
     pressure_projection: bool = Field(True, description="project the volumetric rate on the nodes (anti-locking, no checkerboard p)")
+    pressure_diffusion: float = Field(0.0, ge=0, le=1, description="numerical diffusion of the pore pressure's two-cell "
+                                      "mode, as a fraction of the consolidation coefficient (0 = off) [-]")
     volumetric_smoothing: bool = Field(False, description="project the solid's volumetric strain rate on the nodes too "
                                                           "(anti-locking of nearly incompressible plastic flow)")
     drag: Literal["implicit", "explicit"] = Field("implicit", description="time integration of the fluid-solid drag")
@@ -72,6 +74,7 @@ class MPMNumericsSpec(StrictModel):
         """Copy the settings into ``model``; returns the time step [s] (checked every step)."""
         model.flip = self.flip
         model.pressure_projection = self.pressure_projection
+        model.pressure_diffusion = self.pressure_diffusion
         model.volumetric_smoothing = self.volumetric_smoothing
         model.explicit_drag = self.drag == "explicit"
         model.damping = self.damping

@@ -14,6 +14,7 @@ from poromech.errors import SolverError
 from poromech.io.results import read_csv
 from poromech.mpm import Grid, MPMModel, PoreFluid, block_points
 from poromech.mpm.grid import SHAPE_KINDS, shape_functions
+from poromech.mpm.kernels import diffuse_pressure
 from poromech.scenarios import loader
 from poromech.materials import elastic_law
 
@@ -40,6 +41,43 @@ def test_shape_functions_partition_unity_and_reproduce_linear_fields(shape, dim,
     eye = np.zeros((3, 3))
     eye[:dim, :dim] = np.eye(dim)
     assert np.allclose(grad_x, eye, atol=1e-9)
+
+
+def test_pressure_diffusion_diffuses_at_its_fraction_of_c_v_and_removes_the_two_cell_mode():
+    """``diffuse_pressure`` on a 2 x 1 m block of GIMP points (h = 5 cm, 2 per cell): a linear
+    field is kept inside; a cosine decays at ``fraction c_v k^2`` (measured 0.95-1.02 of it at 20
+    cells per wavelength, 0.98-1.01 at 40: the error falls as (h / wavelength)^2); a pressure
+    alternating from node to node loses three quarters in one full relaxation."""
+    h = 0.05
+    grid = Grid.covering([0.0, 0.0], [2.0, 1.0], h, padding=2)
+    pos, vol = block_points([0.0, 0.0], [2.0, 1.0], h, 2)
+    kind = SHAPE_KINDS["gimp"]
+    n, support = len(pos), grid.support_size(kind)
+    node, w, g = np.zeros((n, support), np.int64), np.zeros((n, support)), np.zeros((n, support, 3))
+    shape_functions(pos, grid.origin, grid.spacing, np.array(grid.shape), 2, kind, np.full(3, h / 4), node, w, g)
+    porosity, fluid_modulus, constrained, mobility_inverse = 0.3, 1e8, 1.35e7, 1e-3 / 1e-10
+    c_v = 1.0 / (mobility_inverse * (porosity / fluid_modulus + 1.0 / constrained))
+
+    def relaxed(p, fraction, dt):
+        out = p.copy()
+        diffuse_pressure(1, node, w, pos, vol, np.full(n, porosity), 1.0, 0.0, 1.0 / fluid_modulus,
+                         np.full(n, mobility_inverse), constrained, np.zeros((n, 3, 3)), 2, dt, fraction,
+                         int(np.prod(grid.shape)), out)
+        return out
+
+    x, y = pos[:, 0], pos[:, 1]
+    inside = (x > 3 * h) & (x < 2.0 - 3 * h) & (y > 3 * h) & (y < 1.0 - 3 * h)
+    linear = 1.0 + 2.0 * x - 3.0 * y
+    assert np.abs(relaxed(linear, 1.0, 1.0) - linear)[inside].max() < 1e-12
+    for cells, tolerance in ((20, 0.06), (40, 0.025)):
+        k = 2.0 * np.pi / (cells * h)
+        p = np.cos(k * x)
+        fraction, dt = 0.05, 1e-5
+        rate = (relaxed(p, fraction, dt) - p) / dt
+        where = inside & (np.abs(p) > 0.5)
+        assert rate[where] / (-fraction * c_v * k**2 * p[where]) == pytest.approx(1.0, abs=tolerance)
+    two_cell = np.cos(np.pi * y / h)
+    assert np.abs(relaxed(two_cell, 1.0, 1.0))[inside].max() <= 0.26 * np.abs(two_cell[inside]).max()
 
 
 @pytest.mark.slow
