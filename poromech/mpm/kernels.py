@@ -384,13 +384,15 @@ def diffuse_pressure(n_chunks, node, weight, position, volume, porosity, biot, i
 
     Why: a pressure alternating from node to node (wavelength two cells) exerts no nodal force
     (its points' gradients cancel), so Darcy flow never sees it and nothing in the u-U equations
-    removes it once a crushed or torn point has excited it (seed 001's panel after the band
-    crosses the symmetry planes). Physically such a mode would drain at once: its diffusion rate
+    removes it (on seed 001's finest panel it grew after the peak from where the band meets its
+    mirror images, to MPa). Physically such a mode would drain at once: its diffusion rate
     c (pi / h)^2 is the fastest of the mesh. The projection keeps constant and linear fields,
     removes most of the two-cell mode in one application, and acts on a smooth field as
     ``P p - p = s_p laplacian(p)``; ``s_p`` is measured at each point by projecting ``|x - x_p|^2``
     (whose Laplacian is ``2 dim``) through the same nodes, so ``theta = fraction c dt / s_p``
-    gives a numerical diffusivity of ``fraction c`` at every mesh size and shape function."""
+    gives a numerical diffusivity of ``fraction c`` at every mesh size and shape function.
+    ``position`` may be this step's moved positions: they differ from those of the weights by
+    v dt, a small fraction of a cell."""
     n = pressure.shape[0]
     rows = np.empty((n, 3 + dim))
     for p in prange(n):
