@@ -342,6 +342,20 @@ def update_points_and_remap(n_chunks, node, weight, mass, velocity, position, v_
             v_out[i, a] = value if fixed else v
 
 
+@njit(inline="always")
+def _inverse_biot_modulus(biot, porosity, inv_grain_modulus, inv_fluid_modulus):
+    """1/Q = (alpha - n)/K_s + n/K_f [1/Pa] (module docstring)."""
+    return (biot - porosity) * inv_grain_modulus + porosity * inv_fluid_modulus
+
+
+@njit(inline="always")
+def _skeleton_modulus(drained_modulus, tangent, p):
+    """The skeleton's compression modulus at point ``p`` [Pa]: the largest normal diagonal entry
+    of its tangent, not below ``drained_modulus`` (a plastic, softer tangent would hide the
+    elastic unloading stiffness)."""
+    return max(drained_modulus, tangent[p, 0, 0], tangent[p, 1, 1], tangent[p, 2, 2])
+
+
 @njit(parallel=True, cache=True)
 def update_pressure(n_chunks, node, weight, rate, volume, porosity, biot, inv_grain_modulus, inv_fluid_modulus,
                     dt, project, n_nodes, pressure):
@@ -368,9 +382,7 @@ def update_pressure(n_chunks, node, weight, rate, volume, porosity, biot, inv_gr
                 w = weight[p, k]
                 if w != 0.0:
                     r += w * nodal[node[p, k]]
-        n = porosity[p]
-        inv_q = (biot - n) * inv_grain_modulus + n * inv_fluid_modulus
-        pressure[p] -= r * dt / inv_q
+        pressure[p] -= r * dt / _inverse_biot_modulus(biot, porosity[p], inv_grain_modulus, inv_fluid_modulus)
 
 
 @njit(parallel=True, cache=True)
@@ -424,10 +436,9 @@ def diffuse_pressure(n_chunks, node, weight, position, volume, porosity, biot, i
             moment += w * (sums[i, 2] - 2.0 * cross + sq * m0) / m0
         if moment <= 0.0:
             continue
-        nn = porosity[p]
-        inv_q = (biot - nn) * inv_grain_modulus + nn * inv_fluid_modulus
-        m_d = max(drained_modulus, tangent[p, 0, 0], tangent[p, 1, 1], tangent[p, 2, 2])
-        compliance = inv_q + (biot * biot / m_d if m_d > 0.0 else np.inf)
+        m_d = _skeleton_modulus(drained_modulus, tangent, p)
+        compliance = (_inverse_biot_modulus(biot, porosity[p], inv_grain_modulus, inv_fluid_modulus)
+                      + (biot * biot / m_d if m_d > 0.0 else np.inf))
         consolidation = 1.0 / (mobility_inverse[p] * compliance)
         theta = min(1.0, fraction * consolidation * dt * 2.0 * dim / moment)
         pressure[p] += theta * (projected - pressure[p])
@@ -464,19 +475,18 @@ def critical_time_step(spacing, dim, s_velocity, f_velocity, porosity, solid_den
                        drained_modulus, tangent, biot, inv_grain_modulus, inv_fluid_modulus, two_phase):
     """Courant limit ``min_p h / (c_p + |v_p|)`` with c_p the fastest compression wave: the undrained
     mixture wave, the solid skeleton wave with the (alpha - n)^2 Q term, and the fluid wave
-    sqrt(n Q / rho_f) (the last two bound the fast Biot wave of the u-U equations). The skeleton's
-    modulus is the largest normal diagonal entry of the point's tangent, not below
-    ``drained_modulus``."""
+    sqrt(n Q / rho_f) (the last two bound the fast Biot wave of the u-U equations), with the
+    skeleton's modulus of :func:`_skeleton_modulus`."""
     h = spacing[0]
     for a in range(1, dim):
         h = min(h, spacing[a])
     best = np.inf
     for p in prange(s_velocity.shape[0]):
         vs = math.sqrt(s_velocity[p, 0] ** 2 + s_velocity[p, 1] ** 2 + s_velocity[p, 2] ** 2)
-        m_d = max(drained_modulus, tangent[p, 0, 0], tangent[p, 1, 1], tangent[p, 2, 2])
+        m_d = _skeleton_modulus(drained_modulus, tangent, p)
         if two_phase:
             n = porosity[p]
-            q = 1.0 / ((biot - n) * inv_grain_modulus + n * inv_fluid_modulus)
+            q = 1.0 / _inverse_biot_modulus(biot, n, inv_grain_modulus, inv_fluid_modulus)
             rho_s = (1.0 - n) * solid_density
             rho_f = n * fluid_density
             c2 = (m_d + biot * biot * q) / (rho_s + rho_f)
