@@ -16,6 +16,7 @@ import json
 import math
 import re
 import tempfile
+import textwrap
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -106,6 +107,23 @@ def _clean_json(value: Any) -> Any:
     return value
 
 
+def _wrap_titles(fig: Any) -> None:
+    """Breaks each axes title that is wider than its axes into lines that fit: constrained
+    layout makes room for more lines but clips a line wider than the axes. The widths are
+    measured with the canvas's renderer (the title alone is laid out, not the figure)."""
+    renderer = fig.canvas.get_renderer()
+    for ax in fig.axes:
+        title = ax.title.get_text()
+        if not title:
+            continue
+        room = 0.95 * ax.get_position().width * fig.get_figwidth() * fig.dpi
+        wide = ax.title.get_window_extent(renderer).width
+        if wide <= room:
+            continue
+        chars = max(int(max(len(line) for line in title.splitlines()) * room / wide), 10)
+        ax.title.set_text("\n".join(textwrap.fill(line, chars) for line in title.splitlines()))
+
+
 @dataclass
 class ResultWriter:
     """Writes the files of one run into ``root`` (created by :func:`prepare_directory`)."""
@@ -144,12 +162,13 @@ class ResultWriter:
         return self.text(relative, "\n".join(lines) + "\n")
 
     def figure(self, relative: str, fig: Any, dpi: int = 150) -> Path:
-        """Save a matplotlib figure as PNG and close it. The figures are laid out by matplotlib's
+        """Save a matplotlib figure as PNG (its axes' titles wrapped to fit) and close it. The figures are laid out by matplotlib's
         constrained layout (``poromech.plots.style.new_figure``), so no tight bounding box is
         computed: that is a second drawing of the figure, a third of the time a figure takes."""
         import matplotlib.pyplot as plt
 
         try:
+            _wrap_titles(fig)
             return write_with(self.path(relative), lambda tmp: fig.savefig(tmp, dpi=dpi))
         finally:
             plt.close(fig)
