@@ -108,18 +108,27 @@ def _clean_json(value: Any) -> Any:
 
 
 def _wrap_titles(fig: Any) -> None:
-    """Breaks each axes title that is wider than its axes into lines that fit: constrained
-    layout makes room for more lines but clips a line wider than the axes. The widths are
-    measured with the canvas's renderer (the title alone is laid out, not the figure)."""
+    """Breaks each axes title that would run off the figure into lines that fit: constrained
+    layout makes room for more lines but not for a line wider than the figure. A title is
+    centred on its axes, so it fits when it is no wider than twice the axes' centre's distance
+    to the nearer edge of the figure, measured after one pass of the layout (which lays out the
+    text, not the whole figure)."""
+    titled = [ax for ax in fig.axes if ax.title.get_text()]
+    if not titled:
+        return
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        engine.execute(fig)
     renderer = fig.canvas.get_renderer()
-    for ax in fig.axes:
-        title = ax.title.get_text()
-        if not title:
-            continue
-        room = 0.95 * ax.get_position().width * fig.get_figwidth() * fig.dpi
+    width = fig.get_figwidth() * fig.dpi
+    for ax in titled:
+        box = ax.get_position()
+        centre = 0.5 * (box.x0 + box.x1)
+        room = 0.98 * 2.0 * min(centre, 1.0 - centre) * width
         wide = ax.title.get_window_extent(renderer).width
         if wide <= room:
             continue
+        title = ax.title.get_text()
         chars = max(int(max(len(line) for line in title.splitlines()) * room / wide), 10)
         ax.title.set_text("\n".join(textwrap.fill(line, chars) for line in title.splitlines()))
 

@@ -82,21 +82,20 @@ def test_summary_is_strict_json_with_the_reason_beside_a_non_finite_value(tmp_pa
     assert data["curve"] == [1.0, None] and "inf" in data["curve_note"] and data["fine"] == 2.0
 
 
-def test_a_title_wider_than_its_axes_is_wrapped_to_fit_and_a_short_one_is_kept(tmp_path):
+def test_a_title_wider_than_its_column_is_wrapped_to_fit_and_a_short_one_is_kept(tmp_path):
     from poromech.plots.style import new_figure
 
     long = "MPM saturated panel between rigid plates, strong decohesion (seed 001 Fig. 2b)"
-    fig, (wide, narrow) = new_figure(ncols=2)
-    wide.set_title("short")
-    narrow.set_title(long)
-    titles = [wide.title, narrow.title]
+    fig, (left, right) = new_figure(ncols=2)
+    left.set_title("short")
+    right.set_title(long)
+    titles = [left.title, right.title]
     renderer = fig.canvas.get_renderer()
     ResultWriter(tmp_path).figure("f.png", fig)
     assert titles[0].get_text() == "short"
     lines = titles[1].get_text().splitlines()
     assert len(lines) > 1 and " ".join(lines) == long
-    room = narrow.get_position().width * fig.get_figwidth() * fig.dpi
-    assert titles[1].get_window_extent(renderer).width <= room
+    assert titles[1].get_window_extent(renderer).width <= fig.get_figwidth() * fig.dpi / 2
     assert (tmp_path / "f.png").exists()
 
 
