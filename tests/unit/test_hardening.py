@@ -85,7 +85,9 @@ def test_summary_is_strict_json_with_the_reason_beside_a_non_finite_value(tmp_pa
 def test_a_title_wider_than_its_column_is_wrapped_to_fit_and_a_short_one_is_kept(tmp_path):
     from poromech.plots.style import new_figure
 
-    long = "MPM saturated panel between rigid plates, strong decohesion (seed 001 Fig. 2b)"
+    # twice a seed panel's title: far wider than half the figure in any font
+    long = "MPM saturated panel between rigid plates, strong decohesion (seed 001 Fig. 2b), " * 2
+    long = long.strip()
     fig, (left, right) = new_figure(ncols=2)
     left.set_title("short")
     right.set_title(long)
